@@ -1,0 +1,124 @@
+"""Streaming fixed-step Euler integrator (paper Algorithm 2).
+
+Each call to :meth:`StreamingIntegrator.step` does exactly one Euler sub-step, i.e. one
+network forward, so a control loop can publish every action the moment it exists. There is
+deliberately no adaptive solver: its cost per step is unbounded, which a real-time loop cannot
+afford.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterator
+
+import torch
+from torch import Tensor
+
+from sfp_ros.core.loss import ConditionalFlow, VelocityFn
+
+
+@dataclass(frozen=True)
+class IntegratorConfig:
+    """Chunking of the rescaled horizon.
+
+    Attributes:
+        t_pred: prediction horizon in actions; the trajectory spans t in [0, 1].
+        t_chunk: actions executed open loop per chunk; the chunk spans [0, t_chunk / t_pred].
+        substeps: Euler sub-steps per action (dt = 1 / (t_pred * substeps)).
+        sigma0: std of the initial noise at test time (0 gives deterministic execution).
+    """
+
+    t_pred: int = 16
+    t_chunk: int = 8
+    substeps: int = 1
+    sigma0: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.t_pred < 1:
+            raise ValueError(f"t_pred must be >= 1, got {self.t_pred}")
+        if not 1 <= self.t_chunk <= self.t_pred:
+            raise ValueError(f"t_chunk must be in [1, t_pred={self.t_pred}], got {self.t_chunk}")
+        if self.substeps < 1:
+            raise ValueError(f"substeps must be >= 1, got {self.substeps}")
+        if self.sigma0 < 0.0:
+            raise ValueError(f"sigma0 must be >= 0, got {self.sigma0}")
+
+    @property
+    def steps_per_chunk(self) -> int:
+        return self.t_chunk * self.substeps
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / (self.t_pred * self.substeps)
+
+
+class StreamingIntegrator:
+    """Integrates a <- a + v_theta(a, t | h_chunk) dt with the conditioning fixed per chunk."""
+
+    def __init__(self, flow: ConditionalFlow, velocity: VelocityFn, config: IntegratorConfig):
+        self.flow = flow
+        self.velocity = velocity
+        self.config = config
+        self._x: Tensor | None = None
+        self._cond: Tensor | None = None
+        self._step = 0
+
+    @property
+    def t(self) -> float:
+        """Current flow time in [0, t_chunk / t_pred]."""
+        return self._step / (self.config.t_pred * self.config.substeps)
+
+    @property
+    def chunk_done(self) -> bool:
+        return self._x is None or self._step >= self.config.steps_per_chunk
+
+    @property
+    def steps_taken(self) -> int:
+        """Euler sub-steps taken in the current chunk."""
+        return self._step
+
+    def start_chunk(
+        self, a_start: Tensor, cond: Tensor, generator: torch.Generator | None = None
+    ) -> None:
+        """Begin a chunk from the measured state or last command (B, D), conditioning (B, C)."""
+        if not torch.isfinite(a_start).all():
+            raise ValueError("start action contains non-finite values")
+        self.start_from_state(self.flow.initial_state(a_start, self.config.sigma0, generator), cond)
+
+    def start_from_state(self, x0: Tensor, cond: Tensor) -> None:
+        """Begin a chunk from a full flow state (B, S), e.g. a sampled [a_0, z_0]."""
+        self._x = x0.clone()
+        self._cond = cond
+        self._step = 0
+
+    @torch.no_grad()
+    def step(self) -> Tensor:
+        """One Euler sub-step; returns the action (B, D) at the new flow time."""
+        if self._x is None:
+            raise RuntimeError("start_chunk() must be called before step()")
+        if self.chunk_done:
+            raise RuntimeError("chunk finished; call start_chunk() with a new observation")
+        x = self._x
+        t = torch.full((x.shape[0],), self.t, device=x.device, dtype=x.dtype)
+        self._x = x + self.velocity(x, t, self._cond) * self.config.dt
+        self._step += 1
+        return self.flow.action(self._x)
+
+    def stream(
+        self, a_start: Tensor, cond: Tensor, generator: torch.Generator | None = None
+    ) -> Iterator[Tensor]:
+        """Yield the chunk's t_chunk actions, each as soon as its sub-steps are done."""
+        self.start_chunk(a_start, cond, generator)
+        yield from self.remaining_actions()
+
+    def remaining_actions(self) -> Iterator[Tensor]:
+        """Yield the rest of the current chunk, one action per completed Delta t."""
+        while not self.chunk_done:
+            action = self.step()
+            if self._step % self.config.substeps == 0:
+                yield action
+
+    def state(self) -> Tensor:
+        """The full flow state (B, S) (includes z for the latent variant)."""
+        if self._x is None:
+            raise RuntimeError("no chunk started")
+        return self._x

@@ -1,0 +1,69 @@
+import pytest
+import torch
+
+from sfp_ros.core.conditional_flow import StabilizingConditionalFlow, StabilizingFlowConfig
+from sfp_ros.core.integrator import IntegratorConfig, StreamingIntegrator
+
+FLOW = StabilizingConditionalFlow(StabilizingFlowConfig())
+
+
+class Recorder:
+    """A constant velocity field that records every call (one call = one network forward)."""
+
+    def __init__(self, velocity: float) -> None:
+        self.velocity = velocity
+        self.times: list[float] = []
+
+    def __call__(self, x, t, cond):
+        self.times.append(t[0].item())
+        return torch.full_like(x, self.velocity)
+
+
+def test_streams_t_chunk_actions_with_one_forward_per_substep():
+    field = Recorder(2.0)
+    config = IntegratorConfig(t_pred=16, t_chunk=8, substeps=3)
+    integrator = StreamingIntegrator(FLOW, field, config)
+    actions = list(integrator.stream(torch.zeros(1, 2), torch.zeros(1, 0)))
+    assert len(actions) == 8
+    assert len(field.times) == 24
+    assert field.times[0] == 0.0
+    assert field.times[-1] == pytest.approx(0.5 - 1 / 48)
+    expected = [2.0 * (i + 1) / 16 for i in range(8)]
+    assert [a[0, 0].item() for a in actions] == pytest.approx(expected)
+    assert integrator.t == pytest.approx(0.5) and integrator.chunk_done
+
+
+def test_each_action_is_available_before_the_next_forward():
+    """Streaming: the first action exists after `substeps` forwards, not after the chunk."""
+    field = Recorder(1.0)
+    integrator = StreamingIntegrator(FLOW, field, IntegratorConfig(t_pred=16, t_chunk=8,
+                                                                  substeps=2))
+    stream = integrator.stream(torch.zeros(1, 1), torch.zeros(1, 0))
+    next(stream)
+    assert len(field.times) == 2
+
+
+def test_a_new_chunk_restarts_time_and_state():
+    integrator = StreamingIntegrator(FLOW, Recorder(1.0), IntegratorConfig(t_pred=4, t_chunk=2))
+    list(integrator.stream(torch.zeros(1, 1), torch.zeros(1, 0)))
+    actions = list(integrator.stream(torch.full((1, 1), 5.0), torch.zeros(1, 0)))
+    assert [a.item() for a in actions] == pytest.approx([5.25, 5.5])
+
+
+def test_misuse_raises_clear_errors():
+    integrator = StreamingIntegrator(FLOW, Recorder(1.0), IntegratorConfig(t_pred=4, t_chunk=1))
+    with pytest.raises(RuntimeError, match="start_chunk"):
+        integrator.step()
+    with pytest.raises(ValueError, match="non-finite"):
+        integrator.start_chunk(torch.tensor([[float("nan")]]), torch.zeros(1, 0))
+    integrator.start_chunk(torch.zeros(1, 1), torch.zeros(1, 0))
+    integrator.step()
+    with pytest.raises(RuntimeError, match="chunk finished"):
+        integrator.step()
+
+
+@pytest.mark.parametrize("kwargs", [{"t_chunk": 17}, {"t_chunk": 0}, {"substeps": 0},
+                                    {"t_pred": 0}, {"sigma0": -1.0}])
+def test_bad_config_is_rejected(kwargs):
+    with pytest.raises(ValueError):
+        IntegratorConfig(**kwargs)
