@@ -24,6 +24,8 @@ setup(
     entry_points={
         "console_scripts": [
             "toy_demo = sfp_ros.toy.demo:main",
+            "collect = sim_bridge.collect:main",
+            "expert_success = sim_bridge.run_expert:main",
         ],
     },
 )

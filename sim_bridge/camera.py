@@ -1,0 +1,81 @@
+"""RealSense-D435-like camera on a MuJoCo camera: rgb8 colour, 16UC1 depth in mm, intrinsics."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """Attributes:
+        name: MuJoCo camera name.
+        width, height: image size in pixels (the real driver's default profile is 640x480).
+        fovy_deg: vertical field of view; 42.5 deg gives fy ~ 615 px at 480 rows, as a D435.
+    """
+
+    name: str = "scene_camera"
+    width: int = 640
+    height: int = 480
+    fovy_deg: float = 42.5
+
+    def __post_init__(self) -> None:
+        if self.width < 8 or self.height < 8:
+            raise ValueError(f"camera image must be at least 8x8, got {self.width}x{self.height}")
+        if not 1.0 < self.fovy_deg < 179.0:
+            raise ValueError(f"fovy_deg must be in (1, 179), got {self.fovy_deg}")
+
+    def intrinsics(self) -> np.ndarray:
+        """3x3 camera matrix K (OpenCV convention: pixel centres at integer coordinates)."""
+        fy = 0.5 * self.height / math.tan(math.radians(self.fovy_deg) / 2.0)
+        return np.array([[fy, 0.0, (self.width - 1) / 2.0],
+                         [0.0, fy, (self.height - 1) / 2.0],
+                         [0.0, 0.0, 1.0]])
+
+
+@dataclass(frozen=True)
+class CameraFrame:
+    """Attributes:
+        color: (H, W, 3) uint8 rgb8.
+        depth_mm: (H, W) uint16 depth along the optical axis in millimetres (0 = no return).
+    """
+
+    color: np.ndarray
+    depth_mm: np.ndarray
+
+
+# MuJoCo cameras look along -z with y up; optical frames look along +z with y down.
+MUJOCO_TO_OPTICAL = np.diag([1.0, -1.0, -1.0])
+MAX_DEPTH_M = 10.0
+
+
+class RealSenseCamera:
+    """Renders colour and aligned depth from one MuJoCo camera (MUJOCO_GL=egl off-screen)."""
+
+    def __init__(self, model: mujoco.MjModel, config: CameraConfig) -> None:
+        self.config = config
+        self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, config.name)
+        if self.camera_id < 0:
+            raise ValueError(f"model has no camera named {config.name!r}")
+        model.cam_fovy[self.camera_id] = config.fovy_deg
+        self._renderer = mujoco.Renderer(model, height=config.height, width=config.width)
+
+    def render(self, data: mujoco.MjData) -> CameraFrame:
+        self._renderer.disable_depth_rendering()
+        self._renderer.update_scene(data, camera=self.camera_id)
+        color = self._renderer.render().copy()
+        self._renderer.enable_depth_rendering()
+        self._renderer.update_scene(data, camera=self.camera_id)
+        depth = self._renderer.render()
+        depth_mm = np.where((depth > 0) & (depth < MAX_DEPTH_M), np.round(depth * 1000.0), 0)
+        return CameraFrame(color=color, depth_mm=depth_mm.astype(np.uint16))
+
+    def optical_pose(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """(position (3,), rotation (3, 3)) of camera_color_optical_frame in the world."""
+        rotation = data.cam_xmat[self.camera_id].reshape(3, 3) @ MUJOCO_TO_OPTICAL
+        return data.cam_xpos[self.camera_id].copy(), rotation
+
+    def close(self) -> None:
+        self._renderer.close()

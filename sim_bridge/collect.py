@@ -1,0 +1,72 @@
+"""`collect`: record scripted-expert demonstrations, one MCAP file per episode."""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from tqdm import tqdm
+
+from sfp_ros.recording.episode import EpisodeWriter
+from sim_bridge.camera import CameraConfig
+from sim_bridge.env import EnvConfig, FR3Env
+from sim_bridge.expert import ScriptedExpert
+
+
+def record_episode(env: FR3Env, expert: ScriptedExpert, seed: int, path: Path) -> bool:
+    """Run one expert episode and write it; returns task success."""
+    observation = env.reset(seed)
+    expert.reset(observation)
+    writer = EpisodeWriter(path, {"task": env.config.task, "seed": seed,
+                                  "control_hz": env.config.control_hz, "source": "sim_expert"})
+    try:
+        steps = int(env.task.timeout_s * env.config.control_hz)
+        for step in range(steps):
+            t_ns = int(round(observation.time * 1e9))
+            writer.joint_state(t_ns, env.joint_names, observation.joint_positions,
+                               observation.joint_velocities, observation.joint_efforts)
+            writer.features(t_ns, observation.features)
+            if observation.frame is not None:
+                writer.camera(t_ns, observation.frame.color, observation.frame.depth_mm,
+                              env.config.camera.intrinsics())
+            setpoint = expert.act(step)
+            writer.setpoint(t_ns, env.joint_names[:7], setpoint[:7], setpoint[7])
+            observation = env.step(setpoint)
+            writer.success(int(round(observation.time * 1e9)), observation.success)
+            if step >= len(expert) - 1 and observation.success:
+                break
+    except BaseException:
+        writer.abort()
+        raise
+    writer.close({"success": observation.success, "steps": step + 1})
+    return observation.success
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--task", default="reach", choices=["reach", "pick_lift", "bimodal"])
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("data/demos"))
+    parser.add_argument("--rate", type=float, default=10.0, help="control rate in Hz")
+    parser.add_argument("--width", type=int, default=96, help="camera width (0: no camera)")
+    parser.add_argument("--height", type=int, default=96)
+    args = parser.parse_args(argv)
+    camera = CameraConfig(width=args.width, height=args.height) if args.width else None
+    env = FR3Env(EnvConfig(task=args.task, control_hz=args.rate, camera=camera,
+                           camera_hz=args.rate))
+    expert = ScriptedExpert(env)
+    folder = args.out / args.task
+    start, wins = time.perf_counter(), 0
+    for i in tqdm(range(args.episodes), desc=f"collect {args.task}"):
+        seed = args.seed + i
+        wins += record_episode(env, expert, seed, folder / f"episode_{seed:06d}.mcap")
+    size = sum(p.stat().st_size for p in folder.glob("*.mcap"))
+    print(f"{args.episodes} episodes of {args.task} in {time.perf_counter() - start:.1f} s, "
+          f"{wins} successful, {size / 1e6:.1f} MB in {folder}")
+    env.close()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,41 @@
+"""Composes the MuJoCo scene: the FR3 model, floor, light, a fixed scene camera and task objects."""
+from __future__ import annotations
+
+import numpy as np
+
+from sim_bridge.kinematics import FR3_MJCF
+
+SCENE_CAMERA_POS = np.array([1.25, 0.0, 0.85])
+SCENE_CAMERA_TARGET = np.array([0.5, 0.0, 0.1])
+
+
+def look_at_xyaxes(position: np.ndarray, target: np.ndarray) -> str:
+    """MuJoCo camera xyaxes (x right, y up; it looks along -z) for a camera aimed at target."""
+    forward = (target - position) / np.linalg.norm(target - position)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    return " ".join(f"{v:.6f}" for v in (*right, *up))
+
+
+def scene_xml(task_xml: str, offscreen: tuple[int, int] = (640, 480)) -> str:
+    """Full MJCF text of robot + scene + task objects; pair with scene_assets()."""
+    pos = " ".join(f"{v}" for v in SCENE_CAMERA_POS)
+    return f"""<mujoco model="fr3_scene">
+  <include file="fr3.xml"/>
+  <visual><global offwidth="{max(offscreen[0], 640)}" offheight="{max(offscreen[1], 480)}"/></visual>
+  <worldbody>
+    <light pos="0.5 0 2.5" dir="0 0 -1" directional="true"/>
+    <light pos="1.5 1 1.5" dir="-1 -0.6 -1"/>
+    <geom name="floor" type="plane" size="2 2 0.05" rgba="0.6 0.6 0.55 1" contype="1"
+          conaffinity="3"/>
+    <camera name="scene_camera" pos="{pos}"
+            xyaxes="{look_at_xyaxes(SCENE_CAMERA_POS, SCENE_CAMERA_TARGET)}" fovy="42.5"/>
+    {task_xml}
+  </worldbody>
+</mujoco>
+"""
+
+
+def scene_assets() -> dict[str, bytes]:
+    return {"fr3.xml": FR3_MJCF.read_bytes()}
