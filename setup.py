@@ -26,6 +26,7 @@ setup(
             "toy_demo = sfp_ros.toy.demo:main",
             "collect = sim_bridge.collect:main",
             "expert_success = sim_bridge.run_expert:main",
+            "sim_rtf = sim_bridge.benchmark_rtf:main",
         ],
     },
 )
