@@ -124,12 +124,10 @@ class FR3Env:
         """Track setpoint (8,) for one control period, ramping from the previous one."""
         target = self.check_setpoint(setpoint)
         start = self._setpoint
-        update = getattr(self.task, "update", None)
         for i in range(1, self.substeps + 1):
             self._apply(start + (target - start) * (i / self.substeps))
             mujoco.mj_step(self.model, self.data)
-            if update is not None:
-                update(self.model, self.data)
+            self.task.update(self.model, self.data)
         self._setpoint = target
         return self._observe()
 

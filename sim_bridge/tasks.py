@@ -36,6 +36,9 @@ class Task(Protocol):
 
     def success(self, model: mujoco.MjModel, data: mujoco.MjData) -> bool: ...
 
+    def update(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Called after every physics step (e.g. to latch contacts)."""
+
     def expert_plan(self, model: mujoco.MjModel, data: mujoco.MjData,
                     rng: np.random.Generator) -> list[Waypoint]: ...
 
@@ -69,6 +72,9 @@ class ReachTask:
 
     def features(self, model, data) -> np.ndarray:
         return self._target(model, data)
+
+    def update(self, model, data) -> None:
+        pass
 
     def success(self, model, data) -> bool:
         return bool(np.linalg.norm(_tcp(model, data) - self._target(model, data)) < self.tolerance)
@@ -106,6 +112,9 @@ class PickLiftTask:
         w, x, y, z = data.xquat[body]
         yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
         return data.xpos[body].copy(), float(yaw)
+
+    def update(self, model, data) -> None:
+        pass
 
     def features(self, model, data) -> np.ndarray:
         position, yaw = self._cube(model, data)

@@ -1,4 +1,5 @@
 """Camera intrinsics match the rendering; depth is metric along the optical axis, in mm."""
+import mujoco
 import numpy as np
 import pytest
 
@@ -25,7 +26,6 @@ def test_known_points_project_to_their_rendered_pixels(env, point):
     target = env.model.body("target").mocapid[0]
     env.data.mocap_pos[target] = point
     env.data.qpos[:7] = [0.0, -1.2, 0.0, -2.8, 0.0, 1.6, 0.78]  # arm folded out of view
-    import mujoco
     mujoco.mj_forward(env.model, env.data)
     frame = env.camera.render(env.data)
     position, rotation = env.camera.optical_pose(env.data)
