@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 
 from sim_bridge.camera import CameraConfig, CameraFrame, RealSenseCamera
-from sim_bridge.fr3_spec import FINGER_MAX, Q_MAX, Q_MIN, START_POSE
+from sim_bridge.fr3_spec import ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, Q_MAX, Q_MIN, START_POSE
 from sim_bridge.scene import scene_assets, scene_xml
 from sim_bridge.tasks import Task, make_task
 
@@ -38,7 +38,8 @@ class EnvConfig:
     def __post_init__(self) -> None:
         if self.control_hz <= 0 or self.physics_hz < self.control_hz:
             raise ValueError("need 0 < control_hz <= physics_hz")
-        if abs(self.physics_hz / self.control_hz - round(self.physics_hz / self.control_hz)) > 1e-9:
+        ratio = self.physics_hz / self.control_hz
+        if abs(ratio - round(ratio)) > 1e-9:
             raise ValueError("physics_hz must be an integer multiple of control_hz")
         if self.camera is not None and not 0 < self.camera_hz <= self.control_hz:
             raise ValueError("camera_hz must be in (0, control_hz]")
@@ -76,17 +77,15 @@ class FR3Env:
         self.data = mujoco.MjData(self.model)
         self.substeps = int(round(config.physics_hz / config.control_hz))
         self.camera = RealSenseCamera(self.model, config.camera) if config.camera else None
-        self._arm_qpos = [self.model.jnt_qposadr[self.model.joint(f"fr3_joint{i}").id]
-                          for i in range(1, 8)]
+        self._arm_qpos = [self.model.jnt_qposadr[self.model.joint(n).id] for n in ARM_JOINTS]
         self._finger_qpos = [self.model.jnt_qposadr[self.model.joint(n).id]
-                             for n in ("fr3_finger_joint1", "fr3_finger_joint2")]
+                             for n in FINGER_JOINTS]
         self._dof = [self.model.jnt_dofadr[self.model.joint(n).id] for n in self.joint_names]
         self._setpoint = np.zeros(SETPOINT_DIM)
         self._next_frame_time = 0.0
         self.rng = np.random.default_rng(0)
 
-    joint_names = tuple(f"fr3_joint{i}" for i in range(1, 8)) + ("fr3_finger_joint1",
-                                                                   "fr3_finger_joint2")
+    joint_names = ARM_JOINTS + FINGER_JOINTS
 
     def reset(self, seed: int) -> Observation:
         """New episode: start pose, open gripper, task randomised from seed."""

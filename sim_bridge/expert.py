@@ -1,4 +1,4 @@
-"""Scripted expert: task waypoints -> task-space interpolation -> pinocchio IK -> joint setpoints."""
+"""Scripted expert: waypoints -> task-space interpolation -> pinocchio IK -> joint setpoints."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Published FR3 figures (shared/fr3_facts.md) as constants: the one source for model and checks."""
+"""Published FR3 figures (shared/fr3_facts.md): the one source for the model and its checks."""
 from __future__ import annotations
 
 import math

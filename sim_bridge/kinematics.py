@@ -44,10 +44,6 @@ class FR3Kinematics:
         pin.framesForwardKinematics(self.model, self.data, self._full(q_arm))
         return self.data.oMf[self.tcp_id].copy()
 
-    def frame_position(self, q_full: np.ndarray, frame: str) -> np.ndarray:
-        pin.framesForwardKinematics(self.model, self.data, q_full)
-        return self.data.oMf[self.model.getFrameId(frame)].translation.copy()
-
     def solve(self, target: pin.SE3, q_init: np.ndarray,
               config: IKConfig = IKConfig()) -> tuple[np.ndarray, float]:
         """Damped least squares on the 6-D TCP error; returns (q, final error norm)."""

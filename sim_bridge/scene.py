@@ -1,4 +1,4 @@
-"""Composes the MuJoCo scene: the FR3 model, floor, light, a fixed scene camera and task objects."""
+"""Composes the MuJoCo scene: FR3 model, floor, lights, a fixed scene camera and task objects."""
 from __future__ import annotations
 
 import numpy as np
@@ -23,7 +23,9 @@ def scene_xml(task_xml: str, offscreen: tuple[int, int] = (640, 480)) -> str:
     pos = " ".join(f"{v}" for v in SCENE_CAMERA_POS)
     return f"""<mujoco model="fr3_scene">
   <include file="fr3.xml"/>
-  <visual><global offwidth="{max(offscreen[0], 640)}" offheight="{max(offscreen[1], 480)}"/></visual>
+  <visual>
+    <global offwidth="{max(offscreen[0], 640)}" offheight="{max(offscreen[1], 480)}"/>
+  </visual>
   <worldbody>
     <light pos="0.5 0 2.5" dir="0 0 -1" directional="true"/>
     <light pos="1.5 1 1.5" dir="-1 -0.6 -1"/>

@@ -1,4 +1,4 @@
-"""Task plug-ins: each supplies its scene objects, randomisation, features, success and expert plan.
+"""Task plug-ins: each supplies scene objects, randomisation, features, success and expert plan.
 
 A method never sees which task it runs; it only gets observations (joints, gripper, images and
 the task's feature vector) and emits joint setpoints.
@@ -46,6 +46,11 @@ class Task(Protocol):
 ROBOT_CONTYPE = 2  # fr3.xml gives every robot geom contype 2
 
 
+def _mocap_position(model: mujoco.MjModel, data: mujoco.MjData, body: str) -> np.ndarray:
+    """Writable view of a mocap body's position."""
+    return data.mocap_pos[model.body(body).mocapid[0]]
+
+
 def _tcp(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     return data.site_xpos[model.site("tcp").id].copy()
 
@@ -65,10 +70,10 @@ class ReachTask:
 
     def randomize(self, model, data, rng) -> None:
         target = rng.uniform([0.35, -0.25, 0.15], [0.6, 0.25, 0.45])
-        data.mocap_pos[model.body("target").mocapid[0]] = target
+        _mocap_position(model, data, "target")[:] = target
 
     def _target(self, model, data) -> np.ndarray:
-        return data.mocap_pos[model.body("target").mocapid[0]].copy()
+        return _mocap_position(model, data, "target").copy()
 
     def features(self, model, data) -> np.ndarray:
         return self._target(model, data)
@@ -160,10 +165,10 @@ class BimodalTask:
     def randomize(self, model, data, rng) -> None:
         self.collided = False
         goal = rng.uniform([0.66, -0.04, 0.15], [0.70, 0.04, 0.25])
-        data.mocap_pos[model.body("goal").mocapid[0]] = goal
+        _mocap_position(model, data, "goal")[:] = goal
 
     def _goal(self, model, data) -> np.ndarray:
-        return data.mocap_pos[model.body("goal").mocapid[0]].copy()
+        return _mocap_position(model, data, "goal").copy()
 
     def features(self, model, data) -> np.ndarray:
         return self._goal(model, data)

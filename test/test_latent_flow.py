@@ -1,4 +1,4 @@
-"""Latent-variable (a, z) flow: closed-form joint Gaussian and velocity/diffeomorphism agreement."""
+"""Latent (a, z) flow: closed-form joint Gaussian; velocity field matches the diffeomorphism."""
 import math
 
 import pytest

@@ -1,5 +1,6 @@
 """ROS-free core of Streaming Flow Policy: flows, loss, integrator, networks, checkpoints."""
-from sfp_ros.core.conditional_flow import FlowSample, StabilizingConditionalFlow, StabilizingFlowConfig
+from sfp_ros.core.conditional_flow import (FlowSample, StabilizingConditionalFlow,
+                                           StabilizingFlowConfig)
 from sfp_ros.core.integrator import IntegratorConfig, StreamingIntegrator
 from sfp_ros.core.latent_flow import LatentConditionalFlow, LatentFlowConfig
 from sfp_ros.core.loss import cfm_loss

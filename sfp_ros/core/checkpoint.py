@@ -81,7 +81,9 @@ def load_module_state(module: nn.Module, tensors: Mapping[str, Tensor], what: st
     missing = sorted(set(expected) - set(tensors))
     unexpected = sorted(set(tensors) - set(expected))
     if missing or unexpected:
-        raise CheckpointError(f"{what}: missing tensors {missing[:5]}, unexpected {unexpected[:5]}")
+        raise CheckpointError(
+            f"{what}: missing tensors {missing[:5]}, unexpected {unexpected[:5]}"
+        )
     for key, value in expected.items():
         if tuple(tensors[key].shape) != tuple(value.shape):
             raise CheckpointError(

@@ -71,18 +71,14 @@ class StreamingIntegrator:
     def chunk_done(self) -> bool:
         return self._x is None or self._step >= self.config.steps_per_chunk
 
-    @property
-    def steps_taken(self) -> int:
-        """Euler sub-steps taken in the current chunk."""
-        return self._step
-
     def start_chunk(
         self, a_start: Tensor, cond: Tensor, generator: torch.Generator | None = None
     ) -> None:
         """Begin a chunk from the measured state or last command (B, D), conditioning (B, C)."""
         if not torch.isfinite(a_start).all():
             raise ValueError("start action contains non-finite values")
-        self.start_from_state(self.flow.initial_state(a_start, self.config.sigma0, generator), cond)
+        x0 = self.flow.initial_state(a_start, self.config.sigma0, generator)
+        self.start_from_state(x0, cond)
 
     def start_from_state(self, x0: Tensor, cond: Tensor) -> None:
         """Begin a chunk from a full flow state (B, S), e.g. a sampled [a_0, z_0]."""

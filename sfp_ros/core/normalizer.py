@@ -60,10 +60,6 @@ class MinMaxNormalizer:
         scale, offset = self._scale_offset(x)
         return (x - offset) / scale
 
-    def scale(self, like: Tensor) -> Tensor:
-        """d x_n / d x per dimension, to convert velocities between the two spaces."""
-        return self._scale_offset(like)[0]
-
     def _check(self, x: Tensor) -> None:
         if x.shape[-1] != self.dim:
             raise ValueError(f"normaliser has {self.dim} dims, input has {x.shape[-1]}")
