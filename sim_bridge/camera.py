@@ -14,12 +14,14 @@ class CameraConfig:
         name: MuJoCo camera name.
         width, height: image size in pixels (the real driver's default profile is 640x480).
         fovy_deg: vertical field of view; 42.5 deg gives fy ~ 615 px at 480 rows, as a D435.
+        depth: render aligned depth too (a second render pass; policies on colour skip it).
     """
 
     name: str = "scene_camera"
     width: int = 640
     height: int = 480
     fovy_deg: float = 42.5
+    depth: bool = True
 
     def __post_init__(self) -> None:
         if self.width < 8 or self.height < 8:
@@ -39,11 +41,12 @@ class CameraConfig:
 class CameraFrame:
     """Attributes:
         color: (H, W, 3) uint8 rgb8.
-        depth_mm: (H, W) uint16 depth along the optical axis in millimetres (0 = no return).
+        depth_mm: (H, W) uint16 depth along the optical axis in millimetres (0 = no return),
+            or None when the camera renders colour only.
     """
 
     color: np.ndarray
-    depth_mm: np.ndarray
+    depth_mm: np.ndarray | None
 
 
 # MuJoCo cameras look along -z with y up; optical frames look along +z with y down.
@@ -66,6 +69,8 @@ class RealSenseCamera:
         self._renderer.disable_depth_rendering()
         self._renderer.update_scene(data, camera=self.camera_id)
         color = self._renderer.render().copy()
+        if not self.config.depth:
+            return CameraFrame(color=color, depth_mm=None)
         self._renderer.enable_depth_rendering()
         self._renderer.update_scene(data, camera=self.camera_id)
         depth = self._renderer.render()

@@ -98,7 +98,7 @@ class FR3Env:
         self._apply(self._setpoint)
         mujoco.mj_forward(self.model, self.data)
         self._next_frame_time = 0.0
-        return self._observe()
+        return self.observe()
 
     def _apply(self, setpoint: np.ndarray) -> None:
         self.data.ctrl[:7] = setpoint[:7]
@@ -124,13 +124,18 @@ class FR3Env:
         target = self.check_setpoint(setpoint)
         start = self._setpoint
         for i in range(1, self.substeps + 1):
-            self._apply(start + (target - start) * (i / self.substeps))
-            mujoco.mj_step(self.model, self.data)
-            self.task.update(self.model, self.data)
+            self.physics_step(start + (target - start) * (i / self.substeps))
         self._setpoint = target
-        return self._observe()
+        return self.observe()
 
-    def _observe(self) -> Observation:
+    def physics_step(self, command: np.ndarray) -> None:
+        """One physics step towards a (checked) command; the ROS bridge paces these itself."""
+        self._apply(command)
+        mujoco.mj_step(self.model, self.data)
+        self.task.update(self.model, self.data)
+
+    def observe(self) -> Observation:
+        """Current observation; renders a frame when the camera period has elapsed."""
         frame = None
         if self.camera is not None and self.data.time + 1e-9 >= self._next_frame_time:
             frame = self.camera.render(self.data)

@@ -39,6 +39,9 @@ class Task(Protocol):
     def update(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Called after every physics step (e.g. to latch contacts)."""
 
+    def info(self) -> dict[str, object]:
+        """Episode facts beyond success for evaluation reports (e.g. collisions)."""
+
     def expert_plan(self, model: mujoco.MjModel, data: mujoco.MjData,
                     rng: np.random.Generator) -> list[Waypoint]: ...
 
@@ -81,6 +84,9 @@ class ReachTask:
     def update(self, model, data) -> None:
         pass
 
+    def info(self) -> dict[str, object]:
+        return {}
+
     def success(self, model, data) -> bool:
         return bool(np.linalg.norm(_tcp(model, data) - self._target(model, data)) < self.tolerance)
 
@@ -121,6 +127,9 @@ class PickLiftTask:
     def update(self, model, data) -> None:
         pass
 
+    def info(self) -> dict[str, object]:
+        return {}
+
     def features(self, model, data) -> np.ndarray:
         position, yaw = self._cube(model, data)
         return np.concatenate([position, [np.cos(4 * yaw), np.sin(4 * yaw)]])
@@ -155,6 +164,7 @@ class BimodalTask:
 
     def __init__(self) -> None:
         self.collided = False
+        self._y_range = [np.inf, -np.inf]
 
     def scene_xml(self) -> str:
         return ('<body name="pillar" pos="0.48 0 0.15"><geom name="pillar" type="cylinder" '
@@ -164,6 +174,7 @@ class BimodalTask:
 
     def randomize(self, model, data, rng) -> None:
         self.collided = False
+        self._y_range = [np.inf, -np.inf]
         goal = rng.uniform([0.66, -0.04, 0.15], [0.70, 0.04, 0.25])
         _mocap_position(model, data, "goal")[:] = goal
 
@@ -180,8 +191,24 @@ class BimodalTask:
         return bool(np.any(model.geom_contype[other] == ROBOT_CONTYPE))
 
     def update(self, model, data) -> None:
-        """Called after every physics step: latches any contact with the pillar."""
+        """Called after every physics step: latches pillar contact and the side passed on."""
         self.collided = self.collided or self.touching_pillar(model, data)
+        tcp = _tcp(model, data)
+        if abs(tcp[0] - self.pillar_xy[0]) < 0.05:
+            self._y_range = [min(self._y_range[0], tcp[1]), max(self._y_range[1], tcp[1])]
+
+    def info(self) -> dict[str, object]:
+        """collided; side: 'left' (+y), 'right' (-y), 'through' or 'none' (never got there)."""
+        low, high = self._y_range
+        if low > high:
+            side = "none"
+        elif high > self.side_offset / 2:
+            side = "left"
+        elif low < -self.side_offset / 2:
+            side = "right"
+        else:
+            side = "through"
+        return {"collided": self.collided, "side": side}
 
     def success(self, model, data) -> bool:
         reached = np.linalg.norm(_tcp(model, data) - self._goal(model, data)) < self.tolerance

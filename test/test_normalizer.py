@@ -40,3 +40,11 @@ def test_bad_statistics_and_inputs_are_rejected():
         MinMaxNormalizer.fit(torch.randn(10, 3)).normalize(torch.zeros(2, 4))
     with pytest.raises(ValueError, match="missing"):
         MinMaxNormalizer.from_state_dict({"min": torch.zeros(2)})
+
+
+def test_near_constant_dimension_is_not_blown_up():
+    """A gripper reading 0.999999..1 in every demo must not turn 1e-3 of wobble into 1e3."""
+    data = torch.stack([torch.randn(100), 1.0 - 1e-6 * torch.rand(100)], dim=-1)
+    norm = MinMaxNormalizer.fit(data)
+    wobble = norm.normalize(torch.tensor([[0.0, 0.999]]))
+    assert abs(float(wobble[0, 1])) < 0.01

@@ -71,6 +71,10 @@ class StreamingIntegrator:
     def chunk_done(self) -> bool:
         return self._x is None or self._step >= self.config.steps_per_chunk
 
+    def reset(self) -> None:
+        """Forget the current chunk (new episode): the next step needs start_chunk()."""
+        self._x, self._cond, self._step = None, None, 0
+
     def start_chunk(
         self, a_start: Tensor, cond: Tensor, generator: torch.Generator | None = None
     ) -> None:

@@ -8,14 +8,15 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-_MIN_RANGE = 1e-6
+_MIN_RANGE = 1e-2  # below this a dimension is noise, not signal (see the class docstring)
 
 
 class MinMaxNormalizer:
     """x_n = 2 (x - min) / (max - min) - 1 per dimension.
 
-    A dimension whose range is below 1e-6 (e.g. a joint that never moved in the demos) is
-    centred but not scaled, so it does not blow up to infinity.
+    A dimension whose range is below 1e-2 (e.g. a gripper reading 0.999999..1 in every demo)
+    is centred but not scaled: scaling it by 2 / range would turn a 1e-3 sensor wobble at run
+    time into an input hundreds of units outside anything the network saw.
     """
 
     def __init__(self, minimum: Tensor, maximum: Tensor) -> None:

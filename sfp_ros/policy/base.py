@@ -1,0 +1,170 @@
+"""The one policy interface every method implements (training and execution).
+
+Training: ``forward(batch)`` returns the loss, so DistributedDataParallel can wrap the policy.
+Execution, driven by a control loop one tick at a time:
+  begin_chunk(obs_state, image, start)   encode the newest observation (and, for chunk
+                                         methods, generate the whole chunk)
+  next_action()                          the next setpoint; SFP integrates one Delta t here
+  chunk_done                             True when a new observation must be taken
+Time to first action is therefore begin_chunk + one next_action for every method.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import torch
+from torch import Tensor, nn
+
+from sfp_ros.core.normalizer import MinMaxNormalizer
+from sfp_ros.policy.dataset import Batch
+from sfp_ros.policy.encoders import EncoderConfig, ObservationEncoder
+
+METHODS = ("sfp", "diffusion", "flow_chunk", "regression")
+
+
+@dataclass(frozen=True)
+class PolicyConfig:
+    """Attributes:
+        method: one of METHODS.
+        action_dim: D (7 joints + gripper).
+        encoder: observation encoder (shared by all methods).
+        t_pred / t_chunk: prediction horizon and actions executed per observation.
+        hidden_dim / num_blocks: width and depth of the FiLM MLP head (same for all methods).
+        params: method-specific hyperparameters (validated by the method).
+    """
+
+    method: str
+    action_dim: int
+    encoder: EncoderConfig
+    t_pred: int = 16
+    t_chunk: int = 8
+    hidden_dim: int = 256
+    num_blocks: int = 3
+    params: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if not 1 <= self.t_chunk <= self.t_pred:
+            raise ValueError(f"need 1 <= t_chunk <= t_pred, got {self.t_chunk}, {self.t_pred}")
+        if self.action_dim < 1:
+            raise ValueError("action_dim must be >= 1")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "PolicyConfig":
+        data = dict(data)
+        data["encoder"] = EncoderConfig(**data["encoder"])
+        return cls(**data)
+
+
+class Policy(nn.Module):
+    """Observation encoder + method head; normalisers are part of the policy, never separate."""
+
+    def __init__(self, config: PolicyConfig, obs_normalizer: MinMaxNormalizer,
+                 action_normalizer: MinMaxNormalizer) -> None:
+        super().__init__()
+        if obs_normalizer.dim != config.encoder.obs_dim:
+            raise ValueError(f"obs normaliser has {obs_normalizer.dim} dims, "
+                             f"encoder expects {config.encoder.obs_dim}")
+        if action_normalizer.dim != config.action_dim:
+            raise ValueError(f"action normaliser has {action_normalizer.dim} dims, "
+                             f"policy has {config.action_dim}")
+        self.config = config
+        self.obs_normalizer = obs_normalizer
+        self.action_normalizer = action_normalizer
+        self.encoder = ObservationEncoder(config.encoder)
+        self.generator: torch.Generator | None = None
+
+    @property
+    def cond_dim(self) -> int:
+        return self.config.encoder.cond_dim
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.parameters()).device
+
+    def reset(self, seed: int) -> None:
+        """New episode: drop any unfinished chunk, seed execution noise (z, diffusion)."""
+        self.generator = torch.Generator(self.device).manual_seed(seed)
+        self.clear_chunk()
+
+    def clear_chunk(self) -> None:
+        raise NotImplementedError
+
+    def encode(self, obs_state: Tensor, image: Tensor | None) -> Tensor:
+        return self.encoder(self.obs_normalizer.normalize(obs_state), image)
+
+    def forward(self, batch: Batch) -> Tensor:
+        """Training loss for a batch (raw units in, normalised inside)."""
+        cond = self.encode(batch.obs_state, batch.image)
+        return self.loss(cond, self.action_normalizer.normalize(batch.trajectory))
+
+    def loss(self, cond: Tensor, trajectory: Tensor) -> Tensor:
+        """cond (B, C), normalised trajectory (B, T_pred + 1, D) -> scalar loss."""
+        raise NotImplementedError
+
+    @torch.no_grad()
+    def begin_chunk(self, obs_state: Tensor, image: Tensor | None, start: Tensor) -> None:
+        """obs_state (B, H, S), image (B, H, 3, h, w) or None, start (B, D) raw."""
+        cond = self.encode(obs_state, image)
+        self.start(cond, self.action_normalizer.normalize(start))
+
+    def start(self, cond: Tensor, start: Tensor) -> None:
+        raise NotImplementedError
+
+    @torch.no_grad()
+    def next_action(self) -> Tensor:
+        """The next setpoint (B, D) in raw units."""
+        return self.action_normalizer.unnormalize(self.step())
+
+    def step(self) -> Tensor:
+        raise NotImplementedError
+
+    @property
+    def chunk_done(self) -> bool:
+        raise NotImplementedError
+
+    def forwards_per_chunk(self) -> int:
+        """Head forwards spent per chunk (for latency reports)."""
+        raise NotImplementedError
+
+
+class ChunkPolicy(Policy):
+    """Methods that generate all T_pred actions at once and execute the first t_chunk."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._chunk: Tensor | None = None
+        self._index = 0
+
+    def clear_chunk(self) -> None:
+        self._chunk, self._index = None, 0
+
+    def start(self, cond: Tensor, start: Tensor) -> None:
+        self._chunk = self.generate(cond)  # (B, T_pred, D) normalised
+        self._index = 0
+
+    def generate(self, cond: Tensor) -> Tensor:
+        raise NotImplementedError
+
+    def step(self) -> Tensor:
+        if self._chunk is None or self.chunk_done:
+            raise RuntimeError("begin_chunk() must be called before next_action()")
+        action = self._chunk[:, self._index]
+        self._index += 1
+        return action
+
+    @property
+    def chunk_done(self) -> bool:
+        return self._chunk is None or self._index >= self.config.t_chunk
+
+    def flat(self, trajectory: Tensor) -> Tensor:
+        """Future knots (B, T_pred + 1, D) -> (B, T_pred * D), the chunk being modelled."""
+        return trajectory[:, 1:].flatten(1)
+
+    def unflat(self, x: Tensor) -> Tensor:
+        return x.reshape(x.shape[0], self.config.t_pred, self.config.action_dim)

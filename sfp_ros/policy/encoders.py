@@ -1,0 +1,127 @@
+"""Observation encoders shared by every method: a state MLP and a small image CNN.
+
+The image CNN follows robomimic's recipe (ResNet-style blocks with GroupNorm instead of
+BatchNorm, then spatial-softmax keypoints) at a size a CPU can train; torchvision is not
+usable with this torch build, so it is written here.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor, nn
+from torch.nn import functional as F
+
+
+@dataclass(frozen=True)
+class EncoderConfig:
+    """Attributes:
+        obs_dim: low-dimensional observation size S per step.
+        obs_horizon: number of stacked observations H.
+        state_embed_dim: output size of the state MLP.
+        image_shape: (3, h, w) colour image per step, or None for state-only policies.
+        image_channels: channels of the two CNN stages.
+        num_keypoints: spatial-softmax keypoints per image.
+        image_embed_dim: output size per image.
+    """
+
+    obs_dim: int
+    obs_horizon: int = 2
+    state_embed_dim: int = 128
+    image_shape: tuple[int, int, int] | None = None
+    image_channels: tuple[int, int] = (16, 32)
+    num_keypoints: int = 16
+    image_embed_dim: int = 64
+
+    def __post_init__(self) -> None:
+        if self.obs_dim < 1 or self.obs_horizon < 1:
+            raise ValueError("obs_dim and obs_horizon must be >= 1")
+        if self.image_shape is not None:
+            object.__setattr__(self, "image_shape", tuple(self.image_shape))
+            if len(self.image_shape) != 3 or self.image_shape[0] != 3:
+                raise ValueError(f"image_shape must be (3, h, w), got {self.image_shape}")
+        object.__setattr__(self, "image_channels", tuple(self.image_channels))
+
+    @property
+    def cond_dim(self) -> int:
+        image = self.obs_horizon * self.image_embed_dim if self.image_shape else 0
+        return self.state_embed_dim + image
+
+
+class ResidualBlock(nn.Module):
+    def __init__(self, channels: int) -> None:
+        super().__init__()
+        self.conv1 = nn.Conv2d(channels, channels, 3, padding=1, bias=False)
+        self.norm1 = nn.GroupNorm(8, channels)
+        self.conv2 = nn.Conv2d(channels, channels, 3, padding=1, bias=False)
+        self.norm2 = nn.GroupNorm(8, channels)
+
+    def forward(self, x: Tensor) -> Tensor:
+        y = F.relu(self.norm1(self.conv1(x)))
+        return F.relu(x + self.norm2(self.conv2(y)))
+
+
+class SpatialSoftmax(nn.Module):
+    """(B, C, h, w) -> (B, 2K): expected image coordinates in [-1, 1] of K attention maps."""
+
+    def __init__(self, channels: int, num_keypoints: int) -> None:
+        super().__init__()
+        self.keypoints = nn.Conv2d(channels, num_keypoints, 1)
+
+    def forward(self, x: Tensor) -> Tensor:
+        maps = self.keypoints(x)
+        b, k, h, w = maps.shape
+        attention = torch.softmax(maps.reshape(b, k, h * w), dim=-1).reshape(b, k, h, w)
+        ys = torch.linspace(-1.0, 1.0, h, device=x.device, dtype=x.dtype)
+        xs = torch.linspace(-1.0, 1.0, w, device=x.device, dtype=x.dtype)
+        ex = (attention.sum(dim=2) * xs).sum(dim=-1)
+        ey = (attention.sum(dim=3) * ys).sum(dim=-1)
+        return torch.cat([ex, ey], dim=-1)
+
+
+class ImageEncoder(nn.Module):
+    """(B, 3, h, w) uint8 -> (B, image_embed_dim)."""
+
+    def __init__(self, config: EncoderConfig) -> None:
+        super().__init__()
+        c1, c2 = config.image_channels
+        self.net = nn.Sequential(
+            nn.Conv2d(3, c1, 5, stride=2, padding=2, bias=False), nn.GroupNorm(8, c1), nn.ReLU(),
+            ResidualBlock(c1),
+            nn.Conv2d(c1, c2, 3, stride=2, padding=1, bias=False), nn.GroupNorm(8, c2), nn.ReLU(),
+            ResidualBlock(c2),
+        )
+        self.pool = SpatialSoftmax(c2, config.num_keypoints)
+        self.out = nn.Linear(2 * config.num_keypoints, config.image_embed_dim)
+
+    def forward(self, image: Tensor) -> Tensor:
+        x = image.float() * (2.0 / 255.0) - 1.0
+        return self.out(self.pool(self.net(x)))
+
+
+class ObservationEncoder(nn.Module):
+    """Normalised obs_state (B, H, S) [+ images (B, H, 3, h, w)] -> conditioning (B, C)."""
+
+    def __init__(self, config: EncoderConfig) -> None:
+        super().__init__()
+        self.config = config
+        self.state = nn.Sequential(
+            nn.Linear(config.obs_horizon * config.obs_dim, 256), nn.Mish(),
+            nn.Linear(256, config.state_embed_dim),
+        )
+        self.image = ImageEncoder(config) if config.image_shape else None
+
+    def forward(self, obs_state: Tensor, image: Tensor | None = None) -> Tensor:
+        c = self.config
+        if obs_state.shape[1:] != (c.obs_horizon, c.obs_dim):
+            raise ValueError(f"expected obs_state (B, {c.obs_horizon}, {c.obs_dim}), "
+                             f"got {tuple(obs_state.shape)}")
+        parts = [self.state(obs_state.flatten(1))]
+        if self.image is not None:
+            if image is None or tuple(image.shape[1:]) != (c.obs_horizon,) + c.image_shape:
+                got = None if image is None else tuple(image.shape)
+                raise ValueError(f"expected image (B, {c.obs_horizon}, *{c.image_shape}), "
+                                 f"got {got}")
+            frames = self.image(image.flatten(0, 1))
+            parts.append(frames.reshape(obs_state.shape[0], -1))
+        return torch.cat(parts, dim=-1)

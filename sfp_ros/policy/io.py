@@ -1,0 +1,71 @@
+"""Build policies by method name, and save / load them as checkpoints with robot metadata.
+
+The checkpoint holds the policy config, the EMA weights, both normalisers and a ``robot``
+record (joint names, control rate, observation layout) that a node checks before it moves
+anything.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from sfp_ros.core.checkpoint import (CheckpointError, load_checkpoint, load_module_state,
+                                     save_checkpoint)
+from sfp_ros.core.normalizer import MinMaxNormalizer
+from sfp_ros.policy.base import Policy, PolicyConfig
+from sfp_ros.policy.chunk_flow import FlowChunkPolicy
+from sfp_ros.policy.diffusion import DiffusionPolicy
+from sfp_ros.policy.regression import RegressionPolicy
+from sfp_ros.policy.sfp import StreamingFlowPolicy
+
+POLICIES: dict[str, type[Policy]] = {
+    "sfp": StreamingFlowPolicy,
+    "diffusion": DiffusionPolicy,
+    "flow_chunk": FlowChunkPolicy,
+    "regression": RegressionPolicy,
+}
+
+
+def build_policy(config: PolicyConfig, obs_normalizer: MinMaxNormalizer,
+                 action_normalizer: MinMaxNormalizer) -> Policy:
+    return POLICIES[config.method](config, obs_normalizer, action_normalizer)
+
+
+@dataclass(frozen=True)
+class LoadedPolicy:
+    """policy (eval mode) and the checkpoint's metadata (robot, dataset, task, training)."""
+
+    policy: Policy
+    metadata: dict[str, Any]
+
+
+def save_policy(path: str | Path, policy: Policy, metadata: dict[str, Any]) -> Path:
+    config = {"policy": policy.config.to_dict(), **metadata}
+    sections = {
+        "model": policy.state_dict(),
+        "obs_normalizer": policy.obs_normalizer.state_dict(),
+        "action_normalizer": policy.action_normalizer.state_dict(),
+    }
+    return save_checkpoint(path, config, sections)
+
+
+def load_policy(path: str | Path, device: str | torch.device = "cpu",
+                params: dict[str, Any] | None = None) -> LoadedPolicy:
+    """Load a policy; ``params`` overrides execution parameters (e.g. sampler="ddim")."""
+    checkpoint = load_checkpoint(path)
+    config_dict = dict(checkpoint.config)
+    try:
+        policy_dict = dict(config_dict.pop("policy"))
+        policy_dict["params"] = {**policy_dict.get("params", {}), **(params or {})}
+        config = PolicyConfig.from_dict(policy_dict)
+        obs_norm = MinMaxNormalizer.from_state_dict(checkpoint.section("obs_normalizer"))
+        act_norm = MinMaxNormalizer.from_state_dict(checkpoint.section("action_normalizer"))
+        policy = build_policy(config, obs_norm, act_norm)
+    except (KeyError, TypeError, ValueError) as error:
+        raise CheckpointError(f"{path}: invalid policy config: {error}") from error
+    load_module_state(policy, checkpoint.section("model"), f"{path} model")
+    policy.to(device).eval()
+    return LoadedPolicy(policy=policy, metadata=config_dict)

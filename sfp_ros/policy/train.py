@@ -1,0 +1,237 @@
+"""`train`: fit one method variant on recorded episodes; runs as is under torchrun (DDP).
+
+    train --data data/state/reach --variant sfp_state --steps 3000 --out out/reach/sfp_state
+    torchrun --nproc_per_node=2 -m sfp_ros.policy.train ...   (gloo on CPU, nccl on GPU)
+
+The global batch is split across ranks, so N processes give the same optimisation semantics
+as one. Rank 0 keeps the EMA weights, writes the checkpoint, the loss plot and a JSON log.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.distributed as dist
+import yaml
+from diffusers.optimization import get_cosine_schedule_with_warmup
+from torch.nn.parallel import DistributedDataParallel
+from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
+from tqdm import tqdm
+
+from sfp_ros.core.normalizer import MinMaxNormalizer
+from sfp_ros.policy.base import PolicyConfig
+from sfp_ros.policy.dataset import DatasetConfig, WindowDataset
+from sfp_ros.policy.encoders import EncoderConfig
+from sfp_ros.policy.io import build_policy, save_policy
+from sfp_ros.policy.variants import variant
+from sfp_ros.recording.episode import read_folder
+from sim_bridge.fr3_spec import ARM_JOINTS, FINGER_JOINTS
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Attributes (all settable from YAML or the command line):
+        data: folder of *.mcap episodes.  out: output folder (policy.safetensors, loss.png).
+        variant: method variant name (sfp_state, dp_ddpm, ...).
+        image / features: observations used besides joints and gripper.
+        steps, batch_size, lr, weight_decay, warmup_steps, ema_decay: optimisation.
+        hidden_dim, num_blocks: head size (same for every method).
+        val_episodes: episodes held out (the normaliser never sees them).
+        seed, device ("auto": cuda when available).
+    """
+
+    data: str
+    out: str
+    variant: str = "sfp_state"
+    image: bool = False
+    features: bool = True
+    steps: int = 3000
+    batch_size: int = 256
+    lr: float = 1e-3
+    weight_decay: float = 1e-6
+    warmup_steps: int = 100
+    ema_decay: float = 0.995
+    hidden_dim: int = 256
+    num_blocks: int = 3
+    t_pred: int = 16
+    t_chunk: int = 8
+    obs_horizon: int = 2
+    val_episodes: int = 5
+    seed: int = 0
+    device: str = "auto"
+    params: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        variant(self.variant)
+        if self.steps < 1 or self.batch_size < 1 or not self.lr > 0:
+            raise ValueError("steps, batch_size and lr must be positive")
+        if not 0.0 <= self.ema_decay < 1.0:
+            raise ValueError(f"ema_decay must be in [0, 1), got {self.ema_decay}")
+
+
+def _distributed() -> tuple[int, int]:
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world > 1 and not dist.is_initialized():
+        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+    return (dist.get_rank() if world > 1 else 0), world
+
+
+def _device(name: str, rank: int) -> torch.device:
+    if name == "auto":
+        name = f"cuda:{rank % torch.cuda.device_count()}" if torch.cuda.is_available() else "cpu"
+    return torch.device(name)
+
+
+def _plot(losses: list[float], path: Path, title: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    steps = np.arange(1, len(losses) + 1)
+    window = max(1, len(losses) // 50)
+    smooth = np.convolve(losses, np.ones(window) / window, mode="valid")
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.semilogy(steps, losses, alpha=0.3, label="batch")
+    ax.semilogy(steps[window - 1:], smooth, label=f"mean of {window}")
+    ax.set(xlabel="step", ylabel="loss", title=title)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def train(config: TrainConfig) -> Path:
+    """Train and write <out>/policy.safetensors (EMA weights); returns its path."""
+    rank, world = _distributed()
+    device = _device(config.device, rank)
+    if config.batch_size % world:
+        raise ValueError(f"batch_size {config.batch_size} must divide by {world} processes")
+    spec = variant(config.variant)
+    episodes = read_folder(config.data, load_images=config.image)
+    if len(episodes) <= config.val_episodes:
+        raise ValueError(f"{config.data}: {len(episodes)} episodes, need > val_episodes")
+    train_eps = episodes[config.val_episodes:]
+    val_eps = episodes[: config.val_episodes]
+    dcfg = DatasetConfig(obs_horizon=config.obs_horizon, t_pred=config.t_pred,
+                         target=spec.target, image=config.image, features=config.features)
+    data = WindowDataset(train_eps, dcfg)
+    val = WindowDataset(val_eps, dcfg) if val_eps else None
+    obs_norm = MinMaxNormalizer.fit(data.obs_state)
+    act_norm = MinMaxNormalizer.fit(data.trajectory)
+    pcfg = PolicyConfig(
+        method=spec.method, action_dim=data.action_dim,
+        encoder=EncoderConfig(obs_dim=data.obs_dim, obs_horizon=config.obs_horizon,
+                              image_shape=data.image_shape),
+        t_pred=config.t_pred, t_chunk=config.t_chunk, hidden_dim=config.hidden_dim,
+        num_blocks=config.num_blocks, params={**spec.params, **config.params})
+    torch.manual_seed(config.seed)  # identical initial weights on every rank
+    policy = build_policy(pcfg, obs_norm, act_norm).to(device)
+    ema = AveragedModel(policy, multi_avg_fn=get_ema_multi_avg_fn(config.ema_decay),
+                        use_buffers=True)
+    model = DistributedDataParallel(policy) if world > 1 else policy
+    optimizer = torch.optim.AdamW(policy.parameters(), lr=config.lr,
+                                  weight_decay=config.weight_decay)
+    schedule = get_cosine_schedule_with_warmup(optimizer, config.warmup_steps, config.steps)
+    torch.manual_seed(config.seed + 1000 * rank)  # per-rank batch and noise streams
+    sampler = torch.Generator().manual_seed(config.seed + 1000 * rank)
+    per_rank = config.batch_size // world
+    losses: list[float] = []
+    start = time.perf_counter()
+    bar = tqdm(range(config.steps), desc=f"train {config.variant}", disable=rank != 0,
+               mininterval=1.0)
+    for _ in bar:
+        index = torch.randint(len(data), (per_rank,), generator=sampler)
+        loss = model(data.batch(index).to(device))
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        schedule.step()
+        ema.update_parameters(policy)
+        if world > 1:
+            loss = loss.detach().clone()
+            dist.all_reduce(loss)
+            loss /= world
+        losses.append(float(loss))
+        if not math.isfinite(losses[-1]):
+            raise FloatingPointError(f"loss became {losses[-1]} at step {len(losses)}")
+        bar.set_postfix(loss=f"{losses[-1]:.4f}", refresh=False)
+    seconds = time.perf_counter() - start
+    out = Path(config.out)
+    path = out / "policy.safetensors"
+    if rank == 0:
+        ema_policy = ema.module.eval()
+        val_loss = _validation_loss(ema_policy, val, device) if val else None
+        metadata = {
+            "robot": {"arm_joints": list(ARM_JOINTS), "gripper_joint": FINGER_JOINTS[0],
+                      "control_hz": float(episodes[0].metadata.get("control_hz", 10.0)),
+                      "obs_dim": data.obs_dim, "features_dim": data.obs_dim - 8,
+                      "image_shape": list(data.image_shape) if data.image_shape else None},
+            "dataset": asdict(dcfg),
+            "task": episodes[0].metadata.get("task", "unknown"),
+            "variant": config.variant,
+            "training": {**asdict(config), "world_size": world, "seconds": seconds,
+                         "final_loss": float(np.mean(losses[-50:])), "val_loss": val_loss,
+                         "train_windows": len(data), "train_episodes": len(train_eps)},
+        }
+        save_policy(path, ema_policy, metadata)
+        _plot(losses, out / "loss.png", f"{config.variant} on {metadata['task']}")
+        (out / "train_log.json").write_text(json.dumps(
+            {"losses": losses, **metadata["training"]}, indent=1))
+        print(f"[train] {config.variant}: {config.steps} steps in {seconds:.1f} s, "
+              f"final loss {metadata['training']['final_loss']:.4f}, val loss "
+              f"{val_loss if val_loss is None else round(val_loss, 4)} -> {path}")
+    if world > 1:
+        dist.barrier()
+        dist.destroy_process_group()
+    return path
+
+
+@torch.no_grad()
+def _validation_loss(policy, val: WindowDataset, device: torch.device) -> float:
+    torch.manual_seed(0)
+    index = torch.arange(len(val))
+    return float(np.mean([float(policy(val.batch(chunk).to(device)))
+                          for chunk in index.split(512)]))
+
+
+def load_config(path: str | None, overrides: dict[str, Any]) -> TrainConfig:
+    """YAML file (optional) with command-line values on top; unknown keys are errors."""
+    values: dict[str, Any] = {}
+    if path:
+        loaded = yaml.safe_load(Path(path).read_text()) or {}
+        if not isinstance(loaded, dict):
+            raise ValueError(f"{path}: expected a mapping of training parameters")
+        values.update(loaded)
+    values.update({k: v for k, v in overrides.items() if v is not None})
+    known = {f.name for f in fields(TrainConfig)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ValueError(f"unknown training parameters {unknown}; known: {sorted(known)}")
+    return TrainConfig(**values)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", help="YAML file of TrainConfig fields")
+    for f in fields(TrainConfig):
+        if f.name == "params":
+            continue
+        kind = {"bool": lambda s: s.lower() in ("1", "true", "yes")}.get(str(f.type), None)
+        kind = kind or {"int": int, "float": float}.get(str(f.type), str)
+        parser.add_argument(f"--{f.name.replace('_', '-')}", dest=f.name, type=kind)
+    args = vars(parser.parse_args(argv))
+    config = load_config(args.pop("config"), args)
+    train(config)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
