@@ -27,6 +27,12 @@ setup(
             "collect = sim_bridge.collect:main",
             "expert_success = sim_bridge.run_expert:main",
             "sim_rtf = sim_bridge.benchmark_rtf:main",
+            "sim_bridge = sfp_ros.nodes.sim_bridge_node:main",
+            "policy_node = sfp_ros.nodes.policy_node:main",
+            "sim_demo = sfp_ros.demo:main",
+            "train = sfp_ros.policy.train:main",
+            "evaluate = sfp_ros.policy.evaluate:main",
+            "report = sfp_ros.policy.report:main",
         ],
     },
 )

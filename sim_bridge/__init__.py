@@ -1,1 +1,5 @@
-"""MuJoCo FR3 + RealSense simulator (ROS-free) and its ROS bridge node."""
+"""MuJoCo FR3 simulator: model, camera, tasks, env, expert and recorder (ROS-free)."""
+import os
+
+# Off-screen rendering without a display; a user who set MUJOCO_GL keeps their choice.
+os.environ.setdefault("MUJOCO_GL", "egl")

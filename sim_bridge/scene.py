@@ -5,8 +5,8 @@ import numpy as np
 
 from sim_bridge.kinematics import FR3_MJCF
 
-SCENE_CAMERA_POS = np.array([1.25, 0.0, 0.85])
-SCENE_CAMERA_TARGET = np.array([0.5, 0.0, 0.1])
+SCENE_CAMERA_POS = np.array([1.45, 0.0, 0.95])
+SCENE_CAMERA_TARGET = np.array([0.47, 0.0, 0.2])
 
 
 def look_at_xyaxes(position: np.ndarray, target: np.ndarray) -> str:

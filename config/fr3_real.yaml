@@ -1,0 +1,30 @@
+# Real FR3 with franka_ros2 (jazzy) and realsense-ros 4.x; only policy_node runs from sfp_ros.
+# Prerequisites (see README "From the simulator to the robot"):
+#   - franka_bringup running with a JointTrajectoryController named fr3_arm_controller
+#   - realsense2_camera with align_depth.enable:=true and rgb_camera.color_profile matching
+#     the policy (the node refuses other image sizes)
+#   - the gripper adapter mapping /sfp/gripper_command onto franka_gripper Move/Grasp
+#   - a perception node publishing the task features the checkpoint was trained with on
+#     /sfp/task_features (only for checkpoints that use features)
+policy_node:
+  ros__parameters:
+    checkpoint: /path/to/your/policy.safetensors
+    autostart: false          # configure + activate by hand once the robot is ready
+    control_rate: 10.0
+    output: joint_trajectory
+    joint_states_topic: /joint_states            # merged by franka_bringup (30 Hz default)
+    trajectory_topic: /fr3_arm_controller/joint_trajectory
+    forward_topic: /fr3_position_controller/commands
+    gripper_topic: /sfp/gripper_command
+    image_topic: /camera/camera/color/image_raw
+    features_topic: /sfp/task_features
+    arm_joints: [fr3_joint1, fr3_joint2, fr3_joint3, fr3_joint4, fr3_joint5, fr3_joint6,
+                 fr3_joint7]
+    gripper_joint: fr3_finger_joint1
+    stale_timeout: 0.1        # 3 joint-state periods at 30 Hz
+    position_margin: 0.1      # more room on the real robot
+    velocity_scale: 0.5
+    acceleration_scale: 0.5
+    device: cpu
+    seed: 0
+    num_threads: 1            # torch CPU threads (1 is fastest for this network)

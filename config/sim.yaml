@@ -1,0 +1,45 @@
+# Simulated FR3: `sim_bridge` emulates franka_ros2 + realsense-ros on the same topics.
+#   sim_bridge  --ros-args --params-file config/sim.yaml
+#   policy_node --ros-args --params-file config/sim.yaml
+sim_bridge:
+  ros__parameters:
+    task: reach               # reach | pick_lift | bimodal
+    seed: 0                   # episode k uses seed + k
+    physics_hz: 1000.0
+    joint_state_rate: 100.0   # franka_bringup publishes 30 Hz by default; 100 is stricter
+    camera_enabled: true
+    camera_rate: 15.0
+    camera_width: 96          # the policies' input size; 640x480 renders below real time here
+    camera_height: 96
+    camera_depth: true
+    real_time_factor: 1.0     # != 1 needs publish_clock and use_sim_time on every node
+    publish_clock: false
+    command_timeout: 0.5      # s without a command -> hold, as ros2_control does
+    default_segment_time: 0.1 # s to reach a command that has no time_from_start
+    trajectory_topic: /fr3_arm_controller/joint_trajectory
+    forward_topic: /fr3_position_controller/commands
+    gripper_topic: /sfp/gripper_command
+    joint_states_topic: /joint_states
+
+policy_node:
+  ros__parameters:
+    checkpoint: ""            # "" = the shipped reach checkpoint
+    autostart: true
+    control_rate: 10.0        # Hz; a multiple of the demo rate runs Euler sub-steps
+    output: joint_trajectory  # joint_trajectory | forward_command
+    joint_states_topic: /joint_states
+    trajectory_topic: /fr3_arm_controller/joint_trajectory
+    forward_topic: /fr3_position_controller/commands
+    gripper_topic: /sfp/gripper_command
+    image_topic: /camera/camera/color/image_raw
+    features_topic: /sfp/task_features
+    arm_joints: [fr3_joint1, fr3_joint2, fr3_joint3, fr3_joint4, fr3_joint5, fr3_joint6,
+                 fr3_joint7]
+    gripper_joint: fr3_finger_joint1
+    stale_timeout: 0.25       # s; older inputs hold the robot
+    position_margin: 0.05     # rad kept from every joint limit
+    velocity_scale: 0.8       # fraction of the FR3 velocity limits
+    acceleration_scale: 0.8   # fraction of the FR3 acceleration limits
+    device: cpu
+    seed: 0
+    num_threads: 1            # torch CPU threads (1 is fastest for this network)

@@ -1,0 +1,1 @@
+"""Thin rclpy nodes over the ROS-free core: sim_bridge and policy_node."""

@@ -1,0 +1,101 @@
+"""policy_node parameters: declared, read and validated in this one place (no rclpy here)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from sfp_ros.recording import episode as topics
+from sim_bridge.fr3_spec import ARM_JOINTS, FINGER_JOINTS
+
+SHIPPED_CHECKPOINT = (Path(__file__).resolve().parent.parent / "checkpoints"
+                      / "reach_sfp.safetensors")
+OUTPUTS = ("joint_trajectory", "forward_command")
+
+
+@dataclass(frozen=True)
+class PolicyNodeConfig:
+    """Attributes:
+        checkpoint: policy file ("" = the shipped reach checkpoint).
+        autostart: configure and activate on start-up (otherwise wait for lifecycle calls).
+        control_rate: timer rate (Hz); an integer multiple of the checkpoint's demo rate, the
+            extra ticks being Euler sub-steps (SFP only).
+        output: "joint_trajectory" (JointTrajectoryController) or "forward_command".
+        stale_timeout: an input older than this (s) holds the robot.
+        position_margin, velocity_scale, acceleration_scale: safety filter (see SafetyLimits).
+        arm_joints, gripper_joint: names matched in /joint_states (never positions).
+        device: torch device for the network ("cpu", "cuda", ...). seed: execution noise.
+        num_threads: torch CPU threads; 1 is fastest for these small networks and never
+            spin-waits against the controller or camera driver for a core.
+    """
+
+    checkpoint: str = ""
+    autostart: bool = True
+    control_rate: float = 10.0
+    output: str = "joint_trajectory"
+    joint_states_topic: str = topics.JOINT_STATES
+    trajectory_topic: str = topics.SETPOINT
+    forward_topic: str = "/fr3_position_controller/commands"
+    gripper_topic: str = topics.GRIPPER
+    image_topic: str = topics.COLOR
+    features_topic: str = topics.FEATURES
+    arm_joints: list[str] = field(default_factory=lambda: list(ARM_JOINTS))
+    gripper_joint: str = FINGER_JOINTS[0]
+    stale_timeout: float = 0.25
+    position_margin: float = 0.05
+    velocity_scale: float = 0.8
+    acceleration_scale: float = 0.8
+    device: str = "cpu"
+    seed: int = 0
+    num_threads: int = 1
+
+    def __post_init__(self) -> None:
+        if not self.control_rate > 0:
+            raise ValueError(f"control_rate must be > 0, got {self.control_rate}")
+        if self.output not in OUTPUTS:
+            raise ValueError(f"output must be one of {OUTPUTS}, got {self.output!r}")
+        if len(self.arm_joints) != 7 or len(set(self.arm_joints)) != 7:
+            raise ValueError(f"arm_joints must be 7 distinct names, got {self.arm_joints}")
+        if self.num_threads < 1:
+            raise ValueError(f"num_threads must be >= 1, got {self.num_threads}")
+        if not self.stale_timeout > 0:
+            raise ValueError(f"stale_timeout must be > 0, got {self.stale_timeout}")
+        object.__setattr__(self, "arm_joints", list(self.arm_joints))
+
+    @property
+    def checkpoint_path(self) -> Path:
+        return Path(self.checkpoint) if self.checkpoint else SHIPPED_CHECKPOINT
+
+    @classmethod
+    def parameter_defaults(cls) -> dict[str, Any]:
+        default = cls()
+        return {f.name: getattr(default, f.name) for f in fields(cls)}
+
+
+def check_checkpoint_matches(metadata: dict[str, Any], method: str,
+                             config: PolicyNodeConfig) -> int:
+    """Refuse a checkpoint made for another robot or rate; returns Euler sub-steps per tick.
+
+    Raises ValueError naming the mismatch (joint names, control rate, observation layout).
+    """
+    robot = metadata.get("robot")
+    if not isinstance(robot, dict):
+        raise ValueError("checkpoint has no robot metadata")
+    if list(robot.get("arm_joints", [])) != list(config.arm_joints):
+        raise ValueError(f"checkpoint was trained for joints {robot.get('arm_joints')}, "
+                         f"this robot has {config.arm_joints}")
+    if robot.get("gripper_joint") != config.gripper_joint:
+        raise ValueError(f"checkpoint gripper joint {robot.get('gripper_joint')!r} != "
+                         f"{config.gripper_joint!r}")
+    demo_hz = float(robot["control_hz"])
+    ratio = config.control_rate / demo_hz
+    substeps = int(round(ratio))
+    if substeps < 1 or abs(ratio - substeps) > 1e-6:
+        raise ValueError(f"control_rate {config.control_rate:g} Hz must be an integer multiple "
+                         f"of the demo rate {demo_hz:g} Hz")
+    if substeps > 1 and method != "sfp":
+        raise ValueError("only SFP can run faster than the demo rate (as Euler sub-steps)")
+    expected = 8 + (robot["features_dim"] if metadata["dataset"]["features"] else 0)
+    if robot["obs_dim"] != expected:
+        raise ValueError(f"checkpoint observation size {robot['obs_dim']} != {expected}")
+    return substeps

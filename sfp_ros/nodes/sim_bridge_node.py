@@ -1,0 +1,311 @@
+"""`sim_bridge`: the MuJoCo FR3 + RealSense behind the real drivers' topics (INTERFACES.md).
+
+The simulation runs in one thread, paced to the wall clock (real_time_factor 1) or faster on
+/clock; subscriptions and the reset service are served between physics ticks, while the
+loop waits for the wall clock. Every
+command is validated (names, length, finite, limits) before it can move the arm, and every
+accepted one goes through libfranka-style reflex checks that are counted, not obeyed.
+"""
+from __future__ import annotations
+
+import time
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Bool, Float64, Float64MultiArray
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from sfp_ros.nodes.conversions import array_to_image, trajectory_target
+from sfp_ros.recording import episode as topics
+from sim_bridge.camera import CameraConfig
+from sim_bridge.env import EnvConfig, FR3Env
+from sim_bridge.fr3_spec import ARM_JOINTS
+from sim_bridge.reflex import ReflexMonitor
+
+
+@dataclass(frozen=True)
+class BridgeConfig:
+    """ROS parameters of the bridge (mapped in one place, validated here)."""
+
+    task: str = "reach"
+    seed: int = 0
+    physics_hz: float = 1000.0
+    joint_state_rate: float = 100.0
+    camera_enabled: bool = True
+    camera_rate: float = 15.0
+    camera_width: int = 96
+    camera_height: int = 96
+    camera_depth: bool = True
+    real_time_factor: float = 1.0
+    publish_clock: bool = False
+    command_timeout: float = 0.5
+    default_segment_time: float = 0.1
+    trajectory_topic: str = topics.SETPOINT
+    forward_topic: str = "/fr3_position_controller/commands"
+    gripper_topic: str = topics.GRIPPER
+    joint_states_topic: str = topics.JOINT_STATES
+
+    def __post_init__(self) -> None:
+        if self.joint_state_rate <= 0 or self.physics_hz % self.joint_state_rate:
+            raise ValueError("physics_hz must be a positive multiple of joint_state_rate")
+        if self.camera_enabled and not 0 < self.camera_rate <= self.joint_state_rate:
+            raise ValueError("camera_rate must be in (0, joint_state_rate]")
+        if self.real_time_factor < 0:
+            raise ValueError("real_time_factor must be >= 0 (0 = as fast as possible)")
+        if self.real_time_factor != 1.0 and not self.publish_clock:
+            raise ValueError("real_time_factor != 1 needs publish_clock (nodes use sim time)")
+        if self.command_timeout <= 0 or self.default_segment_time <= 0:
+            raise ValueError("command_timeout and default_segment_time must be > 0")
+
+
+class SetpointRamp:
+    """Linear motion of the 8-D command (7 joints + gripper) to a target over a duration."""
+
+    def __init__(self, command: np.ndarray) -> None:
+        self.start = self.target = command.copy()
+        self.t0, self.duration = 0.0, 1.0
+
+    def at(self, t: float) -> np.ndarray:
+        s = np.clip((t - self.t0) / self.duration, 0.0, 1.0)
+        return self.start + (self.target - self.start) * s
+
+    def retarget(self, t: float, target: np.ndarray, duration: float) -> None:
+        self.start, self.target, self.t0, self.duration = self.at(t), target, t, duration
+
+    def hold(self, t: float) -> None:
+        self.retarget(t, self.at(t), 1.0)
+
+
+class SimBridge(Node):
+    def __init__(self) -> None:
+        super().__init__("sim_bridge")
+        defaults = BridgeConfig()
+        for name, value in vars(defaults).items():
+            self.declare_parameter(name, value)
+        self.config = BridgeConfig(**{name: self.get_parameter(name).value
+                                      for name in vars(defaults)})
+        c = self.config
+        camera = (CameraConfig(width=c.camera_width, height=c.camera_height, depth=c.camera_depth)
+                  if c.camera_enabled else None)
+        self.env = FR3Env(EnvConfig(task=c.task, control_hz=c.joint_state_rate,
+                                    physics_hz=c.physics_hz, camera=camera,
+                                    camera_hz=c.camera_rate if camera else 10.0))
+        self.rejected: Counter[str] = Counter()
+        self.reflexes = ReflexMonitor()
+        self.accepted = 0
+        self.episode = 0
+        self._reset_requested = False
+        self._last_command_time = -np.inf
+        self._holding = False
+        self._pending: list[tuple[np.ndarray | None, float | None, float]] = []
+        self.observation = self.env.reset(c.seed)
+        self.ramp = SetpointRamp(self._measured_command())
+
+        self.pub_joints = self.create_publisher(JointState, c.joint_states_topic, 10)
+        self.pub_features = self.create_publisher(Float64MultiArray, topics.FEATURES, 10)
+        self.pub_success = self.create_publisher(Bool, topics.SUCCESS, 10)
+        self.pub_color = self.create_publisher(Image, topics.COLOR, 5)
+        self.pub_depth = self.create_publisher(Image, topics.DEPTH, 5)
+        self.pub_info = self.create_publisher(CameraInfo, topics.CAMERA_INFO, 5)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_clock = self.create_publisher(Clock, "/clock", 10) if c.publish_clock else None
+        self.create_subscription(JointTrajectory, c.trajectory_topic, self._on_trajectory, 10)
+        self.create_subscription(Float64MultiArray, c.forward_topic, self._on_forward, 10)
+        self.create_subscription(Float64, c.gripper_topic, self._on_gripper, 10)
+        self.create_service(Trigger, "/sim/reset", self._on_reset)
+        self.get_logger().info(
+            f"task {c.task}, seed {c.seed}, joint states {c.joint_state_rate:g} Hz, camera "
+            f"{f'{c.camera_width}x{c.camera_height} at {c.camera_rate:g} Hz' if camera else 'off'},"
+            f" real-time factor {c.real_time_factor:g}")
+
+    # ---- commands (executor thread) -------------------------------------------------------
+    def _measured_command(self) -> np.ndarray:
+        return np.concatenate([self.observation.joint_positions[:7], [self.observation.gripper]])
+
+    def _reject(self, reason: str) -> None:
+        self.rejected[reason.split(":")[0]] += 1
+        self.get_logger().error(f"rejected command: {reason}", throttle_duration_sec=1.0)
+
+    def _on_trajectory(self, msg: JointTrajectory) -> None:
+        try:
+            q, duration = trajectory_target(msg, ARM_JOINTS)
+        except ValueError as error:
+            self._reject(f"malformed trajectory: {error}")
+            return
+        self._queue_arm(q, duration)
+
+    def _on_forward(self, msg: Float64MultiArray) -> None:
+        values = np.asarray(msg.data, dtype=np.float64)
+        if values.size == 7 and np.isnan(values).all():
+            return  # the forward controller's "no command"
+        if values.size != 7:
+            self._reject(f"wrong length: forward command has {values.size} values, need 7")
+            return
+        self._queue_arm(values, 0.0)
+
+    def _queue_arm(self, q: np.ndarray, duration: float) -> None:
+        try:
+            FR3Env.check_setpoint(np.concatenate([q, [self.ramp.target[7]]]))
+        except ValueError as error:
+            self._reject(str(error))
+            return
+        self._pending.append((q, None, duration))
+
+    def _on_gripper(self, msg: Float64) -> None:
+        if not (np.isfinite(msg.data) and 0.0 <= msg.data <= 1.0):
+            self._reject(f"gripper command must be in [0, 1], got {msg.data}")
+            return
+        self._pending.append((None, float(msg.data), 0.0))
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
+        self._reset_requested = True
+        response.success = True
+        response.message = f"episode {self.episode + 1} (seed {self.config.seed + self.episode + 1})"
+        return response
+
+    # ---- simulation (main thread) ---------------------------------------------------------
+    def _apply_pending(self, t: float) -> None:
+        pending, self._pending = self._pending, []
+        if self._reset_requested:
+            self._reset_requested = False
+            self.episode += 1
+            self.observation = self.env.reset(self.config.seed + self.episode)
+            self.ramp = SetpointRamp(self._measured_command())
+            self.reflexes.reset()
+            self._last_command_time, self._holding = -np.inf, False
+            self.get_logger().info(f"reset: episode {self.episode}")
+            return
+        for q, gripper, duration in pending:
+            target = self.ramp.target.copy()
+            if q is not None:
+                if t - self._last_command_time >= self.config.command_timeout:
+                    self.reflexes.reset()  # a new motion, starting from rest
+                kinds = self.reflexes.check(t, q, duration)
+                for kind in kinds:
+                    self.get_logger().warn(f"would-be reflex: {kind}", throttle_duration_sec=1.0)
+                target[:7] = q
+                self._last_command_time = t
+                self.accepted += 1
+                self._holding = False
+            if gripper is not None:
+                target[7] = gripper
+            segment = duration if duration > 0 else self.config.default_segment_time
+            self.ramp.retarget(t, target, segment)
+
+    def _stamp(self, t: float) -> Time:
+        if self.pub_clock is not None:
+            return Time(nanoseconds=int(round(t * 1e9)))
+        return self.get_clock().now()
+
+    def run(self, executor: SingleThreadedExecutor) -> None:
+        c = self.config
+        substeps = int(round(c.physics_hz / c.joint_state_rate))
+        dt = 1.0 / c.physics_hz
+        wall0, sim0 = time.monotonic(), self.env.data.time
+        next_diag = 0.0
+        while rclpy.ok():
+            t = self.env.data.time
+            self._apply_pending(t)
+            if not self._holding and t - self._last_command_time > c.command_timeout \
+                    and np.isfinite(self._last_command_time):
+                self._holding = True
+                self.ramp.hold(t)
+                self.get_logger().warn("command timeout: holding the last setpoint")
+            for i in range(substeps):
+                self.env.physics_step(self.ramp.at(t + (i + 1) * dt))
+            self.observation = self.env.observe()
+            self._publish(self.env.data.time)
+            if self.env.data.time >= next_diag:
+                self._publish_diagnostics(self.env.data.time, wall0, sim0)
+                next_diag = self.env.data.time + 1.0
+            executor.spin_once(timeout_sec=0.0)
+            if c.real_time_factor > 0:
+                due = wall0 + (self.env.data.time - sim0) / c.real_time_factor
+                while rclpy.ok() and (lag := due - time.monotonic()) > 0:
+                    executor.spin_once(timeout_sec=lag)
+
+    def _publish(self, t: float) -> None:
+        stamp = self._stamp(t).to_msg()
+        if self.pub_clock is not None:
+            self.pub_clock.publish(Clock(clock=stamp))
+        o = self.observation
+        msg = JointState()
+        msg.header.stamp = stamp
+        msg.name = list(self.env.joint_names)
+        msg.position = o.joint_positions.tolist()
+        msg.velocity = o.joint_velocities.tolist()
+        msg.effort = o.joint_efforts.tolist()
+        self.pub_joints.publish(msg)
+        self.pub_features.publish(Float64MultiArray(data=o.features.tolist()))
+        self.pub_success.publish(Bool(data=bool(o.success)))
+        if o.frame is not None:
+            color = array_to_image(o.frame.color, "rgb8")
+            color.header.stamp, color.header.frame_id = stamp, topics.OPTICAL_FRAME
+            self.pub_color.publish(color)
+            if o.frame.depth_mm is not None:
+                depth = array_to_image(o.frame.depth_mm, "16UC1")
+                depth.header = color.header
+                self.pub_depth.publish(depth)
+            info = CameraInfo()
+            info.header = color.header
+            info.height, info.width = color.height, color.width
+            info.distortion_model = "plumb_bob"
+            info.d = [0.0] * 5
+            k = self.env.config.camera.intrinsics()
+            info.k = k.reshape(-1).tolist()
+            info.r = np.eye(3).reshape(-1).tolist()
+            info.p = np.column_stack([k, np.zeros(3)]).reshape(-1).tolist()
+            self.pub_info.publish(info)
+
+    def _publish_diagnostics(self, t: float, wall0: float, sim0: float) -> None:
+        status = DiagnosticStatus(name="sim_bridge", hardware_id="fr3_sim")
+        total_rejected = sum(self.rejected.values())
+        status.level = DiagnosticStatus.WARN if self.reflexes.total or total_rejected \
+            else DiagnosticStatus.OK
+        status.message = "holding (command timeout)" if self._holding else "running"
+        rtf = (t - sim0) / max(1e-9, time.monotonic() - wall0)
+        values = {"sim_time": f"{t:.3f}", "real_time_factor": f"{rtf:.3f}",
+                  "episode": str(self.episode), "success": str(self.observation.success),
+                  "commands_accepted": str(self.accepted),
+                  "commands_rejected": str(total_rejected),
+                  "reflexes": str(self.reflexes.total)}
+        values.update({f"rejected.{k}": str(v) for k, v in self.rejected.items()})
+        values.update({f"reflex.{k}": str(v) for k, v in self.reflexes.counts.items()})
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self._stamp(t).to_msg()
+        self.pub_diag.publish(msg)
+
+
+def main(argv: list[str] | None = None) -> int:
+    rclpy.init(args=argv)
+    try:
+        node = SimBridge()
+    except ValueError as error:
+        print(f"[sim_bridge] bad parameters: {error}")
+        rclpy.try_shutdown()
+        return 2
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        node.run(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.env.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,137 @@
+"""`evaluate`: seeded closed-loop episodes per method variant on one task; JSON summary.
+
+    evaluate --task reach --runs out/bench/reach --variants sfp_state dp_ddpm --episodes 50
+
+Checkpoints are read from <runs>/<variant>/policy.safetensors (dp_ddim runs dp_ddpm's
+weights with the DDIM sampler). Episode seeds start at --seed, far from the training seeds.
+`report` turns several summaries into the results table.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from sfp_ros.policy.io import load_policy
+from sfp_ros.policy.rollout import EpisodeResult, run_policy_episode
+from sfp_ros.policy.variants import VARIANTS, variant
+from sim_bridge.camera import CameraConfig
+from sim_bridge.env import EnvConfig, FR3Env
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """95% Wilson score interval of a success rate (sane at 0 and n, unlike mean +- 2 se)."""
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def summarize(results: list[EpisodeResult], forwards_per_chunk: int) -> dict:
+    n, wins = len(results), sum(r.success for r in results)
+    actions = np.concatenate([r.action_s for r in results]) * 1e3
+    first = np.array([r.first_action_s for r in results]) * 1e3
+    summary = {
+        "episodes": n, "successes": wins, "success_rate": wins / n,
+        "success_ci95": wilson_interval(wins, n),
+        "first_action_ms_mean": float(first.mean()), "first_action_ms_p50": float(np.median(first)),
+        "action_ms_p50": float(np.median(actions)), "action_ms_p99": float(np.percentile(actions, 99)),
+        "action_ms_max": float(actions.max()), "action_ms_mean": float(actions.mean()),
+        "forwards_per_chunk": forwards_per_chunk,
+        "clipped_fraction": float(sum(r.clipped for r in results) / max(1, len(actions))),
+        "steps_mean": float(np.mean([r.steps for r in results])),
+    }
+    infos = [r.info for r in results if r.info]
+    if infos and "collided" in infos[0]:
+        summary["collision_rate"] = float(np.mean([bool(i["collided"]) for i in infos]))
+        sides = [str(i["side"]) for i in infos]
+        summary["sides"] = {side: sides.count(side) for side in sorted(set(sides))}
+    return summary
+
+
+def save_video(frames: list[np.ndarray], path: Path, fps: float) -> None:
+    import imageio.v2 as imageio
+    path.parent.mkdir(parents=True, exist_ok=True)
+    imageio.mimwrite(path, frames, fps=fps, macro_block_size=1)
+
+
+def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
+                     video: int = 0, video_dir: Path | None = None,
+                     video_size: int = 0) -> dict:
+    spec = variant(name)
+    path = runs / (spec.checkpoint_of or name) / "policy.safetensors"
+    loaded = load_policy(path, params=spec.exec_params)
+    meta = loaded.metadata
+    if meta.get("task") not in (task, "unknown"):
+        raise ValueError(f"{path} was trained on {meta.get('task')!r}, not {task!r}")
+    robot = meta["robot"]
+    image_shape = robot["image_shape"]
+    hz = robot["control_hz"]
+
+    def make_env(size: tuple[int, int] | None) -> FR3Env:
+        camera = CameraConfig(width=size[1], height=size[0], depth=False) if size else None
+        return FR3Env(EnvConfig(task=task, control_hz=hz, camera=camera, camera_hz=hz))
+
+    env = make_env(tuple(image_shape[1:]) if image_shape else None)
+    # state policies render only the filmed episodes, in an env of their own
+    film_env = env if image_shape or not video else make_env((video_size, video_size))
+    results = []
+    with torch.inference_mode():
+        for i in tqdm(range(episodes), desc=f"{task}/{name}", leave=False):
+            result = run_policy_episode(film_env if i < video else env, loaded.policy, meta,
+                                        seed + i, record_video=i < video)
+            if i < video and video_dir is not None:
+                save_video(result.frames, video_dir / f"{task}_{name}_{seed + i}.mp4",
+                           robot["control_hz"])
+            result.frames = []
+            results.append(result)
+    env.close()
+    film_env.close()
+    summary = summarize(results, loaded.policy.forwards_per_chunk())
+    summary.update(task=task, variant=name, checkpoint=str(path),
+                   observation="image" if image_shape else "state",
+                   train_seconds=meta["training"]["seconds"])
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--task", required=True)
+    parser.add_argument("--runs", type=Path, required=True, help="folder of trained variants")
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS))
+    parser.add_argument("--episodes", type=int, default=50)
+    parser.add_argument("--seed", type=int, default=10_000)
+    parser.add_argument("--video", type=int, default=0, help="episodes per variant to film")
+    parser.add_argument("--video-size", type=int, default=240)
+    parser.add_argument("--out", type=Path, help="JSON summary (default <runs>/eval.json)")
+    args = parser.parse_args(argv)
+    torch.manual_seed(args.seed)
+    summaries = []
+    for name in args.variants:
+        start = time.perf_counter()
+        summary = evaluate_variant(args.task, args.runs, name, args.episodes, args.seed,
+                                   args.video, args.runs / "videos", args.video_size)
+        summary["eval_seconds"] = time.perf_counter() - start
+        summaries.append(summary)
+        print(f"{args.task:10s} {name:11s} success {summary['successes']:3d}/{args.episodes} "
+              f"first action {summary['first_action_ms_p50']:.2f} ms, per action p50 "
+              f"{summary['action_ms_p50']:.2f} ms p99 {summary['action_ms_p99']:.2f} ms"
+              + (f", collisions {summary['collision_rate']:.0%} {summary['sides']}"
+                 if "sides" in summary else ""))
+    out = args.out or args.runs / "eval.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(summaries, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,57 @@
+"""libfranka-style checks on a joint setpoint stream: which commands would abort the FR3.
+
+The real robot aborts with a reflex when the commanded motion leaves its position, velocity,
+acceleration or jerk limits. The bridge follows commands anyway but counts each would-be
+reflex by kind, so the sim is at least as strict as the robot. Derivatives are finite
+differences of consecutive setpoints over the simulated time between them.
+"""
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+
+from sim_bridge.fr3_spec import DDDQ_MAX, DDQ_MAX, DQ_MAX, Q_MAX, Q_MIN
+
+KINDS = ("position_limits_violation", "velocity_limits_violation",
+         "acceleration_discontinuity", "jerk_discontinuity")
+
+
+class ReflexMonitor:
+    def __init__(self, margin: float = 1e-3) -> None:
+        self.margin = margin  # libfranka subtracts 1e-3 from every limit
+        self.counts: Counter[str] = Counter()
+        self.reset()
+
+    def reset(self) -> None:
+        """New motion from rest (after an episode reset or a hold)."""
+        self._last: tuple[float, np.ndarray] | None = None
+        self._velocity = np.zeros(7)
+        self._acceleration = np.zeros(7)
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+    def check(self, t: float, q: np.ndarray, duration: float = 0.0) -> list[str]:
+        """Record setpoint q (7,) arriving at sim time t, to be reached ``duration`` s later
+        (0: as soon as possible, i.e. over the time since the previous setpoint); returns the
+        kinds it violates."""
+        found = []
+        if np.any(q < Q_MIN + self.margin) or np.any(q > Q_MAX - self.margin):
+            found.append(KINDS[0])
+        if self._last is not None and (duration > 0 or t > self._last[0]):
+            dt = duration if duration > 0 else t - self._last[0]
+            velocity = (q - self._last[1]) / dt
+            acceleration = (velocity - self._velocity) / dt
+            jerk = (acceleration - self._acceleration) / dt
+            if np.any(np.abs(velocity) > DQ_MAX - self.margin):
+                found.append(KINDS[1])
+            if np.any(np.abs(acceleration) > DDQ_MAX - self.margin):
+                found.append(KINDS[2])
+            if np.any(np.abs(jerk) > DDDQ_MAX - self.margin):
+                found.append(KINDS[3])
+            self._velocity, self._acceleration = velocity, acceleration
+        self._last = (t, np.asarray(q, dtype=np.float64).copy())
+        self.counts.update(found)
+        return found
