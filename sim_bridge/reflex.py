@@ -3,7 +3,7 @@
 The real robot aborts with a reflex when the commanded motion leaves its position, velocity,
 acceleration or jerk limits. The bridge follows commands anyway but counts each would-be
 reflex by kind, so the sim is at least as strict as the robot. Derivatives are finite
-differences of consecutive setpoints over the simulated time between them.
+differences of consecutive setpoints over the time each is given to be reached.
 """
 from __future__ import annotations
 
@@ -21,11 +21,11 @@ class ReflexMonitor:
     def __init__(self, margin: float = 1e-3) -> None:
         self.margin = margin  # libfranka subtracts 1e-3 from every limit
         self.counts: Counter[str] = Counter()
-        self.reset()
+        self.reset(None)
 
-    def reset(self) -> None:
-        """New motion from rest (after an episode reset or a hold)."""
-        self._last: tuple[float, np.ndarray] | None = None
+    def reset(self, q_rest: np.ndarray | None) -> None:
+        """New motion from rest at q_rest (after an episode reset or a hold)."""
+        self._last = None if q_rest is None else np.asarray(q_rest, dtype=np.float64).copy()
         self._velocity = np.zeros(7)
         self._acceleration = np.zeros(7)
 
@@ -33,16 +33,17 @@ class ReflexMonitor:
     def total(self) -> int:
         return sum(self.counts.values())
 
-    def check(self, t: float, q: np.ndarray, duration: float = 0.0) -> list[str]:
-        """Record setpoint q (7,) arriving at sim time t, to be reached ``duration`` s later
-        (0: as soon as possible, i.e. over the time since the previous setpoint); returns the
-        kinds it violates."""
+    def check(self, q: np.ndarray, duration: float) -> list[str]:
+        """Record setpoint q (7,) to be reached ``duration`` s after the previous one; returns
+        the kinds it violates."""
+        if not duration > 0:
+            raise ValueError(f"duration must be > 0, got {duration}")
         found = []
         if np.any(q < Q_MIN + self.margin) or np.any(q > Q_MAX - self.margin):
             found.append(KINDS[0])
-        if self._last is not None and (duration > 0 or t > self._last[0]):
-            dt = duration if duration > 0 else t - self._last[0]
-            velocity = (q - self._last[1]) / dt
+        if self._last is not None:
+            dt = duration
+            velocity = (q - self._last) / dt
             acceleration = (velocity - self._velocity) / dt
             jerk = (acceleration - self._acceleration) / dt
             if np.any(np.abs(velocity) > DQ_MAX - self.margin):
@@ -52,6 +53,6 @@ class ReflexMonitor:
             if np.any(np.abs(jerk) > DDDQ_MAX - self.margin):
                 found.append(KINDS[3])
             self._velocity, self._acceleration = velocity, acceleration
-        self._last = (t, np.asarray(q, dtype=np.float64).copy())
+        self._last = np.asarray(q, dtype=np.float64).copy()
         self.counts.update(found)
         return found

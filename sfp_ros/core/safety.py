@@ -55,7 +55,9 @@ class SafetyFilter:
     """Clamps each setpoint to position, velocity and acceleration limits at a fixed dt.
 
     Velocity and acceleration are finite differences of consecutive *filtered* setpoints, the
-    same quantities the robot's motion generator checks.
+    same quantities the robot's motion generator checks. Near a position bound the velocity is
+    limited further so the joint can always brake in time (as libfranka's position-dependent
+    velocity limits do), instead of hitting the bound with an infinite deceleration.
     """
 
     def __init__(self, limits: SafetyLimits, dt: float) -> None:
@@ -87,15 +89,22 @@ class SafetyFilter:
         if np.any((q < lo) | (q > hi)):
             clipped.append("position")
             q = np.clip(q, lo, hi)
-        velocity = (q - self._last[:n]) / self.dt
-        dv = lim.ddq_max * lim.acceleration_scale * self.dt
-        v_lo = np.maximum(self._velocity - dv, -lim.dq_max * lim.velocity_scale)
-        v_hi = np.minimum(self._velocity + dv, lim.dq_max * lim.velocity_scale)
+        last, dt = self._last[:n], self.dt
+        a = lim.ddq_max * lim.acceleration_scale
+        v_max = lim.dq_max * lim.velocity_scale
+        # fastest v with v dt + v^2 / 2a <= room: after this step the joint can still stop
+        # before its bound decelerating at a (so braking never needs more than a)
+        brake_hi = -a * dt + np.sqrt((a * dt) ** 2 + 2 * a * np.maximum(hi - last, 0))
+        brake_lo = -a * dt + np.sqrt((a * dt) ** 2 + 2 * a * np.maximum(last - lo, 0))
+        v_hi = np.minimum(np.minimum(self._velocity + a * dt, v_max), brake_hi)
+        v_lo = np.maximum(np.maximum(self._velocity - a * dt, -v_max), -brake_lo)
+        v_lo = np.minimum(v_lo, v_hi)  # braking for a bound wins over the acceleration limit
+        velocity = (q - last) / dt
         if np.any((velocity < v_lo) | (velocity > v_hi)):
             clipped.append("velocity/acceleration")
             velocity = np.clip(velocity, v_lo, v_hi)
-            q = np.clip(self._last[:n] + velocity * self.dt, lo, hi)
-            velocity = (q - self._last[:n]) / self.dt
+            q = np.clip(last + velocity * dt, lo, hi)
+            velocity = (q - last) / dt
         gripper = float(np.clip(setpoint[n], 0.0, 1.0))
         if abs(gripper - setpoint[n]) > GRIPPER_TOLERANCE:
             clipped.append("gripper")

@@ -20,7 +20,7 @@ PACKAGE = "sfp_ros"
 def executable(name: str, package: str = PACKAGE) -> Path:
     try:
         prefix = Path(get_package_prefix(package))
-    except PackageNotFoundError as error:
+    except (PackageNotFoundError, OSError) as error:  # OSError: AMENT_PREFIX_PATH unset
         raise FileNotFoundError(
             f"package {package!r} is not in the ament index (AMENT_PREFIX_PATH="
             f"{os.environ.get('AMENT_PREFIX_PATH', '')!r}); run colcon build and source "

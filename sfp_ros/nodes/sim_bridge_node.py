@@ -2,9 +2,9 @@
 
 The simulation runs in one thread, paced to the wall clock (real_time_factor 1) or faster on
 /clock; subscriptions and the reset service are served between physics ticks, while the
-loop waits for the wall clock. Every
-command is validated (names, length, finite, limits) before it can move the arm, and every
-accepted one goes through libfranka-style reflex checks that are counted, not obeyed.
+loop waits for the wall clock. Every command is validated (names, length, finite, limits)
+before it can move the arm, and every accepted one goes through libfranka-style reflex
+checks that are counted, not obeyed.
 """
 from __future__ import annotations
 
@@ -122,10 +122,11 @@ class SimBridge(Node):
         self.create_subscription(Float64MultiArray, c.forward_topic, self._on_forward, 10)
         self.create_subscription(Float64, c.gripper_topic, self._on_gripper, 10)
         self.create_service(Trigger, "/sim/reset", self._on_reset)
+        camera_text = f"{c.camera_width}x{c.camera_height} at {c.camera_rate:g} Hz" \
+            if camera else "off"
         self.get_logger().info(
             f"task {c.task}, seed {c.seed}, joint states {c.joint_state_rate:g} Hz, camera "
-            f"{f'{c.camera_width}x{c.camera_height} at {c.camera_rate:g} Hz' if camera else 'off'},"
-            f" real-time factor {c.real_time_factor:g}")
+            f"{camera_text}, real-time factor {c.real_time_factor:g}")
 
     # ---- commands (executor thread) -------------------------------------------------------
     def _measured_command(self) -> np.ndarray:
@@ -169,7 +170,8 @@ class SimBridge(Node):
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
         self._reset_requested = True
         response.success = True
-        response.message = f"episode {self.episode + 1} (seed {self.config.seed + self.episode + 1})"
+        next_episode = self.episode + 1
+        response.message = f"episode {next_episode} (seed {self.config.seed + next_episode})"
         return response
 
     # ---- simulation (main thread) ---------------------------------------------------------
@@ -180,16 +182,17 @@ class SimBridge(Node):
             self.episode += 1
             self.observation = self.env.reset(self.config.seed + self.episode)
             self.ramp = SetpointRamp(self._measured_command())
-            self.reflexes.reset()
+            self.reflexes.reset(self.ramp.target[:7])
             self._last_command_time, self._holding = -np.inf, False
             self.get_logger().info(f"reset: episode {self.episode}")
             return
         for q, gripper, duration in pending:
             target = self.ramp.target.copy()
+            segment = duration if duration > 0 else self.config.default_segment_time
             if q is not None:
                 if t - self._last_command_time >= self.config.command_timeout:
-                    self.reflexes.reset()  # a new motion, starting from rest
-                kinds = self.reflexes.check(t, q, duration)
+                    self.reflexes.reset(self.ramp.at(t)[:7])  # a new motion, from rest
+                kinds = self.reflexes.check(q, segment)
                 for kind in kinds:
                     self.get_logger().warn(f"would-be reflex: {kind}", throttle_duration_sec=1.0)
                 target[:7] = q
@@ -198,7 +201,6 @@ class SimBridge(Node):
                 self._holding = False
             if gripper is not None:
                 target[7] = gripper
-            segment = duration if duration > 0 else self.config.default_segment_time
             self.ramp.retarget(t, target, segment)
 
     def _stamp(self, t: float) -> Time:

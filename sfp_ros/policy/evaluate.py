@@ -42,8 +42,10 @@ def summarize(results: list[EpisodeResult], forwards_per_chunk: int) -> dict:
     summary = {
         "episodes": n, "successes": wins, "success_rate": wins / n,
         "success_ci95": wilson_interval(wins, n),
-        "first_action_ms_mean": float(first.mean()), "first_action_ms_p50": float(np.median(first)),
-        "action_ms_p50": float(np.median(actions)), "action_ms_p99": float(np.percentile(actions, 99)),
+        "first_action_ms_mean": float(first.mean()),
+        "first_action_ms_p50": float(np.median(first)),
+        "action_ms_p50": float(np.median(actions)),
+        "action_ms_p99": float(np.percentile(actions, 99)),
         "action_ms_max": float(actions.max()), "action_ms_mean": float(actions.mean()),
         "forwards_per_chunk": forwards_per_chunk,
         "clipped_fraction": float(sum(r.clipped for r in results) / max(1, len(actions))),

@@ -1,0 +1,142 @@
+"""Dataset windows, every method head behind the one policy interface, and checkpoints."""
+import numpy as np
+import pytest
+import torch
+
+from sfp_ros.core.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from sfp_ros.core.normalizer import MinMaxNormalizer
+from sfp_ros.policy.base import PolicyConfig
+from sfp_ros.policy.dataset import DatasetConfig, WindowDataset
+from sfp_ros.policy.encoders import EncoderConfig
+from sfp_ros.policy.io import build_policy, load_policy, save_policy
+from sfp_ros.policy.variants import VARIANTS, trained_variants, variant
+from sfp_ros.recording.episode import Episode
+from sim_bridge.fr3_spec import ARM_JOINTS, FINGER_JOINTS, FINGER_MAX
+
+
+def _episode(steps=12, seed=0, image=False):
+    rng = np.random.default_rng(seed)
+    arm = np.cumsum(rng.normal(0, 0.01, (steps, 7)), axis=0)
+    fingers = np.full((steps, 2), FINGER_MAX)
+    setpoints = np.column_stack([arm + 0.01, np.linspace(1, 0, steps)])
+    ep = Episode(path="mem", metadata={"task": "toy", "control_hz": "10"},
+                 joint_names=list(ARM_JOINTS + FINGER_JOINTS), joint_time=np.arange(steps) * 0.1,
+                 joint_positions=np.column_stack([arm, fingers]),
+                 joint_velocities=np.zeros((steps, 9)), joint_efforts=np.zeros((steps, 9)),
+                 setpoint_time=np.arange(steps) * 0.1, setpoints=setpoints,
+                 features=rng.normal(size=(steps, 3)), success=True)
+    if image:
+        ep.color = rng.integers(0, 255, (steps, 16, 16, 3), dtype=np.uint8)
+    return ep
+
+
+def test_windows_start_at_the_measured_state_or_last_command_and_pad_at_the_ends():
+    ep = _episode()
+    state = WindowDataset([ep], DatasetConfig(t_pred=4, target="state"))
+    action = WindowDataset([ep], DatasetConfig(t_pred=4, target="action"))
+    assert len(state) == 12 and state.trajectory.shape == (12, 5, 8)
+    arm = torch.as_tensor(ep.joint_positions[:, :7], dtype=torch.float32)
+    assert torch.allclose(state.trajectory[3, :, :7], arm[3:8])  # measured states i..i+4
+    assert torch.allclose(state.trajectory[10, -1, :7], arm[-1])  # padded with the last
+    sp = torch.as_tensor(ep.setpoints, dtype=torch.float32)
+    assert torch.allclose(action.trajectory[3, 1:], sp[3:7])  # knot 0 = previous command
+    assert torch.allclose(action.trajectory[3, 0], sp[2])
+    assert torch.allclose(action.trajectory[0, 0, :7], arm[0])  # first: the start state
+    assert torch.allclose(state.trajectory[5, 1, 7], sp[5, 7])  # gripper is always the command
+    assert torch.allclose(state.obs_state[0, 0], state.obs_state[0, 1])  # history padded
+    assert state.obs_dim == 7 + 1 + 3
+
+
+def test_bad_episodes_are_rejected_with_the_cause():
+    ep = _episode()
+    ep.joint_names = [n.replace("fr3", "panda") for n in ep.joint_names]
+    with pytest.raises(ValueError, match="lack"):
+        WindowDataset([ep], DatasetConfig())
+    ep = _episode()
+    ep.joint_positions[4, 2] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        WindowDataset([ep], DatasetConfig())
+    with pytest.raises(ValueError, match="target"):
+        DatasetConfig(target="velocity")
+
+
+def _policy(name, image=False):
+    spec = variant(name)
+    data = WindowDataset([_episode(image=image), _episode(seed=1, image=image)],
+                         DatasetConfig(t_pred=8, target=spec.target, image=image))
+    config = PolicyConfig(method=spec.method, action_dim=8, t_pred=8, t_chunk=4, hidden_dim=32,
+                          num_blocks=1, params=dict(spec.params),
+                          encoder=EncoderConfig(obs_dim=data.obs_dim, image_shape=data.image_shape,
+                                                state_embed_dim=16, image_embed_dim=8,
+                                                num_keypoints=4, image_channels=(8, 8)))
+    policy = build_policy(config, MinMaxNormalizer.fit(data.obs_state),
+                          MinMaxNormalizer.fit(data.trajectory))
+    return policy, data
+
+
+@pytest.mark.parametrize("name", [n for n in VARIANTS if VARIANTS[n].checkpoint_of is None])
+def test_every_method_trains_and_executes_through_one_interface(name, tmp_path):
+    policy, data = _policy(name, image=name == "sfp_state")
+    batch = data.batch(torch.arange(8))
+    loss = policy(batch)
+    loss.backward()
+    assert torch.isfinite(loss) and loss > 0
+    grads = [p.grad for p in policy.parameters() if p.grad is not None]
+    assert grads and all(torch.isfinite(g).all() for g in grads)
+    policy.eval().reset(seed=3)
+    assert policy.chunk_done
+    policy.begin_chunk(batch.obs_state[:1], None if batch.image is None else batch.image[:1],
+                       batch.trajectory[:1, 0])
+    actions = []
+    while not policy.chunk_done:
+        actions.append(policy.next_action())
+    assert len(actions) == 4 and actions[0].shape == (1, 8)
+    assert policy.forwards_per_chunk() == {"sfp": 4, "diffusion": 100, "flow_chunk": 10,
+                                           "regression": 1}[policy.config.method]
+    path = save_policy(tmp_path / "p.safetensors", policy,
+                       {"robot": {"arm_joints": list(ARM_JOINTS)}, "dataset": {}})
+    loaded = load_policy(path)
+    loaded.policy.reset(seed=3)
+    loaded.policy.begin_chunk(batch.obs_state[:1],
+                              None if batch.image is None else batch.image[:1],
+                              batch.trajectory[:1, 0])
+    assert torch.allclose(loaded.policy.next_action(), actions[0], atol=1e-6)
+    assert loaded.metadata["robot"]["arm_joints"] == list(ARM_JOINTS)
+
+
+def test_sfp_streams_one_forward_per_action_and_starts_at_the_given_state():
+    policy, data = _policy("sfp_state")
+    calls = []
+    policy.net.register_forward_hook(lambda *args: calls.append(1))
+    policy.eval().reset(0)
+    start = data.trajectory[:1, 0]
+    policy.begin_chunk(data.obs_state[:1], None, start)
+    first = policy.next_action()
+    assert len(calls) == 1  # the first action exists after a single network forward
+    # one Euler step of size 1/t_pred from the start: |a_1 - a_0| is small
+    assert torch.all((first - start).abs() < 1.0)
+
+
+def test_ddim_runs_the_ddpm_checkpoint_with_ten_steps(tmp_path):
+    policy, _ = _policy("dp_ddpm")
+    path = save_policy(tmp_path / "dp.safetensors", policy, {})
+    ddim = load_policy(path, params=VARIANTS["dp_ddim"].exec_params).policy
+    assert ddim.forwards_per_chunk() == 10 and policy.forwards_per_chunk() == 100
+    assert trained_variants(["dp_ddim", "dp_ddpm", "sfp_state"]) == ["dp_ddpm", "sfp_state"]
+
+
+def test_loading_rejects_unknown_parameters_and_shape_mismatches(tmp_path):
+    policy, _ = _policy("sfp_state")
+    path = save_policy(tmp_path / "p.safetensors", policy, {})
+    with pytest.raises(CheckpointError, match="unknown sfp parameters"):
+        load_policy(path, params={"sigma": 1.0})
+    checkpoint = load_checkpoint(path)
+    tensors = checkpoint.section("model")
+    tensors["net.input.weight"] = tensors["net.input.weight"][:, :-1]
+    save_checkpoint(path, checkpoint.config, {
+        "model": tensors, "obs_normalizer": checkpoint.section("obs_normalizer"),
+        "action_normalizer": checkpoint.section("action_normalizer")})
+    with pytest.raises(CheckpointError, match="net.input.weight has shape"):
+        load_policy(path)
+    with pytest.raises(ValueError, match="unknown method variant"):
+        variant("sfp_magic")

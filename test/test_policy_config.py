@@ -1,0 +1,47 @@
+"""policy_node parameters and the checkpoint-vs-robot check, without DDS."""
+import pytest
+
+from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
+from sim_bridge.fr3_spec import ARM_JOINTS
+
+META = {"robot": {"arm_joints": list(ARM_JOINTS), "gripper_joint": "fr3_finger_joint1",
+                  "control_hz": 10.0, "obs_dim": 11, "features_dim": 3, "image_shape": None},
+        "dataset": {"features": True, "image": False}}
+
+
+def test_defaults_match_the_shipped_checkpoint_and_faster_rates_become_substeps():
+    assert check_checkpoint_matches(META, "sfp", PolicyNodeConfig()) == 1
+    assert check_checkpoint_matches(META, "sfp", PolicyNodeConfig(control_rate=50.0)) == 5
+
+
+@pytest.mark.parametrize("config, method, message", [
+    (PolicyNodeConfig(arm_joints=[f"panda_joint{i}" for i in range(1, 8)]), "sfp",
+     "trained for joints"),
+    (PolicyNodeConfig(gripper_joint="panda_finger_joint1"), "sfp", "gripper joint"),
+    (PolicyNodeConfig(control_rate=15.0), "sfp", "integer multiple"),
+    (PolicyNodeConfig(control_rate=20.0), "diffusion", "only SFP"),
+])
+def test_mismatches_are_refused_with_the_reason(config, method, message):
+    with pytest.raises(ValueError, match=message):
+        check_checkpoint_matches(META, method, config)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"output": "velocity"}, "output"), ({"control_rate": 0.0}, "control_rate"),
+    ({"arm_joints": ["a"] * 7}, "distinct"), ({"stale_timeout": -1.0}, "stale_timeout"),
+    ({"num_threads": 0}, "num_threads"),
+])
+def test_bad_parameters_are_refused(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        PolicyNodeConfig(**kwargs)
+
+
+def test_gripper_adapter_sends_one_goal_per_change_with_hysteresis():
+    from sfp_ros.nodes.gripper_adapter import GripperDecider
+    decider = GripperDecider()
+    goals = [decider.update(c) for c in (1.0, 0.9, 0.5, 0.25, 0.35, 0.1, 0.65, 0.8, 1.0)]
+    kinds = [g.kind if g else None for g in goals]
+    assert kinds == ["move", None, None, "grasp", None, None, None, "move", None]
+    assert goals[0].width == pytest.approx(0.08)
+    with pytest.raises(ValueError):
+        decider.update(float("nan"))

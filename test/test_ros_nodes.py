@@ -1,0 +1,195 @@
+"""Topic-level tests: the installed executables as separate processes on real DDS (localhost,
+random domain id), resolved through the ament index the way `ros2 run sfp_ros <exe>` does."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
+from std_msgs.msg import Bool, Float64, Float64MultiArray  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+
+from sfp_ros.core.checkpoint import load_checkpoint, save_checkpoint  # noqa: E402
+from sfp_ros.nodes import launcher  # noqa: E402
+from sfp_ros.nodes.conversions import trajectory_message  # noqa: E402
+from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT  # noqa: E402
+from sim_bridge.fr3_spec import ARM_JOINTS, Q_MAX, Q_MIN, START_POSE  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+
+class Probe:
+    """A test-side node recording what a user would see with `ros2 topic echo`."""
+
+    def __init__(self) -> None:
+        self.node = rclpy.create_node("test_probe")
+        self.setpoints: list[tuple[float, np.ndarray]] = []
+        self.joints: list[tuple[float, np.ndarray]] = []
+        self.success = False
+        self.images: dict[str, object] = {}
+        self.diagnostics: dict[str, dict[str, str]] = {}
+        n = self.node
+        n.create_subscription(JointTrajectory, "/fr3_arm_controller/joint_trajectory",
+                              lambda m: self.setpoints.append(
+                                  (time.monotonic(), np.array(m.points[0].positions))), 50)
+        n.create_subscription(JointState, "/joint_states", lambda m: self.joints.append(
+            (time.monotonic(), np.array(m.position))), 50)
+        n.create_subscription(Bool, "/sim/task_success", self._on_success, 10)
+        n.create_subscription(Image, "/camera/camera/color/image_raw",
+                              lambda m: self.images.__setitem__("color", m), 5)
+        n.create_subscription(Image, "/camera/camera/aligned_depth_to_color/image_raw",
+                              lambda m: self.images.__setitem__("depth", m), 5)
+        n.create_subscription(CameraInfo, "/camera/camera/color/camera_info",
+                              lambda m: self.images.__setitem__("info", m), 5)
+        n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
+
+    def _on_success(self, msg: Bool) -> None:
+        self.success = self.success or msg.data
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            self.diagnostics[s.name] = {kv.key: kv.value for kv in s.values}
+
+    def spin(self, seconds: float, until=lambda: False) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not until():
+            rclpy.spin_once(self.node, timeout_sec=0.01)
+
+
+@pytest.fixture
+def probe():
+    rclpy.init()
+    p = Probe()
+    yield p
+    p.node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def test_executables_resolve_through_the_ament_index():
+    for name in ("sim_bridge", "policy_node", "sim_demo", "train", "evaluate"):
+        path = launcher.executable(name)
+        assert path.parts[-4:] == ("sfp_ros", "lib", "sfp_ros", name)  # install/<pkg>/lib/<pkg>
+    assert launcher.config_file("sim.yaml").is_file()
+
+
+def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(probe, tmp_path):
+    config = launcher.config_file("sim.yaml")
+    policy = launcher.start("policy_node", config, log=tmp_path / "policy.log")
+    bridge = None
+    try:
+        probe.spin(40.0, until=lambda: "policy_node" in probe.diagnostics)
+        assert "policy_node" in probe.diagnostics, (tmp_path / "policy.log").read_text()
+        bridge = launcher.start("sim_bridge", config, {"camera_enabled": False, "seed": 7},
+                                log=tmp_path / "bridge.log")
+        probe.spin(40.0, until=lambda: probe.joints)
+        assert probe.joints, (tmp_path / "bridge.log").read_text()
+        first_observation = probe.joints[0][0]
+        probe.spin(8.0, until=lambda: probe.success)
+        probe.spin(2.5)  # keep streaming for rate statistics and a fresh diagnostics record
+        assert probe.success, "policy did not reach the reach-task goal"
+        times = np.array([t for t, _ in probe.setpoints])
+        positions = np.array([q for _, q in probe.setpoints])
+        latency = times[0] - first_observation
+        assert latency < 0.1 + 0.1, f"first setpoint {latency * 1e3:.0f} ms after observation"
+        rate = 1.0 / np.median(np.diff(times))
+        assert 9.0 < rate < 11.0, f"setpoint rate {rate:.2f} Hz"
+        assert len(times) >= 0.9 * 10.0 * (times[-1] - times[0])
+        assert np.all(positions >= Q_MIN + 0.05 - 1e-9)
+        assert np.all(positions <= Q_MAX - 0.05 + 1e-9)
+        bridge_diag = probe.diagnostics["sim_bridge"]
+        assert bridge_diag["reflexes"] == "0", bridge_diag
+        assert bridge_diag["commands_rejected"] == "0", bridge_diag
+        assert int(bridge_diag["commands_accepted"]) >= 10
+
+        assert launcher.stop(bridge) == 0  # joint states stop: the policy must hold
+        last_observation = probe.joints[-1][0]
+        count = len(probe.setpoints)
+        probe.spin(1.5)
+        late = [t for t, _ in probe.setpoints[count:] if t > last_observation + 0.25 + 0.2]
+        assert not late, f"{len(late)} setpoints more than two ticks after going stale"
+        assert "stale joint_states" in probe.diagnostics["policy_node"]["hold_reason"]
+    finally:
+        if bridge is not None:
+            launcher.stop(bridge)
+        code = launcher.stop(policy)
+    assert code == 0, (tmp_path / "policy.log").read_text()
+
+
+def test_bridge_rejects_bad_commands_counts_reflexes_and_publishes_the_camera(probe, tmp_path):
+    bridge = launcher.start("sim_bridge", launcher.config_file("sim.yaml"),
+                            {"camera_width": 32, "camera_height": 24, "camera_rate": 10.0},
+                            log=tmp_path / "bridge.log")
+    try:
+        probe.spin(40.0, until=lambda: probe.joints and "sim_bridge" in probe.diagnostics)
+        assert probe.joints, (tmp_path / "bridge.log").read_text()
+        traj = probe.node.create_publisher(JointTrajectory, "/fr3_arm_controller/joint_trajectory",
+                                           10)
+        forward = probe.node.create_publisher(Float64MultiArray,
+                                              "/fr3_position_controller/commands", 10)
+        gripper = probe.node.create_publisher(Float64, "/sfp/gripper_command", 10)
+        probe.spin(1.0)  # discovery
+        bad_q = START_POSE.copy()
+        bad_q[3] = 0.5  # joint 4 must stay below -0.1518
+        nan_q = START_POSE.copy()
+        nan_q[2] = float("nan")
+        traj.publish(trajectory_message(ARM_JOINTS, nan_q, 0.1))
+        traj.publish(trajectory_message(ARM_JOINTS, bad_q, 0.1))
+        traj.publish(trajectory_message([n.upper() for n in ARM_JOINTS], START_POSE, 0.1))
+        forward.publish(Float64MultiArray(data=[0.0] * 6))
+        gripper.publish(Float64(data=2.0))
+        probe.spin(2.2)
+        moved = np.abs(probe.joints[-1][1][:7] - START_POSE).max()
+        assert moved < 2e-3, f"arm moved {moved} rad on rejected commands"
+        diag = probe.diagnostics["sim_bridge"]
+        assert diag["commands_rejected"] == "5" and diag["commands_accepted"] == "0", diag
+
+        target = START_POSE.copy()
+        target[0] += 0.5  # 0.5 rad in 0.1 s = 5 rad/s > 2.62: a velocity reflex on the FR3
+        traj.publish(trajectory_message(ARM_JOINTS, target, 0.1))
+        probe.spin(2.2)
+        assert abs(probe.joints[-1][1][0] - target[0]) < 0.01  # the sim still follows
+        diag = probe.diagnostics["sim_bridge"]
+        assert int(diag.get("reflex.velocity_limits_violation", 0)) >= 1, diag
+
+        color, depth, info = (probe.images.get(k) for k in ("color", "depth", "info"))
+        assert color is not None
+        assert (color.encoding, color.width, color.height) == ("rgb8", 32, 24)
+        assert depth is not None and depth.encoding == "16UC1"
+        assert depth.header.frame_id == "camera_color_optical_frame"
+        k = np.array(info.k).reshape(3, 3)
+        assert k[0, 2] == pytest.approx(15.5) and k[1, 2] == pytest.approx(11.5)
+        assert np.frombuffer(bytes(depth.data), "<u2").max() > 0
+    finally:
+        code = launcher.stop(bridge)
+    assert code == 0
+
+
+def _foreign_checkpoint(path):
+    checkpoint = load_checkpoint(SHIPPED_CHECKPOINT)
+    config = dict(checkpoint.config)
+    config["robot"] = {**config["robot"], "arm_joints": [f"panda_joint{i}" for i in range(1, 8)]}
+    prefixes = {key.split(".")[0] for key in checkpoint.tensors}
+    save_checkpoint(path, config, {p: checkpoint.section(p) for p in prefixes})
+    return path
+
+
+@pytest.mark.parametrize("kind", ["foreign_robot", "damaged_file"])
+def test_policy_node_refuses_a_checkpoint_that_does_not_fit(tmp_path, kind):
+    if kind == "foreign_robot":
+        path, expected = _foreign_checkpoint(tmp_path / "panda.safetensors"), "trained for joints"
+    else:
+        path, expected = tmp_path / "broken.safetensors", "cannot read checkpoint"
+        path.write_bytes(b"\x00" * 64)
+    log = tmp_path / "policy.log"
+    process = launcher.start("policy_node", launcher.config_file("sim.yaml"),
+                             {"checkpoint": str(path)}, log=log)
+    try:
+        process.wait(60)
+    finally:
+        launcher.stop(process)
+    assert process.returncode == 1
+    assert expected in log.read_text()
