@@ -32,8 +32,8 @@ def _episode(steps=12, seed=0, image=False):
 
 def test_windows_start_at_the_measured_state_or_last_command_and_pad_at_the_ends():
     ep = _episode()
-    state = WindowDataset([ep], DatasetConfig(t_pred=4, target="state"))
-    action = WindowDataset([ep], DatasetConfig(t_pred=4, target="action"))
+    state = WindowDataset.from_episodes([ep], DatasetConfig(t_pred=4, target="state"))
+    action = WindowDataset.from_episodes([ep], DatasetConfig(t_pred=4, target="action"))
     assert len(state) == 12 and state.trajectory.shape == (12, 5, 8)
     arm = torch.as_tensor(ep.joint_positions[:, :7], dtype=torch.float32)
     assert torch.allclose(state.trajectory[3, :, :7], arm[3:8])  # measured states i..i+4
@@ -51,18 +51,18 @@ def test_bad_episodes_are_rejected_with_the_cause():
     ep = _episode()
     ep.joint_names = [n.replace("fr3", "panda") for n in ep.joint_names]
     with pytest.raises(ValueError, match="lack"):
-        WindowDataset([ep], DatasetConfig())
+        WindowDataset.from_episodes([ep], DatasetConfig())
     ep = _episode()
     ep.joint_positions[4, 2] = np.nan
     with pytest.raises(ValueError, match="non-finite"):
-        WindowDataset([ep], DatasetConfig())
+        WindowDataset.from_episodes([ep], DatasetConfig())
     with pytest.raises(ValueError, match="target"):
         DatasetConfig(target="velocity")
 
 
 def _policy(name, image=False):
     spec = variant(name)
-    data = WindowDataset([_episode(image=image), _episode(seed=1, image=image)],
+    data = WindowDataset.from_episodes([_episode(image=image), _episode(seed=1, image=image)],
                          DatasetConfig(t_pred=8, target=spec.target, image=image))
     config = PolicyConfig(method=spec.method, action_dim=8, t_pred=8, t_chunk=4, hidden_dim=32,
                           num_blocks=1, params=dict(spec.params),

@@ -11,7 +11,7 @@ from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT
 from sfp_ros.policy.io import load_policy
 from sfp_ros.policy.rollout import run_policy_episode
 from sim_bridge.collect import main as collect
-from sim_bridge.env import EnvConfig, FR3Env
+from sfp_ros.tasks import make_task_env
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +53,7 @@ def test_torchrun_two_processes_train_the_same_model_as_one(demos, tmp_path):
 def test_shipped_checkpoint_reaches_unseen_goals_in_closed_loop():
     loaded = load_policy(SHIPPED_CHECKPOINT)
     assert loaded.metadata["training"]["train_episodes"] >= 90  # trained by this pipeline
-    env = FR3Env(EnvConfig(task="reach"))
+    env = make_task_env("reach", control_hz=10.0)
     results = [run_policy_episode(env, loaded.policy, loaded.metadata, 50_000 + i)
                for i in range(20)]
     assert sum(r.success for r in results) >= 19

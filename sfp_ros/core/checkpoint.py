@@ -6,6 +6,7 @@ tensors can be inspected, diffed and validated against the robot before anything
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
@@ -51,6 +52,7 @@ def save_checkpoint(
     metadata = {"format": FORMAT, "config": json.dumps(config, sort_keys=True)}
     tmp = path.with_name(path.name + ".tmp")
     save_file(tensors, str(tmp), metadata=metadata)
+    os.chmod(tmp, 0o644)  # safetensors creates 0600 files; checkpoints are shared artefacts
     tmp.replace(path)
     return path
 

@@ -111,8 +111,7 @@ class PolicyNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.history = ObservationHistory(self.dataset["obs_horizon"], self.dataset["features"],
-                                          self.dataset["image"])
+        self.history = ObservationHistory(self.dataset["obs_horizon"], self.dataset["image"])
         self.loaded.policy.reset(self.config.seed)
         self._tick_index = 0
         self._last_command: np.ndarray | None = None

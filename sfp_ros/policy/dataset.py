@@ -11,7 +11,10 @@ and observations before its start repeat the first, as Diffusion Policy pads.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -63,6 +66,66 @@ class Batch:
         return Batch(self.obs_state.to(device), self.trajectory.to(device), image)
 
 
+@dataclass
+class EpisodeArrays:
+    """One episode as arrays, whatever simulator or robot it came from.
+
+    Attributes:
+        obs: (N, S) low-dimensional observations per control step.
+        state: (N, D) measured action-space state per step (knot 0 of state imitation).
+        actions: (N, D) commanded actions per step.
+        images: (N, h, w, 3) uint8, or None.
+        metadata: task, control_hz, seed, ...
+    """
+
+    obs: np.ndarray
+    state: np.ndarray
+    actions: np.ndarray
+    images: np.ndarray | None = None
+    metadata: dict = field(default_factory=dict)
+
+    def targets(self, target: str) -> np.ndarray:
+        """Knot values per step: measured state, or the command issued before the step."""
+        if target == "state":
+            return self.state
+        return np.vstack([self.state[:1], self.actions[:-1]])
+
+
+def save_array_episode(path: str | Path, obs: np.ndarray, state: np.ndarray,
+                       actions: np.ndarray, images: np.ndarray | None, metadata: dict) -> Path:
+    """Write an episode as .npz (via .part + rename, so a crash never leaves half a file)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {"obs": obs, "state": state, "actions": actions,
+              "metadata": np.array(json.dumps(metadata))}
+    if images is not None:
+        arrays["images"] = images
+    tmp = path.with_name(path.name + ".part")
+    with open(tmp, "wb") as handle:
+        np.savez_compressed(handle, **arrays)
+        handle.flush()
+        os.fsync(handle.fileno())
+    tmp.replace(path)
+    return path
+
+
+def read_array_folder(folder: str | Path, load_images: bool = True) -> list[EpisodeArrays]:
+    """All finished *.npz episodes of a folder, sorted by name."""
+    paths = sorted(Path(folder).glob("*.npz"))
+    if not paths:
+        raise ValueError(f"no .npz episodes in {folder}")
+    episodes = []
+    for path in paths:
+        try:
+            with np.load(path) as data:
+                images = data["images"] if load_images and "images" in data else None
+                episodes.append(EpisodeArrays(data["obs"], data["state"], data["actions"],
+                                              images, json.loads(str(data["metadata"]))))
+        except (OSError, KeyError, ValueError) as error:
+            raise ValueError(f"cannot read episode {path}: {error}") from error
+    return episodes
+
+
 def observation_vector(arm: np.ndarray, finger: float, features: np.ndarray | None) -> np.ndarray:
     """One low-dimensional observation: the layout the nodes must reproduce exactly."""
     gripper = np.clip(finger / FINGER_MAX, 0.0, 1.0)
@@ -72,7 +135,8 @@ def observation_vector(arm: np.ndarray, finger: float, features: np.ndarray | No
     return np.concatenate(parts)
 
 
-def _episode_arrays(episode: Episode, config: DatasetConfig) -> tuple[np.ndarray, ...]:
+def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays:
+    """An MCAP FR3 episode as arrays (joints matched by name)."""
     names = list(episode.joint_names)
     missing = [n for n in ARM_JOINTS + FINGER_JOINTS[:1] if n not in names]
     if missing:
@@ -88,25 +152,36 @@ def _episode_arrays(episode: Episode, config: DatasetConfig) -> tuple[np.ndarray
                     for i in range(steps)])
     start = np.concatenate([arm[0], [np.clip(finger[0] / FINGER_MAX, 0.0, 1.0)]])
     previous_command = np.vstack([start, episode.setpoints[:-1]])  # command before step i
-    if config.target == "state":
-        targets = np.column_stack([arm, previous_command[:, 7]])
-    else:
-        targets = previous_command
-    if not (np.isfinite(obs).all() and np.isfinite(targets).all()):
+    state = np.column_stack([arm, previous_command[:, 7]])
+    images = None
+    if config.image:
+        if episode.color is None or len(episode.color) < steps:
+            raise ValueError(f"{episode.path}: needs one colour image per step")
+        images = episode.color[:steps]
+    arrays = EpisodeArrays(obs=obs, state=state, actions=episode.setpoints, images=images,
+                           metadata=dict(episode.metadata))
+    if not all(np.isfinite(a).all() for a in (obs, state, episode.setpoints)):
         raise ValueError(f"{episode.path}: non-finite values in the episode")
-    return obs, targets
+    return arrays
 
 
 class WindowDataset:
     """All windows of a list of episodes, held as tensors (the datasets here are small)."""
 
-    def __init__(self, episodes: list[Episode], config: DatasetConfig) -> None:
+    @classmethod
+    def from_episodes(cls, episodes: list[Episode], config: DatasetConfig) -> "WindowDataset":
+        """From MCAP FR3 episodes (sfp_ros.recording)."""
+        return cls([fr3_episode_arrays(e, config) for e in episodes], config)
+
+    def __init__(self, episodes: list[EpisodeArrays], config: DatasetConfig) -> None:
         if not episodes:
             raise ValueError("no episodes given")
         self.config = config
         obs_windows, traj_windows, image_windows = [], [], []
         for episode in episodes:
-            obs, targets = _episode_arrays(episode, config)
+            obs, targets = episode.obs, episode.targets(config.target)
+            if not (np.isfinite(obs).all() and np.isfinite(targets).all()):
+                raise ValueError(f"non-finite values in episode {episode.metadata}")
             steps = len(obs)
             idx = np.arange(steps)
             obs_idx = np.clip(idx[:, None] + np.arange(1 - config.obs_horizon, 1), 0, steps - 1)
@@ -114,9 +189,9 @@ class WindowDataset:
             obs_windows.append(obs[obs_idx])
             traj_windows.append(targets[tgt_idx])
             if config.image:
-                if episode.color is None or len(episode.color) < steps:
-                    raise ValueError(f"{episode.path}: needs one colour image per step")
-                image_windows.append(episode.color[:steps][obs_idx])
+                if episode.images is None or len(episode.images) < steps:
+                    raise ValueError(f"episode {episode.metadata} needs one image per step")
+                image_windows.append(episode.images[:steps][obs_idx])
         self.obs_state = torch.as_tensor(np.concatenate(obs_windows), dtype=torch.float32)
         self.trajectory = torch.as_tensor(np.concatenate(traj_windows), dtype=torch.float32)
         self.image = None

@@ -21,8 +21,7 @@ from tqdm import tqdm
 from sfp_ros.policy.io import load_policy
 from sfp_ros.policy.rollout import EpisodeResult, run_policy_episode
 from sfp_ros.policy.variants import VARIANTS, variant
-from sim_bridge.camera import CameraConfig
-from sim_bridge.env import EnvConfig, FR3Env
+from sfp_ros.tasks import make_task_env
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -48,11 +47,14 @@ def summarize(results: list[EpisodeResult], forwards_per_chunk: int) -> dict:
         "action_ms_p99": float(np.percentile(actions, 99)),
         "action_ms_max": float(actions.max()), "action_ms_mean": float(actions.mean()),
         "forwards_per_chunk": forwards_per_chunk,
-        "clipped_fraction": float(sum(r.clipped for r in results) / max(1, len(actions))),
+        "clipped_fraction": float(sum(int(r.info.get("clipped", 0)) for r in results)
+                                  / max(1, len(actions))),
         "steps_mean": float(np.mean([r.steps for r in results])),
     }
-    infos = [r.info for r in results if r.info]
-    if infos and "collided" in infos[0]:
+    infos = [r.info for r in results]
+    if "coverage" in infos[0]:
+        summary["coverage_mean"] = float(np.mean([float(i["coverage"]) for i in infos]))
+    if "collided" in infos[0]:
         summary["collision_rate"] = float(np.mean([bool(i["collided"]) for i in infos]))
         sides = [str(i["side"]) for i in infos]
         summary["sides"] = {side: sides.count(side) for side in sorted(set(sides))}
@@ -77,26 +79,24 @@ def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
     robot = meta["robot"]
     image_shape = robot["image_shape"]
     hz = robot["control_hz"]
-
-    def make_env(size: tuple[int, int] | None) -> FR3Env:
-        camera = CameraConfig(width=size[1], height=size[0], depth=False) if size else None
-        return FR3Env(EnvConfig(task=task, control_hz=hz, camera=camera, camera_hz=hz))
-
-    env = make_env(tuple(image_shape[1:]) if image_shape else None)
+    features = meta["dataset"]["features"]
+    shape = tuple(image_shape[1:]) if image_shape else None
+    env = make_task_env(task, hz, shape, features)
     # state policies render only the filmed episodes, in an env of their own
-    film_env = env if image_shape or not video else make_env((video_size, video_size))
+    film_env = env if image_shape or not video else make_task_env(task, hz, shape, features,
+                                                                   video_size)
     results = []
     with torch.inference_mode():
         for i in tqdm(range(episodes), desc=f"{task}/{name}", leave=False):
             result = run_policy_episode(film_env if i < video else env, loaded.policy, meta,
                                         seed + i, record_video=i < video)
             if i < video and video_dir is not None:
-                save_video(result.frames, video_dir / f"{task}_{name}_{seed + i}.mp4",
-                           robot["control_hz"])
+                save_video(result.frames, video_dir / f"{task}_{name}_{seed + i}.mp4", hz)
             result.frames = []
             results.append(result)
     env.close()
-    film_env.close()
+    if film_env is not env:
+        film_env.close()
     summary = summarize(results, loaded.policy.forwards_per_chunk())
     summary.update(task=task, variant=name, checkpoint=str(path),
                    observation="image" if image_shape else "state",
@@ -115,7 +115,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--video", type=int, default=0, help="episodes per variant to film")
     parser.add_argument("--video-size", type=int, default=240)
     parser.add_argument("--out", type=Path, help="JSON summary (default <runs>/eval.json)")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="torch CPU threads (1, as policy_node runs; more only adds jitter)")
     args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     summaries = []
     for name in args.variants:

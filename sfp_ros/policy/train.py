@@ -28,7 +28,8 @@ from tqdm import tqdm
 
 from sfp_ros.core.normalizer import MinMaxNormalizer
 from sfp_ros.policy.base import PolicyConfig
-from sfp_ros.policy.dataset import DatasetConfig, WindowDataset
+from sfp_ros.policy.dataset import (DatasetConfig, EpisodeArrays, WindowDataset,
+                                    fr3_episode_arrays, read_array_folder)
 from sfp_ros.policy.encoders import EncoderConfig
 from sfp_ros.policy.io import build_policy, save_policy
 from sfp_ros.policy.variants import variant
@@ -114,13 +115,13 @@ def train(config: TrainConfig) -> Path:
     if config.batch_size % world:
         raise ValueError(f"batch_size {config.batch_size} must divide by {world} processes")
     spec = variant(config.variant)
-    episodes = read_folder(config.data, load_images=config.image)
+    dcfg = DatasetConfig(obs_horizon=config.obs_horizon, t_pred=config.t_pred,
+                         target=spec.target, image=config.image, features=config.features)
+    episodes, fr3 = load_episodes(config.data, dcfg)
     if len(episodes) <= config.val_episodes:
         raise ValueError(f"{config.data}: {len(episodes)} episodes, need > val_episodes")
     train_eps = episodes[config.val_episodes:]
     val_eps = episodes[: config.val_episodes]
-    dcfg = DatasetConfig(obs_horizon=config.obs_horizon, t_pred=config.t_pred,
-                         target=spec.target, image=config.image, features=config.features)
     data = WindowDataset(train_eps, dcfg)
     val = WindowDataset(val_eps, dcfg) if val_eps else None
     obs_norm = MinMaxNormalizer.fit(data.obs_state)
@@ -168,11 +169,14 @@ def train(config: TrainConfig) -> Path:
     if rank == 0:
         ema_policy = ema.module.eval()
         val_loss = _validation_loss(ema_policy, val, device) if val else None
+        robot = {"control_hz": float(episodes[0].metadata.get("control_hz", 10.0)),
+                 "obs_dim": data.obs_dim,
+                 "image_shape": list(data.image_shape) if data.image_shape else None}
+        if fr3:  # what policy_node checks against the robot it drives
+            robot.update(arm_joints=list(ARM_JOINTS), gripper_joint=FINGER_JOINTS[0],
+                         features_dim=data.obs_dim - 8)
         metadata = {
-            "robot": {"arm_joints": list(ARM_JOINTS), "gripper_joint": FINGER_JOINTS[0],
-                      "control_hz": float(episodes[0].metadata.get("control_hz", 10.0)),
-                      "obs_dim": data.obs_dim, "features_dim": data.obs_dim - 8,
-                      "image_shape": list(data.image_shape) if data.image_shape else None},
+            "robot": robot,
             "dataset": asdict(dcfg),
             "task": episodes[0].metadata.get("task", "unknown"),
             "variant": config.variant,
@@ -191,6 +195,16 @@ def train(config: TrainConfig) -> Path:
         dist.barrier()
         dist.destroy_process_group()
     return path
+
+
+def load_episodes(folder: str, config: DatasetConfig) -> tuple[list[EpisodeArrays], bool]:
+    """Episodes of a folder: MCAP FR3 recordings, or .npz arrays of any other task.
+
+    Returns the episodes and whether they are FR3 episodes."""
+    if any(Path(folder).glob("*.mcap")):
+        episodes = read_folder(folder, load_images=config.image)
+        return [fr3_episode_arrays(e, config) for e in episodes], True
+    return read_array_folder(folder, load_images=config.image), False
 
 
 @torch.no_grad()
