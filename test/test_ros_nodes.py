@@ -28,14 +28,14 @@ class Probe:
     def __init__(self) -> None:
         self.node = rclpy.create_node("test_probe")
         self.setpoints: list[tuple[float, np.ndarray]] = []
+        self.stamps: list[float] = []  # setpoint header stamps (the node's clock)
         self.joints: list[tuple[float, np.ndarray]] = []
         self.success = False
         self.images: dict[str, object] = {}
         self.diagnostics: dict[str, dict[str, str]] = {}
         n = self.node
         n.create_subscription(JointTrajectory, "/fr3_arm_controller/joint_trajectory",
-                              lambda m: self.setpoints.append(
-                                  (time.monotonic(), np.array(m.points[0].positions))), 50)
+                              self._on_setpoint, 50)
         n.create_subscription(JointState, "/joint_states", lambda m: self.joints.append(
             (time.monotonic(), np.array(m.position))), 50)
         n.create_subscription(Bool, "/sim/task_success", self._on_success, 10)
@@ -46,6 +46,10 @@ class Probe:
         n.create_subscription(CameraInfo, "/camera/camera/color/camera_info",
                               lambda m: self.images.__setitem__("info", m), 5)
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
+
+    def _on_setpoint(self, msg: JointTrajectory) -> None:
+        self.setpoints.append((time.monotonic(), np.array(msg.points[0].positions)))
+        self.stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
     def _on_success(self, msg: Bool) -> None:
         self.success = self.success or msg.data
@@ -193,3 +197,30 @@ def test_policy_node_refuses_a_checkpoint_that_does_not_fit(tmp_path, kind):
         launcher.stop(process)
     assert process.returncode == 1
     assert expected in log.read_text()
+
+
+def test_faster_than_real_time_on_sim_clock(probe, tmp_path):
+    """real_time_factor 3 with /clock: the policy's timer runs on sim time, 10 Hz of it."""
+    config = launcher.config_file("sim.yaml")
+    policy = launcher.start("policy_node", config, {"use_sim_time": True},
+                            log=tmp_path / "policy.log")
+    bridge = None
+    try:
+        probe.spin(40.0, until=lambda: "policy_node" in probe.diagnostics)
+        bridge = launcher.start("sim_bridge", config, {"camera_enabled": False, "seed": 3,
+                                                       "real_time_factor": 3.0,
+                                                       "publish_clock": True},
+                                log=tmp_path / "bridge.log")
+        probe.spin(60.0, until=lambda: probe.success)
+        assert probe.success, (tmp_path / "policy.log").read_text()
+        probe.spin(2.0)
+        diag = probe.diagnostics["sim_bridge"]
+        assert float(diag["real_time_factor"]) > 1.5, diag  # 3 requested, 2 shared cores
+        sim_period = np.median(np.diff(probe.stamps))
+        wall_period = np.median(np.diff([t for t, _ in probe.setpoints]))
+        assert sim_period == pytest.approx(0.1, abs=0.01)  # 10 Hz of simulated time
+        assert wall_period < 0.07  # ... which is faster than 10 Hz of wall time
+        assert diag["reflexes"] == "0"
+    finally:
+        codes = (launcher.stop(bridge) if bridge else 0), launcher.stop(policy)
+    assert codes == (0, 0), (tmp_path / "policy.log").read_text()
