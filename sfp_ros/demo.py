@@ -142,6 +142,8 @@ def summarize(results: list[dict], diagnostics: dict, codes: dict) -> dict:
         "interval_ms_p99": float(np.percentile(intervals, 99) * 1e3),
         "first_setpoint_after_activate_ms": float(np.median(firsts) * 1e3),
         "min_joint_limit_margin_rad": margin,
+        "first_setpoint_after_observation_ms":  # as measured by the node, last episode
+            diagnostics.get("policy_node", {}).get("first_setpoint_ms"),
         "tick_ms_p50": diagnostics.get("policy_node", {}).get("tick_ms_p50"),
         "tick_ms_p99": diagnostics.get("policy_node", {}).get("tick_ms_p99"),
         "would_be_reflexes": diagnostics.get("sim_bridge", {}).get("reflexes"),

@@ -40,6 +40,7 @@ class Latest:
 
     value: object = None
     arrival: float = -np.inf
+    first_arrival: float = np.nan
     error: str = ""
 
 
@@ -50,6 +51,7 @@ class Stats:
     holds: int = 0
     clipped: int = 0
     hold_reason: str = ""
+    first_setpoint_ms: float = np.nan  # first complete observation -> first setpoint
 
 
 class PolicyNode(LifecycleNode):
@@ -102,13 +104,32 @@ class PolicyNode(LifecycleNode):
                               c.velocity_scale, c.acceleration_scale)
         self.safety = SafetyFilter(limits, 1.0 / c.control_rate)
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
+        warmup_ms = self._warm_up()
         meta = self.loaded.metadata
         self.get_logger().info(
             f"loaded {c.checkpoint_path.name}: {meta.get('variant')} trained on "
             f"{meta.get('task')}, {self.dataset['target']} imitation, "
             f"{'image' if self.dataset['image'] else 'state'} observations; "
-            f"{c.control_rate:g} Hz, {self.substeps} Euler step(s) per demo action")
+            f"{c.control_rate:g} Hz, {self.substeps} Euler step(s) per demo action; "
+            f"warm-up {warmup_ms:.0f} ms")
         return TransitionCallbackReturn.SUCCESS
+
+    def _warm_up(self) -> float:
+        """One throw-away chunk start + action, so torch's lazy initialisation (hundreds of
+        ms on the first call) is paid at configure, not on the first real setpoint."""
+        policy, robot = self.loaded.policy, self.loaded.metadata["robot"]
+        device, horizon = policy.device, self.dataset["obs_horizon"]
+        start = time.perf_counter()
+        obs = torch.zeros((1, horizon, robot["obs_dim"]), device=device)
+        image = None
+        if self.dataset["image"]:
+            image = torch.zeros((1, horizon, *robot["image_shape"]), dtype=torch.uint8,
+                                device=device)
+        policy.reset(self.config.seed)
+        policy.begin_chunk(obs, image, torch.zeros((1, policy.config.action_dim), device=device))
+        policy.next_action()
+        policy.clear_chunk()
+        return (time.perf_counter() - start) * 1e3
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.history = ObservationHistory(self.dataset["obs_horizon"], self.dataset["image"])
@@ -117,6 +138,9 @@ class PolicyNode(LifecycleNode):
         self._last_command: np.ndarray | None = None
         self._holding = True
         self.stats.hold_reason = "waiting for observations"
+        self.stats.first_setpoint_ms = np.nan
+        for slot in self.inputs.values():  # measure from the first observation after activate
+            slot.first_arrival = np.nan
         self.timer = self.create_timer(1.0 / self.config.control_rate, self._tick)
         self.get_logger().info("active: streaming setpoints")
         return super().on_activate(state)
@@ -155,6 +179,8 @@ class PolicyNode(LifecycleNode):
         slot = self.inputs[name]
         try:
             slot.value, slot.arrival, slot.error = parse(msg), self._now(), ""
+            if np.isnan(slot.first_arrival):
+                slot.first_arrival = slot.arrival
         except ValueError as error:
             slot.error = str(error)  # keeps the old value, which then goes stale
 
@@ -247,6 +273,9 @@ class PolicyNode(LifecycleNode):
         self._last_command = result.setpoint
         self._publish(result.setpoint)
         self.stats.tick_ms.append((time.perf_counter() - start) * 1e3)
+        if np.isnan(self.stats.first_setpoint_ms):
+            complete = max(slot.first_arrival for slot in self.inputs.values())
+            self.stats.first_setpoint_ms = (self._now() - complete) * 1e3
 
     def _publish(self, setpoint: np.ndarray) -> None:
         c = self.config
@@ -270,6 +299,7 @@ class PolicyNode(LifecycleNode):
         values = {"state": "active" if active else "inactive", "hold_reason": s.hold_reason,
                   "setpoints_published": str(s.published), "hold_ticks": str(s.holds),
                   "safety_clipped": str(s.clipped),
+                  "first_setpoint_ms": f"{s.first_setpoint_ms:.1f}",
                   "tick_ms_p50": f"{np.percentile(ticks, 50):.3f}",
                   "tick_ms_p99": f"{np.percentile(ticks, 99):.3f}",
                   "tick_ms_max": f"{ticks.max():.3f}"}
