@@ -13,6 +13,7 @@ import json
 import math
 import os
 import time
+from datetime import timedelta
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -81,7 +82,8 @@ class TrainConfig:
 def _distributed() -> tuple[int, int]:
     world = int(os.environ.get("WORLD_SIZE", "1"))
     if world > 1 and not dist.is_initialized():
-        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo",
+                                timeout=timedelta(minutes=5))  # fail instead of hanging
     return (dist.get_rank() if world > 1 else 0), world
 
 
@@ -164,6 +166,9 @@ def train(config: TrainConfig) -> Path:
             raise FloatingPointError(f"loss became {losses[-1]} at step {len(losses)}")
         bar.set_postfix(loss=f"{losses[-1]:.4f}", refresh=False)
     seconds = time.perf_counter() - start
+    if world > 1:  # every rank has finished its collectives; tear gloo down before saving
+        dist.barrier()
+        dist.destroy_process_group()
     out = Path(config.out)
     path = out / "policy.safetensors"
     if rank == 0:
@@ -191,9 +196,6 @@ def train(config: TrainConfig) -> Path:
         print(f"[train] {config.variant}: {config.steps} steps in {seconds:.1f} s, "
               f"final loss {metadata['training']['final_loss']:.4f}, val loss "
               f"{val_loss if val_loss is None else round(val_loss, 4)} -> {path}")
-    if world > 1:
-        dist.barrier()
-        dist.destroy_process_group()
     return path
 
 
