@@ -216,7 +216,8 @@ def test_faster_than_real_time_on_sim_clock(probe, tmp_path):
                             log=tmp_path / "policy.log")
     bridge = None
     try:
-        probe.spin(40.0, until=lambda: "policy_node" in probe.diagnostics)
+        # on sim time its diagnostics timer waits for /clock: wait for its subscription instead
+        probe.spin(40.0, until=lambda: probe.node.count_subscribers("/joint_states") > 1)
         bridge = launcher.start("sim_bridge", config, {"camera_enabled": False, "seed": 3,
                                                        "real_time_factor": 3.0,
                                                        "publish_clock": True},
