@@ -29,7 +29,7 @@ from sfp_ros.nodes.conversions import image_to_array, positions_by_name, traject
 from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
 from sfp_ros.policy.dataset import observation_vector
 from sfp_ros.policy.io import LoadedPolicy, load_policy
-from sfp_ros.policy.rollout import ObservationHistory
+from sfp_ros.policy.rollout import ObservationHistory, next_action
 from sim_bridge.fr3_spec import DDQ_MAX, DQ_MAX, FINGER_MAX, Q_MAX, Q_MIN
 from trajectory_msgs.msg import JointTrajectory
 
@@ -253,16 +253,10 @@ class PolicyNode(LifecycleNode):
         policy = self.loaded.policy
         if self._tick_index % self.substeps == 0:
             self.history.push(observation_vector(joints[:7], joints[7], features), image)
-        if policy.chunk_done:
-            if self.dataset["target"] == "state":
-                a_start = np.concatenate([joints[:7], self._last_command[7:]])
-            else:
-                a_start = self._last_command
-            obs_state, obs_image = self.history.tensors(policy.device)
-            policy.begin_chunk(obs_state, obs_image,
-                               torch.as_tensor(a_start, dtype=torch.float32,
-                                               device=policy.device).unsqueeze(0))
-        action = policy.next_action()[0].double().cpu().numpy()
+        # the gripper's "state" is its last command (see sfp_ros.policy.dataset)
+        state = np.concatenate([joints[:7], self._last_command[7:]])
+        action = next_action(policy, self.history, self.dataset["target"], state,
+                             self._last_command)
         self._tick_index += 1
         try:
             result = self.safety(action)

@@ -158,11 +158,8 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
         if episode.color is None or len(episode.color) < steps:
             raise ValueError(f"{episode.path}: needs one colour image per step")
         images = episode.color[:steps]
-    arrays = EpisodeArrays(obs=obs, state=state, actions=episode.setpoints, images=images,
-                           metadata=dict(episode.metadata))
-    if not all(np.isfinite(a).all() for a in (obs, state, episode.setpoints)):
-        raise ValueError(f"{episode.path}: non-finite values in the episode")
-    return arrays
+    return EpisodeArrays(obs=obs, state=state, actions=episode.setpoints, images=images,
+                         metadata={**episode.metadata, "path": str(episode.path)})
 
 
 class WindowDataset:
@@ -180,7 +177,7 @@ class WindowDataset:
         obs_windows, traj_windows, image_windows = [], [], []
         for episode in episodes:
             obs, targets = episode.obs, episode.targets(config.target)
-            if not (np.isfinite(obs).all() and np.isfinite(targets).all()):
+            if not all(np.isfinite(a).all() for a in (obs, episode.state, episode.actions)):
                 raise ValueError(f"non-finite values in episode {episode.metadata}")
             steps = len(obs)
             idx = np.arange(steps)

@@ -66,6 +66,18 @@ class ObservationHistory:
         return state.unsqueeze(0), image
 
 
+def next_action(policy: Policy, history: ObservationHistory, target: str, state: np.ndarray,
+                command: np.ndarray) -> np.ndarray:
+    """One action; at a chunk boundary first encode the history and start the chunk from the
+    measured state (state imitation) or the last applied command (action imitation)."""
+    if policy.chunk_done:
+        start = state if target == "state" else command
+        obs_state, image = history.tensors(policy.device)
+        policy.begin_chunk(obs_state, image, torch.as_tensor(
+            start, dtype=torch.float32, device=policy.device).unsqueeze(0))
+    return policy.next_action()[0].double().cpu().numpy()
+
+
 def run_policy_episode(env: TaskEnv, policy: Policy, metadata: dict, seed: int,
                        record_video: bool = False) -> EpisodeResult:
     """One seeded episode; success as soon as the task reports it (or at max_steps)."""
@@ -73,19 +85,13 @@ def run_policy_episode(env: TaskEnv, policy: Policy, metadata: dict, seed: int,
     history = ObservationHistory(dataset["obs_horizon"], dataset["image"])
     result = env.reset(seed)
     policy.reset(seed)
-    device = policy.device
     action_s, frames, first = [], [], None
     for step in range(env.max_steps):
         if record_video and result.frame is not None:
             frames.append(result.frame)
         history.push(result.obs_state, result.image)
         tick = time.perf_counter()
-        if policy.chunk_done:
-            start = result.state if dataset["target"] == "state" else result.command
-            obs_state, image = history.tensors(device)
-            start_t = torch.as_tensor(start, dtype=torch.float32, device=device).unsqueeze(0)
-            policy.begin_chunk(obs_state, image, start_t)
-        action = policy.next_action()[0].double().cpu().numpy()
+        action = next_action(policy, history, dataset["target"], result.state, result.command)
         action_s.append(time.perf_counter() - tick)
         first = action_s[0] if first is None else first
         result = env.step(action)
