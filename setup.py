@@ -33,8 +33,8 @@ setup(
             "gripper_adapter = sfp_ros.nodes.gripper_adapter:main",
             "sim_demo = sfp_ros.demo:main",
             "train = sfp_ros.policy.train:main",
-            "evaluate = sfp_ros.policy.evaluate:main",
-            "report = sfp_ros.policy.report:main",
+            "evaluate = sfp_ros.evaluation.evaluate:main",
+            "report = sfp_ros.evaluation.report:main",
         ],
     },
 )

@@ -22,9 +22,13 @@ policy_node:
                  fr3_joint7]
     gripper_joint: fr3_finger_joint1
     stale_timeout: 0.1        # 3 joint-state periods at 30 Hz
+    max_stamp_offset: 0.5     # s; needs the robot PC and this PC on one clock (chrony / PTP)
+    max_tracking_error: 0.2   # rad from the last setpoint: moved by hand -> re-arm
+    rearm_ticks: 3
     position_margin: 0.1      # more room on the real robot
     velocity_scale: 0.5
     acceleration_scale: 0.5
+    jerk_scale: 0.5
     device: cpu
     seed: 0
     num_threads: 1            # torch CPU threads (1 is fastest for this network)

@@ -36,10 +36,14 @@ policy_node:
     arm_joints: [fr3_joint1, fr3_joint2, fr3_joint3, fr3_joint4, fr3_joint5, fr3_joint6,
                  fr3_joint7]
     gripper_joint: fr3_finger_joint1
-    stale_timeout: 0.25       # s; older inputs hold the robot
+    stale_timeout: 0.25       # s; an input that arrived longer ago holds the robot
+    max_stamp_offset: 0.5     # s; a message stamped further from the node's clock is invalid
+    max_tracking_error: 0.3   # rad from the last setpoint: moved externally -> re-arm
+    rearm_ticks: 3            # valid ticks in a row before streaming resumes after a fault
     position_margin: 0.05     # rad kept from every joint limit
     velocity_scale: 0.8       # fraction of the FR3 velocity limits
     acceleration_scale: 0.8   # fraction of the FR3 acceleration limits
+    jerk_scale: 0.8           # fraction of the FR3 jerk limit (binds above ~300 Hz)
     device: cpu
     seed: 0
     num_threads: 1            # torch CPU threads (1 is fastest for this network)

@@ -24,7 +24,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from sfp_ros.nodes import launcher
 from sfp_ros.nodes.conversions import image_to_array
-from sim_bridge.fr3_spec import Q_MAX, Q_MIN
+from sfp_ros.robot.fr3 import Q_MAX, Q_MIN
 from sim_bridge.tasks import make_task
 
 

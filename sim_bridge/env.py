@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 
 from sim_bridge.camera import CameraConfig, CameraFrame, RealSenseCamera
-from sim_bridge.fr3_spec import ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, Q_MAX, Q_MIN, START_POSE
+from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, Q_MAX, Q_MIN, START_POSE
 from sim_bridge.scene import scene_assets, scene_xml
 from sim_bridge.tasks import Task, make_task
 

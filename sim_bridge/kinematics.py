@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from sim_bridge.fr3_spec import Q_MAX, Q_MIN, START_POSE
+from sfp_ros.robot.fr3 import Q_MAX, Q_MIN, START_POSE
 
 FR3_MJCF = Path(str(resources.files("sim_bridge") / "assets" / "fr3.xml"))
 TCP_FRAME = "fr3_tcp"

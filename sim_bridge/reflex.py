@@ -11,7 +11,7 @@ from collections import Counter
 
 import numpy as np
 
-from sim_bridge.fr3_spec import DDDQ_MAX, DDQ_MAX, DQ_MAX, Q_MAX, Q_MIN
+from sfp_ros.robot.fr3 import DDDQ_MAX, DDQ_MAX, DQ_MAX, Q_MAX, Q_MIN
 
 KINDS = ("position_limits_violation", "velocity_limits_violation",
          "acceleration_discontinuity", "jerk_discontinuity")

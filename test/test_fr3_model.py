@@ -4,7 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim_bridge.fr3_spec import ARM_JOINTS, Q_MAX, Q_MIN, START_POSE, TCP_OFFSET, flange_pose_dh
+from sfp_ros.robot.fr3 import ARM_JOINTS, Q_MAX, Q_MIN, START_POSE, TCP_OFFSET, flange_pose_dh
 from sim_bridge.kinematics import FR3_MJCF, FR3Kinematics, down_rotation
 
 

@@ -7,7 +7,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_core_imports_without_rclpy():
     code = ("import sys, sfp_ros.core, sfp_ros.toy.experiments, sfp_ros.policy.train, "
-            "sfp_ros.policy.evaluate; "
+            "sfp_ros.evaluation.evaluate; "
             "assert 'rclpy' not in sys.modules, 'core pulled in rclpy'")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
 

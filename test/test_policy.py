@@ -11,7 +11,7 @@ from sfp_ros.policy.encoders import EncoderConfig
 from sfp_ros.policy.io import build_policy, load_policy, save_policy
 from sfp_ros.policy.variants import VARIANTS, trained_variants, variant
 from sfp_ros.recording.episode import Episode
-from sim_bridge.fr3_spec import ARM_JOINTS, FINGER_JOINTS, FINGER_MAX
+from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, FINGER_MAX
 
 
 def _episode(steps=12, seed=0, image=False):
@@ -24,10 +24,38 @@ def _episode(steps=12, seed=0, image=False):
                  joint_positions=np.column_stack([arm, fingers]),
                  joint_velocities=np.zeros((steps, 9)), joint_efforts=np.zeros((steps, 9)),
                  setpoint_time=np.arange(steps) * 0.1, setpoints=setpoints,
-                 features=rng.normal(size=(steps, 3)), success=True)
+                 feature_time=np.arange(steps) * 0.1, features=rng.normal(size=(steps, 3)),
+                 success=True)
     if image:
         ep.color = rng.integers(0, 255, (steps, 16, 16, 3), dtype=np.uint8)
+        ep.image_time = np.arange(steps) * 0.1
     return ep
+
+
+def test_streams_at_their_own_rates_are_paired_with_setpoints_by_stamp():
+    """Regression (issue 9, defect 7): joint states at 100 Hz, images at 15 Hz, features at
+    30 Hz and setpoints at 10 Hz used to be paired by index."""
+    ep = _episode(steps=20, image=True)
+    t_joint = np.arange(200) * 0.01 + 0.003
+    ep.joint_time = t_joint
+    ep.joint_positions = np.column_stack([np.repeat(t_joint[:, None], 7, 1),
+                                          np.full((200, 2), FINGER_MAX)])  # position = stamp
+    ep.image_time = np.arange(30) / 15.0
+    ep.color = np.arange(30, dtype=np.uint8)[:, None, None, None] * np.ones((1, 16, 16, 3),
+                                                                             np.uint8)
+    ep.feature_time = np.arange(60) / 30.0
+    ep.features = np.repeat(ep.feature_time[:, None], 3, 1)
+    ep.setpoint_time = np.arange(20) * 0.1 + 0.05
+    data = WindowDataset.from_episodes([ep], DatasetConfig(t_pred=4, image=True))
+    obs = data.obs_state[:, -1].numpy()  # newest observation of each window
+    at = ep.setpoint_time
+    assert np.allclose(obs[:, 0], np.floor((at - 0.003) / 0.01) * 0.01 + 0.003, atol=1e-6)
+    assert np.allclose(obs[:, 8], np.floor(at * 30) / 30, atol=1e-6)
+    assert np.array_equal(data.image[:, -1, 0, 0, 0].numpy(), np.floor(at * 15).astype(int))
+    late = _episode()
+    late.joint_time = late.joint_time + 0.5
+    with pytest.raises(ValueError, match="precedes every joint state"):
+        WindowDataset.from_episodes([late], DatasetConfig())
 
 
 def test_windows_start_at_the_measured_state_or_last_command_and_pad_at_the_ends():

@@ -2,7 +2,7 @@
 import pytest
 
 from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
-from sim_bridge.fr3_spec import ARM_JOINTS
+from sfp_ros.robot.fr3 import ARM_JOINTS
 
 META = {"robot": {"arm_joints": list(ARM_JOINTS), "gripper_joint": "fr3_finger_joint1",
                   "control_hz": 10.0, "obs_dim": 11, "features_dim": 3, "image_shape": None},

@@ -5,7 +5,7 @@ import pytest
 pytest.importorskip("gym_pusht")
 
 from sfp_ros.policy.dataset import read_array_folder  # noqa: E402
-from sfp_ros.policy.evaluate import evaluate_variant  # noqa: E402
+from sfp_ros.evaluation.evaluate import evaluate_variant  # noqa: E402
 from sfp_ros.policy.train import TrainConfig, train  # noqa: E402
 from sfp_ros.tasks import make_task_env  # noqa: E402
 from sfp_ros.tasks.pusht import main as collect_pusht  # noqa: E402

@@ -2,14 +2,17 @@
 import numpy as np
 import pytest
 
-from sim_bridge.fr3_spec import START_POSE
+from sfp_ros.robot.fr3 import START_POSE
 from sim_bridge.reflex import ReflexMonitor
 
-rclpy = pytest.importorskip("rclpy")
-from sensor_msgs.msg import JointState  # noqa: E402
 
-from sfp_ros.nodes.conversions import (array_to_image, image_to_array,  # noqa: E402
-                                       positions_by_name, trajectory_message, trajectory_target)
+def _ros():
+    """The message tests need rclpy's message packages; the reflex test needs only numpy."""
+    pytest.importorskip("rclpy")
+    from sensor_msgs.msg import JointState
+
+    from sfp_ros.nodes import conversions
+    return JointState, conversions
 
 
 def test_smooth_motion_has_no_reflex_and_a_jump_has_the_right_kind():
@@ -30,6 +33,8 @@ def test_smooth_motion_has_no_reflex_and_a_jump_has_the_right_kind():
 
 
 def test_joints_are_matched_by_name_not_position():
+    JointState, c = _ros()
+    positions_by_name = c.positions_by_name
     msg = JointState()
     names = [f"fr3_joint{i}" for i in range(7, 0, -1)] + ["fr3_finger_joint1"]
     msg.name, msg.position = names, [float(i) for i in range(8)]
@@ -43,9 +48,15 @@ def test_joints_are_matched_by_name_not_position():
     msg.position = [0.0] * 3
     with pytest.raises(ValueError, match="positions"):
         positions_by_name(msg, names)
+    # regression (issue 9, defect 7): a duplicated name used to keep the last value silently
+    msg.name, msg.position = names + ["fr3_joint3"], [0.0] * 9
+    with pytest.raises(ValueError, match="more than once"):
+        positions_by_name(msg, names)
 
 
-def test_images_round_trip_and_bgr_is_converted():
+def test_images_round_trip_and_clear_encodings_are_converted():
+    _, c = _ros()
+    array_to_image, image_to_array = c.array_to_image, c.image_to_array
     rng = np.random.default_rng(0)
     image = rng.integers(0, 255, (5, 7, 3), dtype=np.uint8)
     msg = array_to_image(image, "rgb8")
@@ -55,12 +66,28 @@ def test_images_round_trip_and_bgr_is_converted():
     msg.encoding = "mono8"
     with pytest.raises(ValueError, match="encoding"):
         image_to_array(msg)
-    msg.encoding, msg.data = "rgb8", msg.data[:10]
-    with pytest.raises(ValueError, match="too short"):
+    rgba = np.concatenate([image, np.full((5, 7, 1), 255, np.uint8)], axis=2)
+    msg = array_to_image(image, "rgb8")
+    msg.encoding, msg.step, msg.data = "bgra8", 28, rgba[..., [2, 1, 0, 3]].tobytes()
+    assert np.array_equal(image_to_array(msg), image)
+    padded = np.zeros((5, 32), np.uint8)  # rows padded to 32 bytes
+    padded[:, :21] = image.reshape(5, 21)
+    msg.encoding, msg.step, msg.data = "rgb8", 32, padded.tobytes()
+    assert np.array_equal(image_to_array(msg), image)
+    msg.data = msg.data[:10]
+    with pytest.raises(ValueError, match="bytes"):
+        image_to_array(msg)
+    msg.step = 20
+    with pytest.raises(ValueError, match="step"):
+        image_to_array(msg)
+    msg.width = 0
+    with pytest.raises(ValueError, match="empty"):
         image_to_array(msg)
 
 
 def test_trajectory_round_trip_by_name():
+    _, c = _ros()
+    trajectory_message, trajectory_target = c.trajectory_message, c.trajectory_target
     names = [f"fr3_joint{i}" for i in range(1, 8)]
     msg = trajectory_message(names[::-1], START_POSE[::-1], 0.1)
     q, duration = trajectory_target(msg, names)

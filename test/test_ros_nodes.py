@@ -17,7 +17,7 @@ from sfp_ros.core.checkpoint import load_checkpoint, save_checkpoint  # noqa: E4
 from sfp_ros.nodes import launcher  # noqa: E402
 from sfp_ros.nodes.conversions import trajectory_message  # noqa: E402
 from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT  # noqa: E402
-from sim_bridge.fr3_spec import ARM_JOINTS, Q_MAX, Q_MIN, START_POSE  # noqa: E402
+from sfp_ros.robot.fr3 import ARM_JOINTS, Q_MAX, Q_MIN, START_POSE  # noqa: E402
 
 pytestmark = pytest.mark.ros
 

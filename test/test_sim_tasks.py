@@ -4,7 +4,7 @@ import pytest
 
 from sim_bridge.env import EnvConfig, FR3Env
 from sim_bridge.expert import ScriptedExpert
-from sim_bridge.fr3_spec import DQ_MAX, Q_MAX, Q_MIN
+from sfp_ros.robot.fr3 import DQ_MAX, Q_MAX, Q_MIN
 from sim_bridge.run_expert import run_episode
 
 EPISODES = 20  # per task in CI; `python -m sim_bridge.run_expert` measures 100

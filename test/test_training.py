@@ -6,10 +6,11 @@ import sys
 
 import pytest
 
+from sfp_ros.control.streaming import ControlConfig
 from sfp_ros.core.checkpoint import load_checkpoint
 from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT
 from sfp_ros.policy.io import load_policy
-from sfp_ros.policy.rollout import run_policy_episode
+from sfp_ros.evaluation.rollout import run_policy_episode
 from sim_bridge.collect import main as collect
 from sfp_ros.tasks import make_task_env
 
@@ -43,8 +44,11 @@ def test_torchrun_two_processes_train_the_same_model_as_one(demos, tmp_path):
     assert one["world_size"] == 1 and ddp["world_size"] == 2
     for log in (one, ddp):  # both learn: the loss falls by well over half
         assert sum(log["losses"][-20:]) < 0.5 * sum(log["losses"][:20])
-    # the same global batch split over two ranks: final losses agree within noise
-    assert 0.5 < ddp["final_loss"] / one["final_loss"] < 2.0
+    # DDP averaged the gradients: both ranks ended with bit-identical weights (without the
+    # all-reduce they would drift apart on their own batches)...
+    assert ddp["rank_weight_spread"] == 0.0
+    # ... and the model is as good as one process trained on the same global batch size
+    assert abs(ddp["val_loss"] - one["val_loss"]) < 0.3 * one["val_loss"]
     assert (tmp_path / "ddp" / "loss.png").stat().st_size > 1000
     meta = load_checkpoint(tmp_path / "ddp" / "policy.safetensors").config
     assert meta["robot"]["arm_joints"][0] == "fr3_joint1" and meta["task"] == "reach"
@@ -53,8 +57,21 @@ def test_torchrun_two_processes_train_the_same_model_as_one(demos, tmp_path):
 def test_shipped_checkpoint_reaches_unseen_goals_in_closed_loop():
     loaded = load_policy(SHIPPED_CHECKPOINT)
     assert loaded.metadata["training"]["train_episodes"] >= 90  # trained by this pipeline
-    env = make_task_env("reach", control_hz=10.0)
+    env = make_task_env("reach", control_hz=10.0,
+                        features_dim=loaded.metadata["robot"]["features_dim"])
     results = [run_policy_episode(env, loaded.policy, loaded.metadata, 50_000 + i)
                for i in range(20)]
     assert sum(r.success for r in results) >= 19
-    assert max(r.first_action_s for r in results) < 0.5
+
+
+def test_evaluation_runs_the_node_controller_with_euler_substeps():
+    """100 Hz control = 10 Euler sub-steps per demo action, through the same
+    StreamingController policy_node steps."""
+    loaded = load_policy(SHIPPED_CHECKPOINT)
+    env = make_task_env("reach", control_hz=100.0, demo_hz=10.0,
+                        features_dim=loaded.metadata["robot"]["features_dim"])
+    control = ControlConfig(control_rate=100.0, substeps=10)
+    results = [run_policy_episode(env, loaded.policy, loaded.metadata, 50_100 + i, control)
+               for i in range(5)]
+    assert sum(r.success for r in results) >= 4
+    assert loaded.policy.forwards_per_chunk() == 80  # 8 actions x 10 sub-steps

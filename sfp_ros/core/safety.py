@@ -1,7 +1,23 @@
-"""Safety filter between the integrator and the robot: limits with margin, finite values.
+"""Safety filter between the integrator and the robot: hard limits kept from any state.
 
 Every setpoint passes through it before publishing, so a bad network output (NaN, a jump, a
-joint past its limit) can never reach the FR3, which would abort with a reflex or worse.
+joint past its limit) can never reach the FR3, which aborts with a reflex on any command whose
+position, velocity, acceleration or jerk leaves its limits.
+
+The filter is a per-joint discrete-time system with state (q, v, a): v and a are the finite
+differences of consecutive outputs, the same quantities the robot's motion generator checks.
+Each tick it picks the next acceleration a' (hence v' = v + a' dt, q' = q + v' dt) from
+
+    |a' - a| <= J dt,  |a'| <= A                          (jerk, acceleration)
+    v' + max(a', 0)^2 / 2J <= V,  v' - min(a', 0)^2 / 2J >= -V   (velocity, with jerk ramp)
+    reach_high(q', v', a') <= wall_high,  reach_low(...) >= wall_low   (position)
+
+where reach_* is where the joint stops when braking at the jerk and acceleration limits. Each
+constraint is a certificate: if it holds now, the braking action keeps it holding next tick
+(see the module tests), so a feasible a' always exists and the outputs stay inside the limits
+from any start at rest, for any target sequence and rate. Targets are clamped to the band
+`position_margin` inside the hard limits; a joint that starts inside that band has its wall
+at its start position, shrinking as it glides back in, so it never jumps.
 """
 from __future__ import annotations
 
@@ -10,104 +26,227 @@ from dataclasses import dataclass
 import numpy as np
 
 GRIPPER_TOLERANCE = 0.01  # clamping a learned 1.003 to 1 is routine, not worth reporting
+BISECTION_STEPS = 16  # resolution: the acceleration box (<= 2 A) / 2^16
+REST_VELOCITY = 1e-4  # rad/s below which a braking joint counts as stopped
 
 
 @dataclass(frozen=True)
 class SafetyLimits:
     """Attributes:
-        q_min, q_max: (7,) joint position limits (rad).
-        dq_max: (7,) joint velocity limits (rad/s).
-        ddq_max: (7,) joint acceleration limits (rad/s^2).
-        position_margin: kept away from q_min / q_max (rad).
-        velocity_scale, acceleration_scale: fractions of dq_max / ddq_max allowed.
+        q_min, q_max: (n,) hard joint position limits (rad).
+        dq_max, ddq_max, dddq_max: (n,) velocity, acceleration, jerk limits (rad/s^k).
+        position_margin: targets are kept this far inside q_min / q_max (rad).
+        velocity_scale, acceleration_scale, jerk_scale: fractions of the limits allowed.
     """
 
     q_min: np.ndarray
     q_max: np.ndarray
     dq_max: np.ndarray
     ddq_max: np.ndarray
+    dddq_max: np.ndarray
     position_margin: float = 0.05
     velocity_scale: float = 0.8
     acceleration_scale: float = 0.8
+    jerk_scale: float = 0.8
 
     def __post_init__(self) -> None:
-        shapes = {np.shape(v) for v in (self.q_min, self.q_max, self.dq_max, self.ddq_max)}
-        if len(shapes) != 1:
-            raise ValueError(f"limit arrays must share one shape, got {shapes}")
+        arrays = (self.q_min, self.q_max, self.dq_max, self.ddq_max, self.dddq_max)
+        shapes = {np.shape(v) for v in arrays}
+        if len(shapes) != 1 or len(next(iter(shapes))) != 1:
+            raise ValueError(f"limit arrays must be 1-D of one shape, got {shapes}")
+        if not all(np.isfinite(v).all() for v in arrays):
+            raise ValueError("limits must be finite")
+        if not (np.all(self.dq_max > 0) and np.all(self.ddq_max > 0)
+                and np.all(self.dddq_max > 0)):
+            raise ValueError("velocity, acceleration and jerk limits must be > 0")
+        if not self.position_margin >= 0:
+            raise ValueError(f"position_margin must be >= 0, got {self.position_margin}")
         if np.any(self.q_max - self.q_min <= 2 * self.position_margin):
             raise ValueError("position_margin leaves no room between q_min and q_max")
-        if self.position_margin < 0:
-            raise ValueError(f"position_margin must be >= 0, got {self.position_margin}")
-        for name in ("velocity_scale", "acceleration_scale"):
+        for name in ("velocity_scale", "acceleration_scale", "jerk_scale"):
             if not 0.0 < getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be in (0, 1], got {getattr(self, name)}")
+
+    @property
+    def dof(self) -> int:
+        return len(self.q_min)
 
 
 @dataclass(frozen=True)
 class FilterResult:
-    """setpoint: (8,) filtered arm + gripper; clipped: which limit changed it (or '')."""
+    """setpoint: (n + 1,) filtered joints + gripper; clipped: which limits changed it ('')."""
 
     setpoint: np.ndarray
     clipped: str
 
 
-class SafetyFilter:
-    """Clamps each setpoint to position, velocity and acceleration limits at a fixed dt.
+def reach_high(q: np.ndarray, v: np.ndarray, a: np.ndarray, A: np.ndarray,
+               J: np.ndarray) -> np.ndarray:
+    """Highest position reached when upward motion brakes at jerk J, deceleration A.
 
-    Velocity and acceleration are finite differences of consecutive *filtered* setpoints, the
-    same quantities the robot's motion generator checks. Near a position bound the velocity is
-    limited further so the joint can always brake in time (as libfranka's position-dependent
-    velocity limits do), instead of hitting the bound with an infinite deceleration.
+    The acceleration falls from a to -A in (a + A) / J; the velocity meanwhile peaks at
+    v + max(a, 0)^2 / 2J at most; then the joint decelerates at A.
     """
+    peak = np.maximum(v + np.maximum(a, 0.0) ** 2 / (2 * J), 0.0)
+    ramp = np.maximum(a + A, 0.0) / J
+    return q + peak * ramp + peak ** 2 / (2 * A)
+
+
+def reach_low(q: np.ndarray, v: np.ndarray, a: np.ndarray, A: np.ndarray,
+              J: np.ndarray) -> np.ndarray:
+    return -reach_high(-q, -v, -a, A, J)
+
+
+class SafetyFilter:
+    """Keeps a setpoint stream at a fixed dt inside position, velocity, acceleration and jerk
+    limits; feasible streams pass unchanged."""
 
     def __init__(self, limits: SafetyLimits, dt: float) -> None:
-        if not dt > 0:
+        if not (np.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be > 0, got {dt}")
         self.limits = limits
         self.dt = dt
-        self._last: np.ndarray | None = None
-        self._velocity = np.zeros_like(limits.q_min)
+        lim = limits
+        self._V = lim.dq_max * lim.velocity_scale
+        self._A = lim.ddq_max * lim.acceleration_scale
+        self._J = lim.dddq_max * lim.jerk_scale
+        self._lo = lim.q_min + lim.position_margin
+        self._hi = lim.q_max - lim.position_margin
+        self._q: np.ndarray | None = None
+        self._gripper = 1.0
 
+    # ---- state ------------------------------------------------------------------------------
     def reset(self, setpoint: np.ndarray) -> None:
-        """Start from a known (e.g. measured) setpoint at rest."""
-        self._last = np.asarray(setpoint, dtype=np.float64).copy()
-        self._velocity = np.zeros_like(self.limits.q_min)
+        """Start at rest from a known (measured) setpoint, joints + gripper."""
+        setpoint = self._check(setpoint)
+        n = self.limits.dof
+        self._q = setpoint[:n].copy()
+        self._v = np.zeros(n)
+        self._a = np.zeros(n)
+        self._gripper = float(np.clip(setpoint[n], 0.0, 1.0))
+        self._stop: np.ndarray | None = None
+        # a start inside the margin band (or beyond a hard limit) walls the joint at its start
+        self._wall_hi = np.maximum(self._hi, self._q)
+        self._wall_lo = np.minimum(self._lo, self._q)
 
-    def __call__(self, setpoint: np.ndarray) -> FilterResult:
-        """Raises ValueError for non-finite or wrongly sized input (the caller holds)."""
+    def forget(self) -> None:
+        """The arm's pose is unknown (reset, moved externally): reset() before the next use."""
+        self._q = None
+
+    @property
+    def started(self) -> bool:
+        return self._q is not None
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return self._v.copy()
+
+    @property
+    def at_rest(self) -> bool:
+        return bool(np.all(np.abs(self._v) < REST_VELOCITY))
+
+    @property
+    def setpoint(self) -> np.ndarray:
+        """The last output (joints + gripper)."""
+        return np.concatenate([self._q, [self._gripper]])
+
+    def _check(self, setpoint: np.ndarray) -> np.ndarray:
         setpoint = np.asarray(setpoint, dtype=np.float64)
-        n = self.limits.q_min.shape[0]
+        n = self.limits.dof
         if setpoint.shape != (n + 1,):
-            raise ValueError(f"setpoint must have {n + 1} values, got {setpoint.shape}")
+            raise ValueError(f"setpoint must have {n + 1} values, got shape {setpoint.shape}")
         if not np.isfinite(setpoint).all():
             raise ValueError("setpoint contains non-finite values")
-        if self._last is None:
+        return setpoint
+
+    # ---- one tick ---------------------------------------------------------------------------
+    def __call__(self, setpoint: np.ndarray) -> FilterResult:
+        """Filter the next setpoint. Raises ValueError for non-finite or wrongly sized input
+        (the caller holds); RuntimeError before reset()."""
+        setpoint = self._check(setpoint)
+        if self._q is None:
             raise RuntimeError("SafetyFilter.reset() must be called first")
-        lim, clipped = self.limits, []
-        q = setpoint[:n]
-        lo, hi = lim.q_min + lim.position_margin, lim.q_max - lim.position_margin
-        if np.any((q < lo) | (q > hi)):
+        n = self.limits.dof
+        clipped = []
+        target = np.clip(setpoint[:n], self._lo, self._hi)
+        if np.any(target != setpoint[:n]):
             clipped.append("position")
-            q = np.clip(q, lo, hi)
-        last, dt = self._last[:n], self.dt
-        a = lim.ddq_max * lim.acceleration_scale
-        v_max = lim.dq_max * lim.velocity_scale
-        # fastest v with v dt + v^2 / 2a <= room: after this step the joint can still stop
-        # before its bound decelerating at a (so braking never needs more than a)
-        brake_hi = -a * dt + np.sqrt((a * dt) ** 2 + 2 * a * np.maximum(hi - last, 0))
-        brake_lo = -a * dt + np.sqrt((a * dt) ** 2 + 2 * a * np.maximum(last - lo, 0))
-        v_hi = np.minimum(np.minimum(self._velocity + a * dt, v_max), brake_hi)
-        v_lo = np.maximum(np.maximum(self._velocity - a * dt, -v_max), -brake_lo)
-        v_lo = np.minimum(v_lo, v_hi)  # braking for a bound wins over the acceleration limit
-        velocity = (q - last) / dt
-        if np.any((velocity < v_lo) | (velocity > v_hi)):
-            clipped.append("velocity/acceleration")
-            velocity = np.clip(velocity, v_lo, v_hi)
-            q = np.clip(last + velocity * dt, lo, hi)
-            velocity = (q - last) / dt
+        self._stop = None
+        if self._step(target):
+            clipped.append("dynamics")
         gripper = float(np.clip(setpoint[n], 0.0, 1.0))
         if abs(gripper - setpoint[n]) > GRIPPER_TOLERANCE:
             clipped.append("gripper")
-        out = np.concatenate([q, [gripper]])
-        self._last, self._velocity = out, velocity
-        return FilterResult(setpoint=out.copy(), clipped="+".join(clipped))
+        self._gripper = gripper
+        return FilterResult(setpoint=self.setpoint, clipped="+".join(clipped))
+
+    def brake(self) -> FilterResult:
+        """One tick towards rest where the joints can stop (a hold that never jerks)."""
+        if self._q is None:
+            raise RuntimeError("SafetyFilter.reset() must be called first")
+        if self._stop is None:  # where it can stop, fixed when braking begins
+            A, J, q, v, a = self._A, self._J, self._q, self._v, self._a
+            stop = np.where(v >= 0, reach_high(q, v, a, A, J), reach_low(q, v, a, A, J))
+            self._stop = np.clip(stop, self._wall_lo, self._wall_hi)
+        self._step(self._stop)
+        return FilterResult(setpoint=self.setpoint, clipped="")
+
+    def _step(self, target: np.ndarray) -> bool:
+        """Advance (q, v, a) towards target; True if the target could not be met exactly."""
+        q, v, a, dt, A, J, V = self._q, self._v, self._a, self.dt, self._A, self._J, self._V
+        # walls shrink to where the joint can stop, never below the band
+        self._wall_hi = np.maximum(self._hi, np.minimum(self._wall_hi, reach_high(q, v, a, A, J)))
+        self._wall_lo = np.minimum(self._lo, np.maximum(self._wall_lo, reach_low(q, v, a, A, J)))
+
+        def high(a1):
+            v1 = v + a1 * dt
+            return reach_high(q + v1 * dt, v1, a1, A, J)
+
+        def low(a1):
+            v1 = v + a1 * dt
+            return reach_low(q + v1 * dt, v1, a1, A, J)
+
+        box_lo, box_hi = np.maximum(a - J * dt, -A), np.minimum(a + J * dt, A)
+        a_max = np.minimum(box_hi, _peak_velocity_inverse(V - v, dt, J))
+        a_min = np.maximum(box_lo, -_peak_velocity_inverse(V + v, dt, J))
+        a_max = _largest_below(high, self._wall_hi, box_lo, a_max)
+        a_min = -_largest_below(lambda x: -low(-x), -self._wall_lo, -box_hi, -a_min)
+        conflict = a_min > a_max  # cannot happen from a certified state; brake if it does
+        if np.any(conflict):
+            braking = np.where(v >= 0, box_lo, box_hi)
+            a_min, a_max = np.where(conflict, braking, a_min), np.where(conflict, braking, a_max)
+
+        exact = ((target - q) / dt - v) / dt
+        feasible = (exact >= a_min) & (exact <= a_max)
+        a1 = exact
+        if not feasible.all():
+            # otherwise approach the target as fast as the limits allow, without overshoot
+            up = _largest_below(high, target, a_min, a_max)
+            down = -_largest_below(lambda x: -low(-x), -target, -a_max, -a_min)
+            a1 = np.where(feasible, exact, np.where(target >= q, up, down))
+        v1 = v + a1 * dt
+        self._q, self._v, self._a = q + v1 * dt, v1, a1
+        self._q = np.where(feasible, target, self._q)  # exact where feasible (no rounding)
+        return not feasible.all()
+
+
+def _peak_velocity_inverse(c: np.ndarray, dt: float, J: np.ndarray) -> np.ndarray:
+    """Largest a' with a' dt + max(a', 0)^2 / 2J <= c (the velocity certificate)."""
+    return np.where(c >= 0, J * (np.sqrt(dt * dt + 2 * np.maximum(c, 0.0) / J) - dt), c / dt)
+
+
+def _largest_below(f, bound: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Per joint, the largest x in [lo, hi] with f(x) <= bound, f increasing; lo if none."""
+    hi = np.maximum(hi, lo)
+    ok_hi = f(hi) <= bound
+    if ok_hi.all():
+        return hi
+    need = ~ok_hi & (f(lo) <= bound)
+    left, right = lo.copy(), hi.copy()
+    if need.any():
+        for _ in range(BISECTION_STEPS):
+            mid = 0.5 * (left + right)
+            good = f(mid) <= bound
+            left = np.where(good, mid, left)
+            right = np.where(good, right, mid)
+    return np.where(ok_hi, hi, left)

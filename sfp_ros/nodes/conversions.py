@@ -15,6 +15,9 @@ def positions_by_name(msg: JointState, names: Sequence[str]) -> np.ndarray:
         raise ValueError(f"joint_states has {len(msg.name)} names but "
                          f"{len(msg.position)} positions")
     index = {name: i for i, name in enumerate(msg.name)}
+    if len(index) != len(msg.name):
+        twice = sorted({n for n in msg.name if list(msg.name).count(n) > 1})
+        raise ValueError(f"joint_states names {twice} more than once")
     missing = [n for n in names if n not in index]
     if missing:
         raise ValueError(f"joint_states lacks {missing} (has {list(msg.name)})")
@@ -25,16 +28,33 @@ def positions_by_name(msg: JointState, names: Sequence[str]) -> np.ndarray:
     return values
 
 
+COLOUR_ENCODINGS = {"rgb8": (3, False), "bgr8": (3, True), "rgba8": (4, False),
+                    "bgra8": (4, True)}  # channels, reversed channel order
+
+
 def image_to_array(msg: Image) -> np.ndarray:
-    """rgb8 / bgr8 Image -> (H, W, 3) uint8 RGB; ValueError for other or malformed images."""
-    if msg.encoding not in ("rgb8", "bgr8"):
-        raise ValueError(f"colour image encoding must be rgb8 or bgr8, got {msg.encoding!r}")
-    if msg.step < 3 * msg.width or len(msg.data) < msg.step * msg.height:
-        raise ValueError(f"image data too short for {msg.width}x{msg.height} step {msg.step}")
+    """A colour Image -> (H, W, 3) uint8 RGB. Converted where the meaning is clear (bgr8,
+    rgba8 / bgra8 without alpha, row padding in step); ValueError naming anything else."""
+    if msg.encoding not in COLOUR_ENCODINGS:
+        raise ValueError(f"colour image encoding must be one of {sorted(COLOUR_ENCODINGS)}, "
+                         f"got {msg.encoding!r}")
+    channels, reverse = COLOUR_ENCODINGS[msg.encoding]
+    if msg.width == 0 or msg.height == 0:
+        raise ValueError(f"image is empty ({msg.width}x{msg.height})")
+    if msg.step < channels * msg.width:
+        raise ValueError(f"image step {msg.step} < {channels} x width {msg.width}")
+    if len(msg.data) < msg.step * msg.height:
+        raise ValueError(f"image data has {len(msg.data)} bytes, {msg.width}x{msg.height} "
+                         f"step {msg.step} needs {msg.step * msg.height}")
     rows = np.frombuffer(bytes(msg.data), np.uint8)[: msg.step * msg.height]
-    image = rows.reshape(msg.height, msg.step)[:, : 3 * msg.width].reshape(
-        msg.height, msg.width, 3)
-    return image[..., ::-1].copy() if msg.encoding == "bgr8" else image.copy()
+    image = rows.reshape(msg.height, msg.step)[:, : channels * msg.width].reshape(
+        msg.height, msg.width, channels)[..., :3]
+    return np.ascontiguousarray(image[..., ::-1] if reverse else image)
+
+
+def stamp_seconds(stamp) -> float:
+    """builtin_interfaces/Time -> seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def array_to_image(array: np.ndarray, encoding: str) -> Image:

@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from sfp_ros.recording import episode as topics
-from sim_bridge.fr3_spec import ARM_JOINTS, FINGER_JOINTS
+from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS
 
 SHIPPED_CHECKPOINT = (Path(__file__).resolve().parent.parent / "checkpoints"
                       / "reach_sfp.safetensors")
@@ -21,8 +21,14 @@ class PolicyNodeConfig:
         control_rate: timer rate (Hz); an integer multiple of the checkpoint's demo rate, the
             extra ticks being Euler sub-steps (SFP only).
         output: "joint_trajectory" (JointTrajectoryController) or "forward_command".
-        stale_timeout: an input older than this (s) holds the robot.
-        position_margin, velocity_scale, acceleration_scale: safety filter (see SafetyLimits).
+        stale_timeout: an input that arrived longer ago than this (s) holds the robot.
+        max_stamp_offset: a message stamped further than this (s) from the node's clock is
+            invalid (stale, or clocks not synchronised).
+        max_tracking_error: the arm this far (rad) from the last setpoint was moved by
+            someone else (or the sim was reset): hold and re-arm from the measured state.
+        rearm_ticks: valid ticks in a row before streaming resumes after a fault.
+        position_margin, velocity_scale, acceleration_scale, jerk_scale: safety filter
+            (see SafetyLimits).
         arm_joints, gripper_joint: names matched in /joint_states (never positions).
         device: torch device for the network ("cpu", "cuda", ...). seed: execution noise.
         num_threads: torch CPU threads; 1 is fastest for these small networks and never
@@ -42,9 +48,13 @@ class PolicyNodeConfig:
     arm_joints: list[str] = field(default_factory=lambda: list(ARM_JOINTS))
     gripper_joint: str = FINGER_JOINTS[0]
     stale_timeout: float = 0.25
+    max_stamp_offset: float = 0.5
+    max_tracking_error: float = 0.3
+    rearm_ticks: int = 3
     position_margin: float = 0.05
     velocity_scale: float = 0.8
     acceleration_scale: float = 0.8
+    jerk_scale: float = 0.8
     device: str = "cpu"
     seed: int = 0
     num_threads: int = 1
@@ -58,8 +68,16 @@ class PolicyNodeConfig:
             raise ValueError(f"arm_joints must be 7 distinct names, got {self.arm_joints}")
         if self.num_threads < 1:
             raise ValueError(f"num_threads must be >= 1, got {self.num_threads}")
-        if not self.stale_timeout > 0:
-            raise ValueError(f"stale_timeout must be > 0, got {self.stale_timeout}")
+        for name in ("stale_timeout", "max_stamp_offset", "max_tracking_error"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.rearm_ticks < 1:
+            raise ValueError(f"rearm_ticks must be >= 1, got {self.rearm_ticks}")
+        for name in ("velocity_scale", "acceleration_scale", "jerk_scale"):
+            if not 0.0 < getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be in (0, 1], got {getattr(self, name)}")
+        if not self.position_margin >= 0:
+            raise ValueError(f"position_margin must be >= 0, got {self.position_margin}")
         object.__setattr__(self, "arm_joints", list(self.arm_joints))
 
     @property

@@ -1,57 +1,44 @@
 """`policy_node`: a lifecycle node streaming SFP setpoints, one Euler step per timer tick.
 
-configure  load the checkpoint, check it against the robot, create topics
-activate   start the control timer (observation history and safety filter start afresh)
-deactivate stop streaming; the controller holds the last setpoint
-Each tick: newest observation -> (chunk boundary: encode, start from the measured state or
-the last command) -> one velocity-field step -> safety filter -> publish at once. Stale or
-invalid input holds instead, with one rate-limited error naming the cause.
+Thin wiring around the ROS-free StreamingController (sfp_ros.control.streaming), which owns
+input freshness, the observation history, chunk restarts, sub-steps, the safety filter and
+hold / re-arm:
+configure  load the checkpoint, check it against the robot, create topics and the controller
+activate   start the control timer (the controller starts afresh)
+deactivate stop streaming; the robot's controller holds the last setpoint
+cleanup    drop topics, timer and policy (configure may follow again)
+Messages are converted and handed to the controller; each tick publishes what it returns.
+Diagnostics run on the steady clock, so they keep coming when /clock stops.
 """
 from __future__ import annotations
 
+import signal
 import time
 from collections import deque
-from dataclasses import dataclass, field
 
 import numpy as np
 import rclpy
 import torch
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.clock import Clock, ClockType
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Float64, Float64MultiArray
-
-from sfp_ros.core.checkpoint import CheckpointError
-from sfp_ros.core.safety import SafetyFilter, SafetyLimits
-from sfp_ros.nodes.conversions import image_to_array, positions_by_name, trajectory_message
-from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
-from sfp_ros.policy.dataset import observation_vector
-from sfp_ros.policy.io import LoadedPolicy, load_policy
-from sfp_ros.policy.rollout import ObservationHistory, next_action
-from sim_bridge.fr3_spec import DDQ_MAX, DQ_MAX, FINGER_MAX, Q_MAX, Q_MIN
 from trajectory_msgs.msg import JointTrajectory
 
+from sfp_ros.control.streaming import ControlConfig, StreamingController
+from sfp_ros.core.checkpoint import CheckpointError
+from sfp_ros.nodes.conversions import (image_to_array, positions_by_name, stamp_seconds,
+                                       trajectory_message)
+from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
+from sfp_ros.policy.io import LoadedPolicy, load_policy
+from sfp_ros.robot.fr3 import FR3ObservationRule, default_limits
 
-@dataclass
-class Latest:
-    """Newest value of one input and when it arrived (node clock, seconds)."""
-
-    value: object = None
-    arrival: float = -np.inf
-    first_arrival: float = np.nan
-    error: str = ""
-
-
-@dataclass
-class Stats:
-    tick_ms: deque = field(default_factory=lambda: deque(maxlen=1000))
-    published: int = 0
-    holds: int = 0
-    clipped: int = 0
-    hold_reason: str = ""
-    first_setpoint_ms: float = np.nan  # first complete observation -> first setpoint
+ERROR_PERIOD = 1.0  # s between repeats of the same error
 
 
 class PolicyNode(LifecycleNode):
@@ -61,9 +48,32 @@ class PolicyNode(LifecycleNode):
             self.declare_parameter(name, value)
         self.config: PolicyNodeConfig | None = None
         self.loaded: LoadedPolicy | None = None
+        self.controller: StreamingController | None = None
         self.timer = None
-        self.stats = Stats()
         self._subs, self._pubs = [], []
+        self._tick_ms: deque[float] = deque(maxlen=1000)
+        self._published = 0
+        self._first_setpoint_ms = np.nan
+        self._last_error = ("", -np.inf)
+        self._guard_change_state()
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.diag_timer = self.create_timer(1.0, self._publish_diagnostics,
+                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _guard_change_state(self) -> None:
+        """An invalid transition id (activate while active, ...) must answer false, not kill
+        the node: rclpy raises RCLError from inside the service callback."""
+        service = self._service_change_state
+        handle = service.callback
+
+        def change_state(request, response):
+            try:
+                return handle(request, response)
+            except _rclpy.RCLError as error:
+                self.get_logger().warn(f"refused transition id {request.transition.id}: {error}")
+                response.success = False
+                return response
+        service.callback = change_state
 
     # ---- lifecycle --------------------------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -71,76 +81,74 @@ class PolicyNode(LifecycleNode):
             self.config = PolicyNodeConfig(**{
                 name: self.get_parameter(name).value
                 for name in PolicyNodeConfig.parameter_defaults()})
-            torch.set_num_threads(self.config.num_threads)
-            self.loaded = load_policy(self.config.checkpoint_path, self.config.device)
-            self.substeps = check_checkpoint_matches(
-                self.loaded.metadata, self.loaded.policy.config.method, self.config)
+            c = self.config
+            torch.set_num_threads(c.num_threads)
+            self.loaded = load_policy(c.checkpoint_path, c.device)
+            meta = self.loaded.metadata
+            substeps = check_checkpoint_matches(meta, self.loaded.policy.config.method, c)
+            robot, dataset = meta["robot"], meta["dataset"]
+            rule = FR3ObservationRule(robot["features_dim"] if dataset["features"] else None,
+                                      tuple(robot["image_shape"][1:]) if dataset["image"]
+                                      else None)
+            limits = default_limits(c.position_margin, c.velocity_scale, c.acceleration_scale,
+                                    c.jerk_scale)
+            control = ControlConfig(c.control_rate, substeps, c.stale_timeout,
+                                    c.max_stamp_offset, c.max_tracking_error, c.rearm_ticks)
+            self.controller = StreamingController(self.loaded.policy, dataset, rule, control,
+                                                  limits)
+            warmup_ms = self._warm_up()
         except (ValueError, CheckpointError) as error:
             self.get_logger().error(f"configure failed: {error}")
+            self.loaded = self.controller = None
             return TransitionCallbackReturn.FAILURE
-        c, policy = self.config, self.loaded.policy
-        if self.substeps > 1:
-            policy.set_substeps(self.substeps)
-        self.dataset = self.loaded.metadata["dataset"]
-        self.inputs = {"joint_states": Latest()}
         self._subs = [self.create_subscription(JointState, c.joint_states_topic,
                                                self._on_joints, qos_profile_sensor_data)]
-        if self.dataset["features"]:
-            self.inputs["features"] = Latest()
+        if "features" in rule.names:
             self._subs.append(self.create_subscription(
                 Float64MultiArray, c.features_topic, self._on_features, 10))
-        if self.dataset["image"]:
-            self.inputs["image"] = Latest()
+        if "image" in rule.names:
             self._subs.append(self.create_subscription(Image, c.image_topic, self._on_image,
                                                        qos_profile_sensor_data))
-        if c.output == "joint_trajectory":
-            self.pub_arm = self.create_lifecycle_publisher(JointTrajectory, c.trajectory_topic, 10)
-        else:
-            self.pub_arm = self.create_lifecycle_publisher(Float64MultiArray, c.forward_topic, 10)
+        arm_type, arm_topic = (JointTrajectory, c.trajectory_topic) \
+            if c.output == "joint_trajectory" else (Float64MultiArray, c.forward_topic)
+        self.pub_arm = self.create_lifecycle_publisher(arm_type, arm_topic, 10)
         self.pub_gripper = self.create_lifecycle_publisher(Float64, c.gripper_topic, 10)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self._pubs = [self.pub_arm, self.pub_gripper, self.pub_diag]
-        limits = SafetyLimits(Q_MIN, Q_MAX, DQ_MAX, DDQ_MAX, c.position_margin,
-                              c.velocity_scale, c.acceleration_scale)
-        self.safety = SafetyFilter(limits, 1.0 / c.control_rate)
-        self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
-        warmup_ms = self._warm_up()
-        meta = self.loaded.metadata
+        self._pubs = [self.pub_arm, self.pub_gripper]
         self.get_logger().info(
             f"loaded {c.checkpoint_path.name}: {meta.get('variant')} trained on "
-            f"{meta.get('task')}, {self.dataset['target']} imitation, "
-            f"{'image' if self.dataset['image'] else 'state'} observations; "
-            f"{c.control_rate:g} Hz, {self.substeps} Euler step(s) per demo action; "
+            f"{meta.get('task')}, {dataset['target']} imitation, inputs {list(rule.names)}; "
+            f"{c.control_rate:g} Hz, {substeps} Euler step(s) per demo action; "
             f"warm-up {warmup_ms:.0f} ms")
         return TransitionCallbackReturn.SUCCESS
 
     def _warm_up(self) -> float:
         """One throw-away chunk start + action, so torch's lazy initialisation (hundreds of
-        ms on the first call) is paid at configure, not on the first real setpoint."""
+        ms on the first call) is paid at configure, not on the first real setpoint. Also
+        refuses weights that produce non-finite actions (NaN / Inf in the checkpoint)."""
         policy, robot = self.loaded.policy, self.loaded.metadata["robot"]
-        device, horizon = policy.device, self.dataset["obs_horizon"]
+        dataset = self.loaded.metadata["dataset"]
+        device, horizon = policy.device, dataset["obs_horizon"]
         start = time.perf_counter()
         obs = torch.zeros((1, horizon, robot["obs_dim"]), device=device)
         image = None
-        if self.dataset["image"]:
+        if dataset["image"]:
             image = torch.zeros((1, horizon, *robot["image_shape"]), dtype=torch.uint8,
                                 device=device)
         policy.reset(self.config.seed)
-        policy.begin_chunk(obs, image, torch.zeros((1, policy.config.action_dim), device=device))
-        policy.next_action()
+        with torch.inference_mode():
+            policy.begin_chunk(obs, image, torch.zeros((1, policy.config.action_dim),
+                                                       device=device))
+            action = policy.next_action()
         policy.clear_chunk()
+        bad = [name for name, p in policy.named_parameters() if not torch.isfinite(p).all()]
+        if bad or not torch.isfinite(action).all():
+            raise ValueError(f"checkpoint has non-finite weights ({bad[:3]}) or produces a "
+                             "non-finite action")
         return (time.perf_counter() - start) * 1e3
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.history = ObservationHistory(self.dataset["obs_horizon"], self.dataset["image"])
-        self.loaded.policy.reset(self.config.seed)
-        self._tick_index = 0
-        self._last_command: np.ndarray | None = None
-        self._holding = True
-        self.stats.hold_reason = "waiting for observations"
-        self.stats.first_setpoint_ms = np.nan
-        for slot in self.inputs.values():  # measure from the first observation after activate
-            slot.first_arrival = np.nan
+        self.controller.reset(self.config.seed)
+        self._first_setpoint_ms = np.nan
         self.timer = self.create_timer(1.0 / self.config.control_rate, self._tick)
         self.get_logger().info("active: streaming setpoints")
         return super().on_activate(state)
@@ -169,107 +177,62 @@ class PolicyNode(LifecycleNode):
             self.destroy_subscription(sub)
         for pub in self._pubs:
             self.destroy_publisher(pub)
-        self._subs, self._pubs, self.loaded = [], [], None
+        self._subs, self._pubs = [], []
+        self.loaded = self.controller = None
 
     # ---- inputs -----------------------------------------------------------------------------
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _store(self, name: str, parse, msg) -> None:
-        slot = self.inputs[name]
+    def _hand_over(self, name: str, parse, msg, stamp: float | None) -> None:
+        if self.controller is None:
+            return
+        now = self._now()
         try:
-            slot.value, slot.arrival, slot.error = parse(msg), self._now(), ""
-            if np.isnan(slot.first_arrival):
-                slot.first_arrival = slot.arrival
+            value = parse(msg)
         except ValueError as error:
-            slot.error = str(error)  # keeps the old value, which then goes stale
+            self.controller.reject(name, str(error), now)
+            return
+        self.controller.update(name, value, now if stamp is None else stamp, now)
 
     def _on_joints(self, msg: JointState) -> None:
         c = self.config
-        self._store("joint_states",
-                    lambda m: positions_by_name(m, c.arm_joints + [c.gripper_joint]), msg)
+        self._hand_over("joint_states",
+                        lambda m: positions_by_name(m, c.arm_joints + [c.gripper_joint]),
+                        msg, stamp_seconds(msg.header.stamp))
 
     def _on_features(self, msg: Float64MultiArray) -> None:
-        def parse(m):
-            values = np.asarray(m.data, dtype=np.float64)
-            expected = self.loaded.metadata["robot"]["features_dim"]
-            if values.shape != (expected,) or not np.isfinite(values).all():
-                raise ValueError(f"task features must be {expected} finite values, "
-                                 f"got {values.tolist()}")
-            return values
-        self._store("features", parse, msg)
+        # Float64MultiArray has no header: its arrival is its stamp
+        self._hand_over("features", lambda m: np.asarray(m.data, dtype=np.float64), msg, None)
 
     def _on_image(self, msg: Image) -> None:
-        def parse(m):
-            image = image_to_array(m)
-            want = tuple(self.loaded.metadata["robot"]["image_shape"][1:])
-            if image.shape[:2] != want:
-                raise ValueError(f"image is {image.shape[1]}x{image.shape[0]}, policy needs "
-                                 f"{want[1]}x{want[0]}")
-            return image
-        self._store("image", parse, msg)
-
-    def _problem(self) -> str:
-        """Why the newest inputs cannot be used ('' if they can)."""
-        now = self._now()
-        for name, slot in self.inputs.items():
-            if slot.error:
-                return f"invalid {name}: {slot.error}"
-            if slot.value is None:
-                return f"waiting for observations ({name})"
-            age = now - slot.arrival
-            if age > self.config.stale_timeout:
-                return f"stale {name}: last message {age * 1e3:.0f} ms ago"
-        return ""
+        self._hand_over("image", image_to_array, msg, stamp_seconds(msg.header.stamp))
 
     # ---- control loop -----------------------------------------------------------------------
-    def _hold(self, reason: str) -> None:
-        if not self._holding or reason != self.stats.hold_reason:
-            if reason.startswith("waiting"):
-                self.get_logger().info(f"holding: {reason}", throttle_duration_sec=1.0)
-            else:
-                self.get_logger().error(f"holding: {reason}", throttle_duration_sec=1.0)
-        self._holding = True
-        self.stats.holds += 1
-        self.stats.hold_reason = reason
-        self.loaded.policy.clear_chunk()
-
     def _tick(self) -> None:
         start = time.perf_counter()
-        problem = self._problem()
-        if problem:
-            self._hold(problem)
+        tick = self.controller.tick(self._now())
+        if tick.reason:
+            self._report(tick.reason)
+        if tick.setpoint is None:
             return
-        joints = self.inputs["joint_states"].value
-        features = self.inputs["features"].value if "features" in self.inputs else None
-        image = self.inputs["image"].value if "image" in self.inputs else None
-        measured = np.concatenate([joints[:7], [np.clip(joints[7] / FINGER_MAX, 0.0, 1.0)]])
-        if self._holding:  # (re)start from rest at the measured state
-            self._holding = False
-            self.stats.hold_reason = ""
-            self._last_command = measured.copy()
-            self.safety.reset(measured)
-            self._tick_index = 0
-        policy = self.loaded.policy
-        if self._tick_index % self.substeps == 0:
-            self.history.push(observation_vector(joints[:7], joints[7], features), image)
-        # the gripper's "state" is its last command (see sfp_ros.policy.dataset)
-        state = np.concatenate([joints[:7], self._last_command[7:]])
-        action = next_action(policy, self.history, self.dataset["target"], state,
-                             self._last_command)
-        self._tick_index += 1
-        try:
-            result = self.safety(action)
-        except ValueError as error:
-            self._hold(f"invalid policy output: {error}")
+        self._publish(tick.setpoint)
+        self._tick_ms.append((time.perf_counter() - start) * 1e3)
+        if tick.streaming and np.isnan(self._first_setpoint_ms):
+            complete = self.controller.first_complete_arrival
+            self._first_setpoint_ms = (self._now() - complete) * 1e3
+
+    def _report(self, reason: str) -> None:
+        """One error per distinct reason and at most one a second (waiting is only info)."""
+        key = reason.split(":")[0].split("(")[0].strip()
+        last_key, last_time = self._last_error
+        now = time.monotonic()
+        if key == last_key and now - last_time < ERROR_PERIOD:
             return
-        self.stats.clipped += bool(result.clipped)
-        self._last_command = result.setpoint
-        self._publish(result.setpoint)
-        self.stats.tick_ms.append((time.perf_counter() - start) * 1e3)
-        if np.isnan(self.stats.first_setpoint_ms):
-            complete = max(slot.first_arrival for slot in self.inputs.values())
-            self.stats.first_setpoint_ms = (self._now() - complete) * 1e3
+        self._last_error = (key, now)
+        log = self.get_logger()
+        (log.info if reason.startswith(("waiting", "re-arming")) else log.error)(
+            f"holding: {reason}")
 
     def _publish(self, setpoint: np.ndarray) -> None:
         c = self.config
@@ -280,23 +243,32 @@ class PolicyNode(LifecycleNode):
             msg = Float64MultiArray(data=setpoint[:7].tolist())
         self.pub_arm.publish(msg)
         self.pub_gripper.publish(Float64(data=float(setpoint[7])))
-        self.stats.published += 1
+        self._published += 1
 
     def _publish_diagnostics(self) -> None:
-        s = self.stats
-        status = DiagnosticStatus(name="policy_node", hardware_id="sfp_policy")
+        controller = self.controller
         active = self.timer is not None
-        status.level = DiagnosticStatus.WARN if active and self._holding else DiagnosticStatus.OK
-        status.message = ("holding: " + s.hold_reason) if active and self._holding else \
-            ("streaming" if active else "inactive")
-        ticks = np.array(s.tick_ms) if s.tick_ms else np.zeros(1)
-        values = {"state": "active" if active else "inactive", "hold_reason": s.hold_reason,
-                  "setpoints_published": str(s.published), "hold_ticks": str(s.holds),
-                  "safety_clipped": str(s.clipped),
-                  "first_setpoint_ms": f"{s.first_setpoint_ms:.1f}",
+        holding = controller is not None and controller.holding
+        status = DiagnosticStatus(name="policy_node", hardware_id="sfp_policy")
+        status.level = DiagnosticStatus.WARN if active and holding else DiagnosticStatus.OK
+        reason = controller.reason if controller is not None else ""
+        status.message = ("holding: " + reason) if active and holding else \
+            ("streaming" if active else ("inactive" if controller else "unconfigured"))
+        ticks = np.array(self._tick_ms) if self._tick_ms else np.zeros(1)
+        values = {"state": "active" if active else ("inactive" if controller else
+                                                    "unconfigured"),
+                  "hold_reason": reason if holding else "",
+                  "setpoints_published": str(self._published),
+                  "first_setpoint_ms": f"{self._first_setpoint_ms:.1f}",
                   "tick_ms_p50": f"{np.percentile(ticks, 50):.3f}",
                   "tick_ms_p99": f"{np.percentile(ticks, 99):.3f}",
                   "tick_ms_max": f"{ticks.max():.3f}"}
+        if controller is not None:
+            s = controller.stats
+            values.update({"hold_ticks": str(s.hold_ticks), "holds": str(s.holds),
+                           "braking_setpoints": str(s.braking), "rearms": str(s.rearms),
+                           "safety_clipped": str(s.clipped)})
+            values.update({f"hold.{k}": str(v) for k, v in s.reasons.items()})
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
@@ -304,7 +276,12 @@ class PolicyNode(LifecycleNode):
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv)
+    # our own SIGINT / SIGTERM handling: the executor finishes the callback it is in, then
+    # the node shuts down (rclpy's handler invalidates the context under a running callback)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.append(True))
     node = PolicyNode()
     executor = SingleThreadedExecutor()
     executor.add_node(node)
@@ -315,10 +292,8 @@ def main(argv: list[str] | None = None) -> int:
                 code = 1
             elif node.trigger_activate() != TransitionCallbackReturn.SUCCESS:
                 code = 1
-        if code == 0:
-            executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        while code == 0 and not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

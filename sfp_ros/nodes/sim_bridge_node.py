@@ -28,7 +28,7 @@ from sfp_ros.nodes.conversions import array_to_image, trajectory_target
 from sfp_ros.recording import episode as topics
 from sim_bridge.camera import CameraConfig
 from sim_bridge.env import EnvConfig, FR3Env
-from sim_bridge.fr3_spec import ARM_JOINTS
+from sfp_ros.robot.fr3 import ARM_JOINTS
 from sim_bridge.reflex import ReflexMonitor
 
 

@@ -21,7 +21,7 @@ import torch
 from torch import Tensor
 
 from sfp_ros.recording.episode import Episode
-from sim_bridge.fr3_spec import ARM_JOINTS, FINGER_JOINTS, FINGER_MAX
+from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, measured_setpoint, observation_vector
 
 TARGETS = ("state", "action")
 
@@ -126,38 +126,47 @@ def read_array_folder(folder: str | Path, load_images: bool = True) -> list[Epis
     return episodes
 
 
-def observation_vector(arm: np.ndarray, finger: float, features: np.ndarray | None) -> np.ndarray:
-    """One low-dimensional observation: the layout the nodes must reproduce exactly."""
-    gripper = np.clip(finger / FINGER_MAX, 0.0, 1.0)
-    parts = [np.asarray(arm, np.float64), [gripper]]
-    if features is not None:
-        parts.append(np.asarray(features, np.float64))
-    return np.concatenate(parts)
+def newest_before(times: np.ndarray, at: np.ndarray, what: str, path: Path) -> np.ndarray:
+    """Index of the newest message at or before each time in ``at`` (streams recorded at
+    their own rates and clocks are paired by stamp, never by index)."""
+    if len(times) == 0:
+        raise ValueError(f"{path}: no {what} messages")
+    if np.any(np.diff(times) < 0):
+        raise ValueError(f"{path}: {what} stamps go backwards")
+    index = np.searchsorted(times, at + 1e-9, side="right") - 1
+    if index[0] < 0:
+        raise ValueError(f"{path}: the first setpoint ({at[0]:.3f} s) precedes every {what} "
+                         f"message (first at {times[0]:.3f} s)")
+    return index
 
 
 def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays:
-    """An MCAP FR3 episode as arrays (joints matched by name)."""
+    """An MCAP FR3 episode as arrays: joints matched by name, and every stream paired with
+    each setpoint by stamp (the newest message at or before the setpoint)."""
     names = list(episode.joint_names)
     missing = [n for n in ARM_JOINTS + FINGER_JOINTS[:1] if n not in names]
     if missing:
         raise ValueError(f"{episode.path}: joint states lack {missing}")
-    steps = len(episode.setpoints)
-    if len(episode.joint_positions) < steps or len(episode.features) < steps:
-        raise ValueError(f"{episode.path}: fewer joint states/features than setpoints")
-    arm = episode.joint_positions[:steps, [names.index(n) for n in ARM_JOINTS]]
-    finger = episode.joint_positions[:steps, names.index(FINGER_JOINTS[0])]
-    features = episode.features[:steps] if config.features else None
+    at = episode.setpoint_time
+    joints = newest_before(episode.joint_time, at, "joint state", episode.path)
+    arm = episode.joint_positions[joints][:, [names.index(n) for n in ARM_JOINTS]]
+    finger = episode.joint_positions[joints, names.index(FINGER_JOINTS[0])]
+    features = None
+    if config.features:
+        features = episode.features[newest_before(episode.feature_time, at, "task feature",
+                                                  episode.path)]
     obs = np.stack([observation_vector(arm[i], finger[i],
                                        None if features is None else features[i])
-                    for i in range(steps)])
-    start = np.concatenate([arm[0], [np.clip(finger[0] / FINGER_MAX, 0.0, 1.0)]])
+                    for i in range(len(at))])
+    start = measured_setpoint(arm[0], finger[0])
     previous_command = np.vstack([start, episode.setpoints[:-1]])  # command before step i
     state = np.column_stack([arm, previous_command[:, 7]])
     images = None
     if config.image:
-        if episode.color is None or len(episode.color) < steps:
-            raise ValueError(f"{episode.path}: needs one colour image per step")
-        images = episode.color[:steps]
+        if episode.color is None:
+            raise ValueError(f"{episode.path}: needs colour images")
+        images = episode.color[newest_before(episode.image_time, at, "colour image",
+                                             episode.path)]
     return EpisodeArrays(obs=obs, state=state, actions=episode.setpoints, images=images,
                          metadata={**episode.metadata, "path": str(episode.path)})
 

@@ -35,7 +35,7 @@ from sfp_ros.policy.encoders import EncoderConfig
 from sfp_ros.policy.io import build_policy, save_policy
 from sfp_ros.policy.variants import variant
 from sfp_ros.recording.episode import read_folder
-from sim_bridge.fr3_spec import ARM_JOINTS, FINGER_JOINTS
+from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS
 
 
 @dataclass(frozen=True)
@@ -166,8 +166,13 @@ def train(config: TrainConfig) -> Path:
             raise FloatingPointError(f"loss became {losses[-1]} at step {len(losses)}")
         bar.set_postfix(loss=f"{losses[-1]:.4f}", refresh=False)
     seconds = time.perf_counter() - start
-    if world > 1:  # every rank has finished its collectives; tear gloo down before saving
-        dist.barrier()
+    rank_spread = 0.0
+    if world > 1:  # DDP keeps every rank's weights identical: measure it, then tear down
+        flat = torch.cat([p.detach().flatten() for p in policy.parameters()]).cpu()
+        gathered = [torch.zeros_like(flat) for _ in range(world)]
+        dist.all_gather(gathered, flat)
+        rank_spread = float(max((g - flat).abs().max() for g in gathered))
+        dist.barrier()  # every rank has finished its collectives; tear gloo down before saving
         dist.destroy_process_group()
     out = Path(config.out)
     path = out / "policy.safetensors"
@@ -186,6 +191,7 @@ def train(config: TrainConfig) -> Path:
             "task": episodes[0].metadata.get("task", "unknown"),
             "variant": config.variant,
             "training": {**asdict(config), "world_size": world, "seconds": seconds,
+                         "rank_weight_spread": rank_spread,
                          "final_loss": float(np.mean(losses[-50:])), "val_loss": val_loss,
                          "train_windows": len(data), "train_episodes": len(train_eps)},
         }

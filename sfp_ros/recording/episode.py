@@ -142,7 +142,7 @@ class Episode:
         joint_names: names as recorded (matched by name, never by position).
         joint_time, joint_positions (N, J), joint_velocities (N, J), joint_efforts (N, J).
         setpoint_time, setpoints (M, 7 + 1): arm setpoint + gripper command.
-        features (M, F): task features at setpoint times.
+        feature_time, features (L, F): task features.
         image_time, color (K, H, W, 3) uint8, depth_mm (K, H, W) uint16, camera_k (3, 3).
     """
 
@@ -155,6 +155,7 @@ class Episode:
     joint_efforts: np.ndarray
     setpoint_time: np.ndarray
     setpoints: np.ndarray
+    feature_time: np.ndarray
     features: np.ndarray
     success: bool
     image_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -187,7 +188,7 @@ def read_episode(path: str | Path, load_images: bool = True) -> Episode:
                 elif topic == GRIPPER:
                     grippers.append(ros.data)
                 elif topic == FEATURES:
-                    features.append(list(ros.data))
+                    features.append((t, list(ros.data)))
                 elif topic == SUCCESS:
                     success = bool(ros.data)
                 elif topic == COLOR:
@@ -209,7 +210,8 @@ def read_episode(path: str | Path, load_images: bool = True) -> Episode:
         joint_efforts=np.array([j[3] for j in joints]),
         setpoint_time=np.array([s[0] for s in setpoints]),
         setpoints=np.column_stack([np.array([s[1] for s in setpoints]), grippers]),
-        features=np.array(features), success=success,
+        feature_time=np.array([f[0] for f in features]),
+        features=np.array([f[1] for f in features]), success=success,
     )
     if colors:
         episode.image_time = np.array([c[0] for c in colors])

@@ -1,7 +1,7 @@
 """Task plug-ins for evaluation: each adapts one simulator to the TaskEnv interface.
 
-A method never knows which task it runs: rollouts only see observation vectors, images,
-the measured action-space state and success. Adding a benchmark = one adapter + its data.
+A method never knows which task it runs: rollouts only see named inputs, the env's
+observation rule and limits, and success. Adding a benchmark = one adapter + its data.
 """
 from __future__ import annotations
 
@@ -11,11 +11,13 @@ FR3_TASKS = ("reach", "pick_lift", "bimodal")
 
 
 def make_task_env(name: str, control_hz: float, image_shape: tuple[int, int] | None = None,
-                  use_features: bool = True, video_size: int = 0) -> TaskEnv:
-    """The env for ``name``: an FR3 task of sim_bridge, or "pusht" (needs gym-pusht)."""
+                  features_dim: int | None = None, video_size: int = 0,
+                  demo_hz: float | None = None) -> TaskEnv:
+    """The env for ``name``: an FR3 task of sim_bridge, or "pusht" (needs gym-pusht).
+    control_hz above the policy's demo_hz runs Euler sub-steps; frames come at demo_hz."""
     if name in FR3_TASKS:
         from sfp_ros.tasks.fr3 import FR3TaskEnv
-        return FR3TaskEnv(name, control_hz, image_shape, use_features, video_size)
+        return FR3TaskEnv(name, control_hz, image_shape, features_dim, video_size, demo_hz)
     if name == "pusht":
         from sfp_ros.tasks.pusht import PushTTaskEnv
         return PushTTaskEnv(image=image_shape is not None, video=video_size > 0)

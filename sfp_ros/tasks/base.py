@@ -6,37 +6,38 @@ from typing import Protocol
 
 import numpy as np
 
+from sfp_ros.control.streaming import ObservationRule
+from sfp_ros.core.safety import SafetyLimits
+
 
 @dataclass
 class StepResult:
     """Attributes:
-        obs_state: (S,) low-dimensional observation in the layout the policy was trained on.
-        state: (D,) the measured action-space state a state-imitation chunk starts from.
-        command: (D,) the action last applied (after the env's limits); an action-imitation
-            chunk starts here. At reset it equals state.
+        inputs: the newest readings by input name, as the env's observation rule takes them
+            (for the FR3 the same inputs policy_node gets from its topics).
+        time: simulated seconds (the readings' stamp and the controller's clock).
         success: the task's success test now.
-        image: (h, w, 3) uint8 policy image, or None.
         frame: (H, W, 3) uint8 frame for videos, or None.
     """
 
-    obs_state: np.ndarray
-    state: np.ndarray
-    command: np.ndarray
+    inputs: dict[str, np.ndarray]
+    time: float
     success: bool
-    image: np.ndarray | None = None
     frame: np.ndarray | None = None
 
 
 class TaskEnv(Protocol):
     control_hz: float
     max_steps: int
+    observation_rule: ObservationRule
+    limits: SafetyLimits | None  # the robot's safety filter limits (None: no joint limits)
 
     def reset(self, seed: int) -> StepResult: ...
 
     def step(self, action: np.ndarray) -> StepResult:
-        """Apply one action (the adapter enforces the robot's own limits)."""
+        """Apply one (already filtered) action."""
 
     def info(self) -> dict[str, object]:
-        """Facts about the episode so far (collisions, coverage, clipped actions, ...)."""
+        """Facts about the episode so far (collisions, coverage, ...)."""
 
     def close(self) -> None: ...

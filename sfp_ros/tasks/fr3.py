@@ -1,65 +1,61 @@
-"""The simulated FR3 tasks (sim_bridge) as a TaskEnv, with policy_node's safety filter."""
+"""The simulated FR3 tasks (sim_bridge) as a TaskEnv: the inputs policy_node gets from its
+topics, the FR3 observation rule and policy_node's default safety limits."""
 from __future__ import annotations
 
 import numpy as np
 
-from sfp_ros.core.safety import SafetyFilter, SafetyLimits
-from sfp_ros.policy.dataset import observation_vector
+from sfp_ros.robot.fr3 import FR3ObservationRule, default_limits
 from sfp_ros.tasks.base import StepResult
 from sim_bridge.camera import CameraConfig
 from sim_bridge.env import EnvConfig, FR3Env, Observation
-from sim_bridge.fr3_spec import DDQ_MAX, DQ_MAX, Q_MAX, Q_MIN
-
-
-def default_limits() -> SafetyLimits:
-    """policy_node's defaults (config/sim.yaml)."""
-    return SafetyLimits(q_min=Q_MIN, q_max=Q_MAX, dq_max=DQ_MAX, ddq_max=DDQ_MAX)
 
 
 class FR3TaskEnv:
-    """Actions are setpoints (7 joints + gripper); each passes the safety filter first."""
+    """Actions are setpoints (7 joints + gripper), filtered by the controller beforehand.
+
+    Args:
+        control_hz: control ticks per second (a multiple of the demo rate runs sub-steps).
+        camera_hz: colour frames per second (the demo rate the policy was trained at).
+        features_dim: task features in the observation (None: camera / joints only).
+    """
 
     def __init__(self, task: str, control_hz: float, image_shape: tuple[int, int] | None,
-                 use_features: bool, video_size: int = 0) -> None:
+                 features_dim: int | None, video_size: int = 0,
+                 camera_hz: float | None = None) -> None:
         size = tuple(image_shape) if image_shape else (
             (video_size, video_size) if video_size else None)
         camera = CameraConfig(width=size[1], height=size[0], depth=False) if size else None
         self.env = FR3Env(EnvConfig(task=task, control_hz=control_hz, camera=camera,
-                                    camera_hz=control_hz))
+                                    camera_hz=camera_hz or control_hz))
         self.control_hz = control_hz
         self.max_steps = int(self.env.task.timeout_s * control_hz)
         self.use_image = image_shape is not None
-        self.use_features = use_features
-        self.safety = SafetyFilter(default_limits(), 1.0 / control_hz)
-        self._command = np.zeros(8)
-        self.clipped = 0
+        self.features_dim = features_dim
+        self.observation_rule = FR3ObservationRule(features_dim, image_shape)
+        self.limits = default_limits()
+        self._color: np.ndarray | None = None
 
     def _result(self, observation: Observation) -> StepResult:
         q = observation.joint_positions
-        features = observation.features if self.use_features else None
-        color = None if observation.frame is None else observation.frame.color
-        # gripper "state" is the last command: closed on a cube the fingers stop at its width
-        return StepResult(obs_state=observation_vector(q[:7], q[7], features),
-                          state=np.concatenate([q[:7], self._command[7:]]),
-                          command=self._command.copy(),
-                          success=observation.success,
-                          image=color if self.use_image else None, frame=color)
+        inputs = {"joint_states": np.concatenate([q[:7], q[7:8]])}
+        if self.features_dim:
+            inputs["features"] = observation.features
+        if observation.frame is not None:
+            self._color = observation.frame.color  # the newest frame, as a camera topic keeps
+        if self.use_image:
+            inputs["image"] = self._color
+        return StepResult(inputs=inputs, time=observation.time, success=observation.success,
+                          frame=None if observation.frame is None else self._color)
 
     def reset(self, seed: int) -> StepResult:
-        observation = self.env.reset(seed)
-        self._command = np.concatenate([observation.joint_positions[:7], [observation.gripper]])
-        self.safety.reset(self._command)
-        self.clipped = 0
-        return self._result(observation)
+        self._color = None
+        return self._result(self.env.reset(seed))
 
     def step(self, action: np.ndarray) -> StepResult:
-        result = self.safety(action)
-        self.clipped += bool(result.clipped)
-        self._command = result.setpoint
-        return self._result(self.env.step(self._command))
+        return self._result(self.env.step(action))
 
     def info(self) -> dict[str, object]:
-        return {**self.env.task.info(), "clipped": self.clipped}
+        return self.env.task.info()
 
     def close(self) -> None:
         self.env.close()

@@ -32,6 +32,25 @@ def _gym():
     return gymnasium
 
 
+class PushTObservationRule:
+    """Inputs "obs" (the gym observation vector), "agent" (its xy, the action-space state) and
+    optionally "image"."""
+
+    tracked_dims = 0
+
+    def __init__(self, image: bool) -> None:
+        self.names = ("obs", "agent") + (("image",) if image else ())
+
+    def check(self, name: str, value: np.ndarray, previous: np.ndarray | None,
+              dt: float) -> str:
+        if name != "image" and not np.isfinite(value).all():
+            raise ValueError(f"Push-T {name} must be finite, got {value}")
+        return ""
+
+    def compose(self, values: dict[str, np.ndarray], command: np.ndarray | None):
+        return values["obs"], values["agent"], values["agent"]
+
+
 class PushTTaskEnv:
     """Action: agent target position (2,) in pixels; state obs: agent xy + block x, y, theta."""
 
@@ -44,31 +63,34 @@ class PushTTaskEnv:
                                   render_mode="rgb_array", max_episode_steps=max_steps)
         self.image, self.video, self.max_steps = image, video, max_steps
         self.coverage = 0.0
-        self._command: np.ndarray | None = None
+        self._steps = 0
+        self.observation_rule = PushTObservationRule(image)
+        self.limits = None  # actions are clipped to the workspace, not joint limits
 
     def _result(self, obs, info) -> StepResult:
         self.coverage = max(self.coverage, float(info.get("coverage", 0.0)))
-        agent = np.asarray(info["pos_agent"], dtype=np.float64)
+        inputs = {"agent": np.asarray(info["pos_agent"], dtype=np.float64)}
         if self.image:
-            obs_state, image = np.asarray(obs["agent_pos"], np.float64), obs["pixels"]
+            inputs["obs"], inputs["image"] = np.asarray(obs["agent_pos"], np.float64), \
+                obs["pixels"]
         else:
-            obs_state, image = np.asarray(obs, dtype=np.float64), None
+            inputs["obs"] = np.asarray(obs, dtype=np.float64)
         frame = self.env.render() if self.video else None
-        command = agent if self._command is None else self._command
-        return StepResult(obs_state=obs_state, state=agent, command=command.copy(),
-                          success=bool(info["is_success"]), image=image, frame=frame)
+        self._steps += 1
+        return StepResult(inputs=inputs, time=self._steps / self.control_hz,
+                          success=bool(info["is_success"]), frame=frame)
 
     def reset(self, seed: int) -> StepResult:
         obs, info = self.env.reset(seed=seed)
-        self.coverage, self._command = 0.0, None
+        self.coverage, self._steps = 0.0, 0
         return self._result(obs, info)
 
     def step(self, action: np.ndarray) -> StepResult:
         action = np.asarray(action, dtype=np.float64)
         if action.shape != (2,) or not np.isfinite(action).all():
             raise ValueError(f"Push-T action must be 2 finite values, got {action}")
-        self._command = np.clip(action, 0.0, WORKSPACE)
-        obs, _reward, _terminated, _truncated, info = self.env.step(self._command)
+        obs, _reward, _terminated, _truncated, info = self.env.step(
+            np.clip(action, 0.0, WORKSPACE))
         return self._result(obs, info)
 
     def info(self) -> dict[str, object]:
@@ -110,12 +132,13 @@ def main(argv: list[str] | None = None) -> int:
         obs, states, actions, images = [], [], [], []
         for _ in range(env.max_steps):
             block = np.asarray(env.env.unwrapped.block.position, dtype=np.float64)
-            action = scripted_push(step.state, block)
-            obs.append(step.obs_state)
-            states.append(step.state)
+            agent = step.inputs["agent"]
+            action = scripted_push(agent, block)
+            obs.append(step.inputs["obs"])
+            states.append(agent)
             actions.append(action)
-            if step.image is not None:
-                images.append(step.image)
+            if "image" in step.inputs:
+                images.append(step.inputs["image"])
             step = env.step(action)
             if step.success:
                 break

@@ -18,8 +18,9 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from sfp_ros.control.streaming import ControlConfig
 from sfp_ros.policy.io import load_policy
-from sfp_ros.policy.rollout import EpisodeResult, run_policy_episode
+from sfp_ros.evaluation.rollout import EpisodeResult, run_policy_episode
 from sfp_ros.policy.variants import VARIANTS, variant
 from sfp_ros.tasks import make_task_env
 
@@ -69,7 +70,7 @@ def save_video(frames: list[np.ndarray], path: Path, fps: float) -> None:
 
 def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
                      video: int = 0, video_dir: Path | None = None,
-                     video_size: int = 0) -> dict:
+                     video_size: int = 0, control_rate: float | None = None) -> dict:
     spec = variant(name)
     path = runs / (spec.checkpoint_of or name) / "policy.safetensors"
     loaded = load_policy(path, params=spec.exec_params)
@@ -78,18 +79,25 @@ def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
         raise ValueError(f"{path} was trained on {meta.get('task')!r}, not {task!r}")
     robot = meta["robot"]
     image_shape = robot["image_shape"]
-    hz = robot["control_hz"]
-    features = meta["dataset"]["features"]
+    demo_hz = robot["control_hz"]
+    hz = control_rate or demo_hz
+    substeps = int(round(hz / demo_hz))
+    if substeps < 1 or abs(hz / demo_hz - substeps) > 1e-6 or \
+            (substeps > 1 and loaded.policy.config.method != "sfp"):
+        raise ValueError(f"control rate {hz:g} Hz must be a multiple of the demo rate "
+                         f"{demo_hz:g} Hz (and > demo rate only for SFP)")
+    features = robot.get("features_dim") if meta["dataset"]["features"] else None
     shape = tuple(image_shape[1:]) if image_shape else None
-    env = make_task_env(task, hz, shape, features)
+    env = make_task_env(task, hz, shape, features, demo_hz=demo_hz)
     # state policies render only the filmed episodes, in an env of their own
-    film_env = env if image_shape or not video else make_task_env(task, hz, shape, features,
-                                                                   video_size)
+    film_env = env if image_shape or not video else make_task_env(
+        task, hz, shape, features, video_size, demo_hz=demo_hz)
+    control = ControlConfig(control_rate=hz, substeps=substeps)
     results = []
     with torch.inference_mode():
         for i in tqdm(range(episodes), desc=f"{task}/{name}", leave=False):
             result = run_policy_episode(film_env if i < video else env, loaded.policy, meta,
-                                        seed + i, record_video=i < video)
+                                        seed + i, control, record_video=i < video)
             if i < video and video_dir is not None:
                 save_video(result.frames, video_dir / f"{task}_{name}_{seed + i}.mp4", hz)
             result.frames = []
@@ -98,7 +106,7 @@ def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
     if film_env is not env:
         film_env.close()
     summary = summarize(results, loaded.policy.forwards_per_chunk())
-    summary.update(task=task, variant=name, checkpoint=str(path),
+    summary.update(task=task, variant=name, checkpoint=str(path), control_hz=hz,
                    observation="image" if image_shape else "state",
                    train_seconds=meta["training"]["seconds"])
     return summary
@@ -114,6 +122,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=10_000)
     parser.add_argument("--video", type=int, default=0, help="episodes per variant to film")
     parser.add_argument("--video-size", type=int, default=240)
+    parser.add_argument("--control-rate", type=float, default=None,
+                        help="Hz; a multiple of the demo rate runs SFP Euler sub-steps, as "
+                             "policy_node's control_rate (default: the demo rate)")
     parser.add_argument("--out", type=Path, help="JSON summary (default <runs>/eval.json)")
     parser.add_argument("--threads", type=int, default=1,
                         help="torch CPU threads (1, as policy_node runs; more only adds jitter)")
@@ -124,7 +135,8 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.variants:
         start = time.perf_counter()
         summary = evaluate_variant(args.task, args.runs, name, args.episodes, args.seed,
-                                   args.video, args.runs / "videos", args.video_size)
+                                   args.video, args.runs / "videos", args.video_size,
+                                   args.control_rate)
         summary["eval_seconds"] = time.perf_counter() - start
         summaries.append(summary)
         print(f"{args.task:10s} {name:11s} success {summary['successes']:3d}/{args.episodes} "

@@ -1,0 +1,317 @@
+"""The streaming controller: one object stepped once per control tick, on the robot and in
+evaluation alike (ROS-free; policy_node only converts messages and publishes).
+
+Per tick:
+  inputs valid and fresh?  no  -> hold: brake to rest (if the filter knows where the arm is),
+                                  forget the chunk and the observation history
+  holding?                 yes -> re-arm after `rearm_ticks` valid ticks at rest, from the last
+                                  command if the arm is there, else from the measured state
+  demo-step boundary           -> push the newest observation into the history
+  chunk boundary               -> encode the history, start the chunk from the measured state
+                                  (state imitation) or the last command (action imitation)
+  one next_action (one Euler sub-step for SFP) -> safety filter -> the setpoint to publish
+
+A reading that jumps faster than the arm can move, or an arm far from its last command, means
+the robot was reset or moved by someone else: the controller then forgets where the arm was
+(no braking towards a stale pose) and re-arms from the measured state.
+"""
+from __future__ import annotations
+
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+import torch
+
+from sfp_ros.core.safety import SafetyFilter, SafetyLimits
+from sfp_ros.policy.base import Policy
+
+
+class ObservationRule(Protocol):
+    """A robot's inputs -> the policy's observation (see sfp_ros.robot.fr3)."""
+
+    names: tuple[str, ...]
+    tracked_dims: int
+
+    def check(self, name: str, value: np.ndarray, previous: np.ndarray | None,
+              dt: float) -> str: ...
+
+    def compose(self, values: dict[str, np.ndarray],
+                command: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    """Attributes:
+        control_rate: ticks per second (Hz).
+        substeps: Euler sub-steps per demo action (control_rate / demo rate).
+        stale_timeout: an input that arrived longer ago than this (s) holds.
+        max_stamp_offset: a header stamp further than this (s) from the clock is invalid.
+        max_tracking_error: arm further than this (rad) from the last command -> re-arm.
+        rearm_ticks: valid ticks in a row before streaming resumes after a fault.
+    """
+
+    control_rate: float = 10.0
+    substeps: int = 1
+    stale_timeout: float = 0.25
+    max_stamp_offset: float = 0.5
+    max_tracking_error: float = 0.3
+    rearm_ticks: int = 3
+
+    def __post_init__(self) -> None:
+        for name in ("control_rate", "stale_timeout", "max_stamp_offset",
+                     "max_tracking_error"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be > 0, got {value}")
+        if self.substeps < 1 or self.rearm_ticks < 1:
+            raise ValueError("substeps and rearm_ticks must be >= 1")
+
+
+@dataclass
+class InputSlot:
+    """Newest valid value of one input, its header stamp and arrival time (clock seconds)."""
+
+    value: np.ndarray | None = None
+    stamp: float = np.nan
+    arrival: float = np.nan
+    first_arrival: float = np.nan
+    error: str = ""
+    jumped: str = ""
+
+
+@dataclass
+class Tick:
+    """setpoint: publish this now (None: publish nothing); streaming: it came from the policy
+    (False: braking during a hold); reason: why holding ('' while streaming)."""
+
+    setpoint: np.ndarray | None
+    streaming: bool
+    reason: str
+    clipped: str = ""
+    compute_s: float = 0.0
+
+
+@dataclass
+class ControlStats:
+    ticks: int = 0
+    streamed: int = 0
+    braking: int = 0
+    hold_ticks: int = 0
+    holds: int = 0  # number of separate holds
+    clipped: int = 0
+    rearms: int = 0
+    reasons: dict[str, int] = field(default_factory=dict)
+
+
+class ObservationHistory:
+    """The last H observations as the policy's input tensors (padded with the first)."""
+
+    def __init__(self, horizon: int, use_image: bool) -> None:
+        self.horizon = horizon
+        self.use_image = use_image
+        self._states: deque[np.ndarray] = deque(maxlen=horizon)
+        self._images: deque[np.ndarray] = deque(maxlen=horizon)
+
+    def push(self, state: np.ndarray, image: np.ndarray | None) -> None:
+        if self.use_image and image is None:
+            raise ValueError("policy needs a colour image every control step")
+        while len(self._states) < self.horizon - 1:  # first push pads the history
+            self._states.append(state)
+            if self.use_image:
+                self._images.append(image)
+        self._states.append(state)
+        if self.use_image:
+            self._images.append(image)
+
+    def tensors(self, device: torch.device) -> tuple[torch.Tensor, torch.Tensor | None]:
+        state = torch.as_tensor(np.stack(self._states), dtype=torch.float32, device=device)
+        image = None
+        if self.use_image:
+            image = torch.as_tensor(np.stack(self._images), device=device).permute(0, 3, 1, 2)
+            image = image.unsqueeze(0)
+        return state.unsqueeze(0), image
+
+
+class StreamingController:
+    """Inputs in (update / reject), one setpoint or hold out per tick()."""
+
+    def __init__(self, policy: Policy, dataset: dict[str, Any], rule: ObservationRule,
+                 config: ControlConfig, limits: SafetyLimits | None) -> None:
+        self.policy = policy
+        self.dataset = dataset
+        self.rule = rule
+        self.config = config
+        self.filter = None if limits is None else SafetyFilter(limits, 1.0 / config.control_rate)
+        if config.substeps > 1:
+            policy.set_substeps(config.substeps)
+        self.stats = ControlStats()
+        self.reset(0)
+
+    # ---- episode / activation ---------------------------------------------------------------
+    def reset(self, seed: int) -> None:
+        """Start afresh (activate, new episode): wait for inputs, then start at rest."""
+        self.policy.reset(seed)
+        self.slots = {name: InputSlot() for name in self.rule.names}
+        self.history: ObservationHistory | None = None
+        self.command: np.ndarray | None = None  # last setpoint sent
+        self.holding, self.reason = True, "waiting for observations"
+        self._valid_ticks, self._first_start = 0, True
+        self._last_now = -np.inf
+        self._tick_index = 0
+        if self.filter is not None:
+            self.filter.forget()  # unknown pose until the first reading
+
+    # ---- inputs -----------------------------------------------------------------------------
+    def update(self, name: str, value: np.ndarray, stamp: float, now: float) -> None:
+        """A new reading of input ``name`` with header stamp ``stamp`` received at ``now``."""
+        slot = self.slots[name]
+        try:
+            if abs(now - stamp) > self.config.max_stamp_offset:
+                raise ValueError(f"stamp {stamp:.3f} s is {now - stamp:+.3f} s from the clock "
+                                 f"(limit {self.config.max_stamp_offset} s)")
+            previous = slot.value
+            dt = stamp - slot.stamp if previous is not None else 0.0
+            jumped = self.rule.check(name, value, previous, dt if np.isfinite(dt) else 0.0)
+        except ValueError as error:
+            self.reject(name, str(error), now)
+            return
+        slot.value, slot.stamp, slot.arrival, slot.error = value, stamp, now, ""
+        slot.jumped = slot.jumped or jumped
+        if np.isnan(slot.first_arrival):
+            slot.first_arrival = now
+
+    def reject(self, name: str, reason: str, now: float) -> None:
+        """A reading of ``name`` that could not be used (malformed message, ...)."""
+        self.slots[name].error = reason
+
+    @property
+    def first_complete_arrival(self) -> float:
+        """When the last of the inputs first arrived since reset (nan if one never did)."""
+        return max(slot.first_arrival for slot in self.slots.values())
+
+    def _problem(self, now: float) -> str:
+        if now < self._last_now:  # sim time went backwards: every age is meaningless
+            for slot in self.slots.values():
+                slot.value, slot.arrival = None, np.nan
+            return f"clock jumped back {self._last_now - now:.3f} s"
+        for name, slot in self.slots.items():
+            if slot.error:
+                return f"invalid {name}: {slot.error}"
+            if slot.value is None:
+                return f"waiting for observations ({name})"
+            age = now - slot.arrival
+            if age > self.config.stale_timeout:
+                return f"stale {name}: last message {age * 1e3:.0f} ms ago"
+        return ""
+
+    # ---- one tick ---------------------------------------------------------------------------
+    def tick(self, now: float) -> Tick:
+        start = time.perf_counter()
+        result = self._tick(now)
+        self._last_now = max(self._last_now, now)
+        result.compute_s = time.perf_counter() - start
+        s = self.stats
+        s.ticks += 1
+        if result.streaming:
+            s.streamed += 1
+            s.clipped += bool(result.clipped)
+        else:
+            s.hold_ticks += 1
+            s.braking += result.setpoint is not None
+            key = result.reason.split(":")[0]
+            s.reasons[key] = s.reasons.get(key, 0) + 1
+        return result
+
+    def _tick(self, now: float) -> Tick:
+        problem = self._problem(now)
+        jumped = next((s.jumped for s in self.slots.values() if s.jumped), "")
+        for slot in self.slots.values():
+            slot.jumped = ""
+        if jumped:
+            return self._hold(jumped, lost_pose=True)
+        if problem:
+            return self._hold(problem, lost_pose=False)
+        values = {name: slot.value for name, slot in self.slots.items()}
+        _, _, measured = self.rule.compose(values, self.command)
+        n = self.rule.tracked_dims
+        if not self.holding and self.filter is not None:
+            error = np.abs(measured[:n] - self.command[:n]).max()
+            if error > self.config.max_tracking_error:
+                return self._hold(f"arm is {error:.3f} rad from its last setpoint (reset or "
+                                  "moved externally)", lost_pose=True)
+        if self.holding:
+            self._valid_ticks += 1
+            needed = 1 if self._first_start else self.config.rearm_ticks
+            moving = self.filter is not None and self.filter.started and not self.filter.at_rest
+            if self._valid_ticks < needed or moving:
+                tick = self._brake()
+                tick.reason = (f"re-arming ({self._valid_ticks}/{needed} valid ticks"
+                               f"{', braking' if moving else ''}) after: {self.reason}")
+                return tick
+            self._rearm(measured)
+        obs_state, state, _ = self.rule.compose(values, self.command)
+        if self._tick_index % self.config.substeps == 0:
+            self.history.push(obs_state, values.get("image"))
+        self._tick_index += 1
+        action = self._next_action(state)
+        if self.filter is None:
+            if not np.isfinite(action).all():
+                return self._hold("invalid policy output: non-finite action", lost_pose=False)
+            self.command = action
+            return Tick(action.copy(), True, "")
+        try:
+            filtered = self.filter(action)
+        except ValueError as error:
+            return self._hold(f"invalid policy output: {error}", lost_pose=False)
+        self.command = filtered.setpoint
+        return Tick(filtered.setpoint, True, "", filtered.clipped)
+
+    def _next_action(self, state: np.ndarray) -> np.ndarray:
+        policy = self.policy
+        if policy.chunk_done:
+            start = state if self.dataset["target"] == "state" else self.command
+            obs_state, image = self.history.tensors(policy.device)
+            policy.begin_chunk(obs_state, image, torch.as_tensor(
+                start, dtype=torch.float32, device=policy.device).unsqueeze(0))
+        return policy.next_action()[0].double().cpu().numpy()
+
+    def _hold(self, reason: str, lost_pose: bool) -> Tick:
+        """Stop streaming; brake unless the arm's pose is no longer known."""
+        if not self.holding:
+            self.stats.holds += 1
+        self.holding, self.reason, self._valid_ticks = True, reason, 0
+        self.policy.clear_chunk()
+        self.history = None
+        if lost_pose:
+            self.command = None
+            if self.filter is not None:
+                self.filter.forget()
+        return self._brake()
+
+    def _brake(self) -> Tick:
+        if self.filter is not None and self.filter.started and not self.filter.at_rest:
+            self.command = self.filter.brake().setpoint
+            return Tick(self.command.copy(), False, self.reason)
+        return Tick(None, False, self.reason)
+
+    def _rearm(self, measured: np.ndarray) -> None:
+        """Resume at rest: from the last command if the arm is there (no step in the command
+        stream), else from the measured state; fresh observation history and chunk."""
+        n = self.rule.tracked_dims
+        start = measured
+        if self.command is not None and \
+                np.abs(self.command[:n] - measured[:n]).max() <= self.config.max_tracking_error:
+            start = np.concatenate([self.command[:n], measured[n:]])
+        if self.filter is not None:
+            self.filter.reset(start)
+            start = self.filter.setpoint
+        self.command = start
+        self.history = ObservationHistory(self.dataset["obs_horizon"], self.dataset["image"])
+        self.policy.clear_chunk()
+        self._tick_index = 0
+        self.holding, self.reason = False, ""
+        self.stats.rearms += not self._first_start
+        self._first_start = False

@@ -1,0 +1,1 @@
+"""Closed-loop evaluation: episodes run by the streaming controller, results tables."""

@@ -1,0 +1,63 @@
+"""Closed-loop episodes of a policy in a task env, executed as on the robot.
+
+Each control tick feeds the env's newest inputs to the same StreamingController policy_node
+steps (observation rule, history, chunk restarts, Euler sub-steps, safety filter) and applies
+its setpoint. The runner never knows the task: it only sees a TaskEnv.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sfp_ros.control.streaming import ControlConfig, StreamingController
+from sfp_ros.policy.base import Policy
+from sfp_ros.tasks.base import TaskEnv
+
+
+@dataclass
+class EpisodeResult:
+    """Attributes:
+        seed, success, steps: episode outcome.
+        first_action_s: observation -> first action (encode + first action) in seconds.
+        action_s: compute time per action (chunk methods pay whole chunks at boundaries).
+        info: the task's own facts (e.g. collided, side, coverage, clipped actions).
+        frames: colour frames when recording video.
+    """
+
+    seed: int
+    success: bool
+    steps: int
+    first_action_s: float
+    action_s: list[float]
+    info: dict[str, object]
+    frames: list[np.ndarray] = field(default_factory=list, repr=False)
+
+
+def run_policy_episode(env: TaskEnv, policy: Policy, metadata: dict, seed: int,
+                       control: ControlConfig | None = None,
+                       record_video: bool = False) -> EpisodeResult:
+    """One seeded episode through the streaming controller policy_node runs (sub-steps,
+    safety filter, chunk restarts included); success as soon as the task reports it."""
+    control = control or ControlConfig(control_rate=env.control_hz)
+    controller = StreamingController(policy, metadata["dataset"], env.observation_rule,
+                                     control, env.limits)
+    result = env.reset(seed)
+    controller.reset(seed)
+    action_s, frames = [], []
+    for step in range(env.max_steps):
+        if record_video and result.frame is not None:
+            frames.append(result.frame)
+        for name, value in result.inputs.items():
+            controller.update(name, value, stamp=result.time, now=result.time)
+        tick = controller.tick(result.time)
+        if tick.setpoint is None:  # a simulator never goes stale: this is a bug, not a hold
+            raise RuntimeError(f"controller held in simulation: {tick.reason}")
+        action_s.append(tick.compute_s)
+        result = env.step(tick.setpoint)
+        if result.success:
+            break
+    info = {**env.info(), "clipped": controller.stats.clipped}
+    return EpisodeResult(seed=seed, success=result.success, steps=step + 1,
+                         first_action_s=action_s[0], action_s=action_s, info=info,
+                         frames=frames)

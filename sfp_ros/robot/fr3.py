@@ -1,0 +1,168 @@
+"""The FR3 itself: published figures (shared/fr3_facts.md) and the observation rule.
+
+One source for the simulator, the policy node, the dataset and the streaming controller: joint
+names, limits, the gripper mapping and the layout of a low-dimensional observation.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sfp_ros.core.safety import SafetyLimits
+
+ARM_JOINTS = tuple(f"fr3_joint{i}" for i in range(1, 8))
+FINGER_JOINTS = ("fr3_finger_joint1", "fr3_finger_joint2")
+
+# Modified DH (Craig): rows (a_{i-1}, d_i, alpha_{i-1}) for joints 1..7, then the flange.
+DH = (
+    (0.0, 0.333, 0.0),
+    (0.0, 0.0, -math.pi / 2),
+    (0.0, 0.316, math.pi / 2),
+    (0.0825, 0.0, math.pi / 2),
+    (-0.0825, 0.384, -math.pi / 2),
+    (0.0, 0.0, math.pi / 2),
+    (0.088, 0.0, math.pi / 2),
+)
+FLANGE_D = 0.107
+TCP_OFFSET = 0.1034  # fingertip centre beyond the flange
+HAND_YAW = -math.pi / 4
+
+Q_MIN = np.array([-2.7437, -1.7837, -2.9007, -3.0421, -2.8065, 0.5445, -3.0159])
+Q_MAX = np.array([2.7437, 1.7837, 2.9007, -0.1518, 2.8065, 4.5169, 3.0159])
+DQ_MAX = np.array([2.62, 2.62, 2.62, 2.62, 5.26, 4.18, 5.26])
+DDQ_MAX = np.full(7, 10.0)
+DDDQ_MAX = np.full(7, 5000.0)
+TAU_MAX = np.array([87.0, 87, 87, 87, 12, 12, 12])
+
+LINK_MASSES = (2.92747, 2.93554, 2.2449, 2.6156, 2.32712, 1.81704, 0.627143)
+BASE_MASS = 2.3966
+HAND_MASS = 0.73
+ARMATURE = (0.195, 0.195, 0.195, 0.195, 0.074, 0.074, 0.074)
+FRICTION_LOSS = (1.137, 1.137, 1.137, 1.137, 0.763, 0.44, 0.248)
+DAMPING = 0.21
+KP = (4500, 4500, 3500, 3500, 2000, 2000, 2000)
+KV = (450, 450, 350, 350, 200, 200, 200)
+
+FINGER_MAX = 0.04  # m per finger, width = 2 * finger position
+GRASP_FORCE = 70.0
+
+START_POSE = np.array([0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4])
+
+
+def dh_transform(a: float, d: float, alpha: float, theta: float) -> np.ndarray:
+    """Craig's modified DH: RotX(alpha) TransX(a) RotZ(theta) TransZ(d), as a 4x4 matrix."""
+    ca, sa, ct, st = math.cos(alpha), math.sin(alpha), math.cos(theta), math.sin(theta)
+    return np.array([
+        [ct, -st, 0.0, a],
+        [st * ca, ct * ca, -sa, -d * sa],
+        [st * sa, ct * sa, ca, d * ca],
+        [0.0, 0.0, 0.0, 1.0],
+    ])
+
+
+def flange_pose_dh(q: np.ndarray) -> np.ndarray:
+    """Flange pose in the base frame from the DH table (the reference for model checks)."""
+    pose = np.eye(4)
+    for (a, d, alpha), theta in zip(DH, q):
+        pose = pose @ dh_transform(a, d, alpha, theta)
+    return pose @ dh_transform(0.0, FLANGE_D, 0.0, 0.0)
+
+
+def gripper_opening(finger: float) -> float:
+    """Finger position (m, = width / 2) -> opening in [0, 1] (1 = open)."""
+    return float(np.clip(finger / FINGER_MAX, 0.0, 1.0))
+
+
+def observation_vector(arm: np.ndarray, finger: float, features: np.ndarray | None) -> np.ndarray:
+    """One low-dimensional observation: arm joints (7), gripper opening (1), task features."""
+    parts = [np.asarray(arm, np.float64), [gripper_opening(finger)]]
+    if features is not None:
+        parts.append(np.asarray(features, np.float64))
+    return np.concatenate(parts)
+
+
+def action_state(arm: np.ndarray, gripper_command: float) -> np.ndarray:
+    """The measured action-space state a state-imitation chunk starts from: the arm joints and
+    the gripper's last *command* (closed on a cube, the fingers stop at its width, and
+    imitating that reading would let go of the cube)."""
+    return np.concatenate([np.asarray(arm, np.float64), [float(gripper_command)]])
+
+
+def measured_setpoint(arm: np.ndarray, finger: float) -> np.ndarray:
+    """Joints + gripper opening as measured: where a stream starts at rest."""
+    return np.concatenate([np.asarray(arm, np.float64), [gripper_opening(finger)]])
+
+
+POSITION_TOLERANCE = 0.01  # rad a measured joint may read beyond its hard limit (encoder noise)
+JUMP_SLACK = 0.02  # rad on top of dq_max * dt before a reading counts as a jump
+
+
+def default_limits(position_margin: float = 0.05, velocity_scale: float = 0.8,
+                   acceleration_scale: float = 0.8, jerk_scale: float = 0.8) -> SafetyLimits:
+    """The safety filter's limits for the FR3 (policy_node's defaults, config/sim.yaml)."""
+    return SafetyLimits(Q_MIN, Q_MAX, DQ_MAX, DDQ_MAX, DDDQ_MAX, position_margin,
+                        velocity_scale, acceleration_scale, jerk_scale)
+
+
+class FR3ObservationRule:
+    """How the FR3's inputs become one policy observation (the node, the evaluation and the
+    dataset all use this one rule).
+
+    Inputs: "joint_states" (8,) = 7 arm joints then fr3_finger_joint1 (m); "features" (F,)
+    task features when the policy was trained with them; "image" (h, w, 3) uint8 colour.
+    """
+
+    tracked_dims = 7  # the arm: compared with the last command; the gripper stops on objects
+
+    def __init__(self, features_dim: int | None, image_shape: tuple[int, int] | None) -> None:
+        self.features_dim = features_dim
+        self.image_shape = None if image_shape is None else tuple(image_shape)
+        self.names = ("joint_states",) + (("features",) if features_dim else ()) + \
+            (("image",) if image_shape else ())
+
+    def check(self, name: str, value: np.ndarray, previous: np.ndarray | None,
+              dt: float) -> str:
+        """Raise ValueError for a reading that must not be used; return a reason if it jumped
+        from ``previous`` (dt s earlier) faster than the arm can move ('' otherwise)."""
+        value = np.asarray(value)
+        if name == "joint_states":
+            if value.shape != (8,) or not np.isfinite(value).all():
+                raise ValueError(f"joint_states must be 8 finite positions, got {value}")
+            arm = value[:7]
+            outside = (arm < Q_MIN - POSITION_TOLERANCE) | (arm > Q_MAX + POSITION_TOLERANCE)
+            if outside.any():
+                i = int(np.argmax(outside))
+                raise ValueError(f"{ARM_JOINTS[i]} at {arm[i]:.4f} rad is outside its limits "
+                                 f"[{Q_MIN[i]}, {Q_MAX[i]}]")
+            if not -POSITION_TOLERANCE <= value[7] <= FINGER_MAX + POSITION_TOLERANCE:
+                raise ValueError(f"{FINGER_JOINTS[0]} at {value[7]:.4f} m is outside "
+                                 f"[0, {FINGER_MAX}]")
+            if previous is not None and dt > 0:
+                step = np.abs(arm - previous[:7])
+                allowed = DQ_MAX * dt + JUMP_SLACK
+                if np.any(step > allowed):
+                    i = int(np.argmax(step - allowed))
+                    return (f"joint_states jumped: {ARM_JOINTS[i]} moved {step[i]:.3f} rad in "
+                            f"{dt * 1e3:.0f} ms (robot reset or moved externally)")
+        elif name == "features":
+            if value.shape != (self.features_dim,) or not np.isfinite(value).all():
+                raise ValueError(f"task features must be {self.features_dim} finite values, "
+                                 f"got {value.tolist()}")
+        elif name == "image":
+            want = (*self.image_shape, 3)
+            if value.shape != want or value.dtype != np.uint8:
+                raise ValueError(f"image is {value.shape} {value.dtype}, policy needs "
+                                 f"{want} uint8")
+        else:
+            raise ValueError(f"unknown input {name!r}")
+        return ""
+
+    def compose(self, values: dict[str, np.ndarray], command: np.ndarray | None):
+        """(obs_state, action-space state, measured setpoint) from the newest inputs and the
+        last command (None before the first: the gripper's state is then its reading)."""
+        joints = values["joint_states"]
+        obs = observation_vector(joints[:7], joints[7], values.get("features"))
+        measured = measured_setpoint(joints[:7], joints[7])
+        gripper = measured[7] if command is None else command[7]
+        return obs, action_state(joints[:7], gripper), measured
