@@ -7,7 +7,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from sfp_ros.recording.episode import EpisodeWriter
+from sfp_ros.recording.episode import EpisodeWriter, remove_unfinished
 from sim_bridge.camera import CameraConfig
 from sim_bridge.env import EnvConfig, FR3Env
 from sim_bridge.expert import ScriptedExpert
@@ -38,7 +38,7 @@ def record_episode(env: FR3Env, expert: ScriptedExpert, seed: int, path: Path) -
     except BaseException:
         writer.abort()
         raise
-    writer.close({"success": observation.success, "steps": step + 1})
+    writer.close({"success": observation.success, "steps": step + 1})  # aborts if it fails
     return observation.success
 
 
@@ -57,6 +57,10 @@ def main(argv: list[str] | None = None) -> int:
                            camera_hz=args.rate))
     expert = ScriptedExpert(env)
     folder = args.out / args.task
+    stale = remove_unfinished(folder)
+    if stale:
+        print(f"removed {len(stale)} unfinished episode(s) of an interrupted run: "
+              f"{[p.name for p in stale]}")
     start, wins = time.perf_counter(), 0
     for i in tqdm(range(args.episodes), desc=f"collect {args.task}"):
         seed = args.seed + i

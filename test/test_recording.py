@@ -73,3 +73,88 @@ def test_recorded_expert_episode_reads_back(tmp_path):
     assert len(episode.setpoints) == len(episode.joint_positions) == len(episode.color)
     assert np.allclose(np.diff(episode.setpoint_time), 0.1)
     env.close()
+
+
+class _FullDisk:
+    """A file that fails like a full disk at one operation (write / flush / close)."""
+
+    def __init__(self, path, mode, fail_at, after_writes=2):
+        self._file = open(path, mode)
+        self.fail_at, self.writes, self.after = fail_at, 0, after_writes
+        self.closed_for_real = False
+
+    def _fail(self, op):
+        if op == self.fail_at:
+            raise OSError(28, "No space left on device")
+
+    def write(self, data):
+        self.writes += 1
+        if self.writes > self.after:
+            self._fail("write")
+        return self._file.write(data)
+
+    def flush(self):
+        self._fail("flush")
+        self._file.flush()
+
+    def close(self):
+        self._file.close()
+        self.closed_for_real = True
+        self._fail("close")
+
+    def __getattr__(self, name):
+        return getattr(self._file, name)
+
+
+@pytest.mark.parametrize("fail_at", ["write", "flush", "close"])
+def test_disk_full_keeps_finished_episodes_and_leaves_no_part_file(tmp_path, monkeypatch,
+                                                                   fail_at):
+    """Regression (issue 9, defect 8): abort() closed before deleting and collect's close()
+    sat outside the try, so a failed flush left .part files and a leaked handle."""
+    from sfp_ros.recording import episode as episode_module
+    env = FR3Env(EnvConfig(task="reach"))
+    expert = ScriptedExpert(env)
+    folder = tmp_path / "reach"
+    for seed in (1, 2):
+        assert record_episode(env, expert, seed, folder / f"episode_{seed}.mcap")
+    files = []
+
+    def full_disk_open(path, mode="r", *args):
+        files.append(_FullDisk(path, mode, fail_at))
+        return files[-1]
+    monkeypatch.setattr(episode_module, "open", full_disk_open, raising=False)
+    with pytest.raises(OSError, match="No space left"):
+        record_episode(env, expert, 3, folder / "episode_3.mcap")
+    monkeypatch.undo()
+    env.close()
+    assert files and files[0].closed_for_real  # no leaked handle
+    assert sorted(p.name for p in folder.iterdir()) == ["episode_1.mcap", "episode_2.mcap"]
+    assert [e.metadata["seed"] for e in read_folder(folder)] == ["1", "2"]
+
+
+def test_kill_9_mid_episode_keeps_finished_episodes_and_the_next_run_cleans_up(tmp_path):
+    import subprocess
+    import sys
+    import time
+    folder = tmp_path / "reach"
+    cmd = [sys.executable, "-m", "sim_bridge.collect", "--task", "reach", "--width", "0",
+           "--out", str(tmp_path)]
+    process = subprocess.Popen(cmd + ["--episodes", "200"], stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and len(list(folder.glob("*.mcap"))) < 2:
+            time.sleep(0.02)
+        while not list(folder.glob("*.part")):  # kill while an episode is being written
+            time.sleep(0.001)
+        process.kill()
+    finally:
+        process.wait()
+    finished = sorted(folder.glob("*.mcap"))
+    assert len(finished) >= 2 and list(folder.glob("*.part"))
+    assert all(e.success for e in read_folder(folder))  # every finished episode intact
+    result = subprocess.run(cmd + ["--episodes", "1", "--seed", "900"], capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 0 and "removed 1 unfinished episode" in result.stdout
+    assert not list(folder.glob("*.part"))
+    assert len(list(folder.glob("*.mcap"))) == len(finished) + 1

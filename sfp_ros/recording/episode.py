@@ -117,21 +117,39 @@ class EpisodeWriter:
                                           "do_rectify": False}}, t_ns)
 
     def close(self, extra_metadata: dict[str, str] | None = None) -> Path:
-        """Finish the file (metadata, summary), fsync, then atomically rename into place."""
-        self._metadata.update(extra_metadata or {})
-        self._writer.add_metadata("episode", {k: str(v) for k, v in
-                                                      self._metadata.items()})
-        self._writer.finish()
-        self._file.flush()
-        os.fsync(self._file.fileno())
-        self._file.close()
-        self._tmp.replace(self.path)
+        """Finish the file (metadata, summary), fsync, then atomically rename into place.
+        If any of that fails (disk full, ...) the .part file is removed and the original
+        error raised: a finished episode is either complete or absent."""
+        try:
+            self._metadata.update(extra_metadata or {})
+            self._writer.add_metadata("episode", {k: str(v) for k, v in
+                                                  self._metadata.items()})
+            self._writer.finish()
+            self._file.flush()
+            os.fsync(self._file.fileno())
+            self._file.close()
+            self._tmp.replace(self.path)
+        except BaseException:
+            self.abort()
+            raise
         return self.path
 
     def abort(self) -> None:
-        """Drop an unfinished episode (its .part file is removed)."""
-        self._file.close()
-        self._tmp.unlink(missing_ok=True)
+        """Drop an unfinished episode: its .part file is removed even if closing fails."""
+        try:
+            self._file.close()
+        except OSError:
+            pass  # the handle is released either way; the caller reports the first error
+        finally:
+            self._tmp.unlink(missing_ok=True)
+
+
+def remove_unfinished(folder: str | Path) -> list[Path]:
+    """Delete the .part files a killed recorder left behind (never a finished episode)."""
+    stale = sorted(Path(folder).glob("*.mcap.part"))
+    for path in stale:
+        path.unlink(missing_ok=True)
+    return stale
 
 
 @dataclass
