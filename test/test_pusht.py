@@ -1,11 +1,13 @@
 """Push-T (gym-pusht) plugs in as a task without touching any method: record, train, evaluate."""
 import numpy as np
 import pytest
+import torch
 
 pytest.importorskip("gym_pusht")
 
 from sfp_ros.policy.dataset import read_array_folder  # noqa: E402
 from sfp_ros.evaluation.evaluate import evaluate_variant  # noqa: E402
+from sfp_ros.policy.io import load_policy  # noqa: E402
 from sfp_ros.policy.train import TrainConfig, train  # noqa: E402
 from sfp_ros.tasks import make_task_env  # noqa: E402
 from sfp_ros.tasks.pusht import main as collect_pusht  # noqa: E402
@@ -22,16 +24,40 @@ def test_pusht_episodes_train_and_evaluate_through_the_same_methods(tmp_path):
                           variant=name, steps=60, batch_size=64, hidden_dim=64,
                           val_episodes=2))
     summary = evaluate_variant("pusht", tmp_path / "runs", "sfp_state", episodes=2, seed=100)
-    assert summary["episodes"] == 2 and 0.0 <= summary["coverage_mean"] <= 1.0
-    assert summary["forwards_per_chunk"] == 8
+    assert summary["episodes"] == 2 and summary["forwards_per_chunk"] == 8
+    assert np.isfinite(summary["block_progress_mean"])
     ddim = evaluate_variant("pusht", tmp_path / "runs", "dp_ddim", episodes=1, seed=100)
     assert ddim["forwards_per_chunk"] == 10
+
+
+def test_a_policy_trained_on_pusht_imitates_the_pusher_far_better_than_chance(tmp_path):
+    """The scripted pusher moves the T but not reliably towards the goal (it is a plumbing
+    demonstrator, see sfp_ros.tasks.pusht), so what can be checked is imitation: on held-out
+    episodes SFP's first action is much closer to the pusher's than a random action."""
+    collect_pusht(["--episodes", "16", "--out", str(tmp_path / "demos")])
+    out = tmp_path / "runs" / "sfp_state"
+    train(TrainConfig(data=str(tmp_path / "demos"), out=str(out), variant="sfp_state",
+                      steps=600, batch_size=64, hidden_dim=64, val_episodes=2))
+    policy = load_policy(out / "policy.safetensors").policy
+    held_out = read_array_folder(tmp_path / "demos")[:2]  # the validation episodes
+    rng = np.random.default_rng(0)
+    errors, chance = [], []
+    for episode in held_out:
+        for i in range(1, len(episode.obs), 5):
+            obs = torch.as_tensor(episode.obs[None, i - 1:i + 1], dtype=torch.float32)
+            start = torch.as_tensor(episode.state[None, i], dtype=torch.float32)
+            policy.reset(0)
+            policy.begin_chunk(obs, None, start)
+            action = policy.next_action()[0].numpy()
+            errors.append(np.linalg.norm(action - episode.actions[i]))
+            chance.append(np.linalg.norm(rng.uniform(0, 512, 2) - episode.actions[i]))
+    assert np.mean(errors) < 0.25 * np.mean(chance), (np.mean(errors), np.mean(chance))
 
 
 def test_pusht_env_rejects_bad_actions():
     env = make_task_env("pusht", control_hz=10.0)
     result = env.reset(0)
-    assert result.state.shape == (2,) and result.obs_state.shape == (5,)
+    assert result.inputs["agent"].shape == (2,) and result.inputs["obs"].shape == (5,)
     with pytest.raises(ValueError, match="2 finite"):
         env.step(np.array([np.nan, 1.0]))
     env.close()

@@ -55,6 +55,8 @@ def summarize(results: list[EpisodeResult], forwards_per_chunk: int) -> dict:
     infos = [r.info for r in results]
     if "coverage" in infos[0]:
         summary["coverage_mean"] = float(np.mean([float(i["coverage"]) for i in infos]))
+        summary["block_progress_mean"] = float(np.mean([float(i["block_progress"])
+                                                        for i in infos]))
     if "collided" in infos[0]:
         summary["collision_rate"] = float(np.mean([bool(i["collided"]) for i in infos]))
         sides = [str(i["side"]) for i in infos]

@@ -67,6 +67,10 @@ class PushTTaskEnv:
         self.observation_rule = PushTObservationRule(image)
         self.limits = None  # actions are clipped to the workspace, not joint limits
 
+    def _block_distance(self) -> float:
+        block = np.asarray(self.env.unwrapped.block.position, dtype=np.float64)
+        return float(np.linalg.norm(block - GOAL_XY))
+
     def _result(self, obs, info) -> StepResult:
         self.coverage = max(self.coverage, float(info.get("coverage", 0.0)))
         inputs = {"agent": np.asarray(info["pos_agent"], dtype=np.float64)}
@@ -83,6 +87,7 @@ class PushTTaskEnv:
     def reset(self, seed: int) -> StepResult:
         obs, info = self.env.reset(seed=seed)
         self.coverage, self._steps = 0.0, 0
+        self._start_distance = self._block_distance()
         return self._result(obs, info)
 
     def step(self, action: np.ndarray) -> StepResult:
@@ -94,7 +99,10 @@ class PushTTaskEnv:
         return self._result(obs, info)
 
     def info(self) -> dict[str, object]:
-        return {"coverage": self.coverage}
+        """coverage: best goal coverage; block_progress: how much closer (px) the block got
+        to the goal centre."""
+        return {"coverage": self.coverage,
+                "block_progress": self._start_distance - self._block_distance()}
 
     def close(self) -> None:
         self.env.close()
