@@ -1,7 +1,9 @@
 """policy_node parameters and the checkpoint-vs-robot check, without DDS."""
 import pytest
 
-from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
+from sfp_ros.core.checkpoint import load_checkpoint
+from sfp_ros.nodes.policy_config import (SHIPPED_CHECKPOINT, PolicyNodeConfig,
+                                         check_checkpoint_matches)
 from sfp_ros.robot.fr3 import ARM_JOINTS
 
 META = {"robot": {"arm_joints": list(ARM_JOINTS), "gripper_joint": "fr3_finger_joint1",
@@ -10,8 +12,11 @@ META = {"robot": {"arm_joints": list(ARM_JOINTS), "gripper_joint": "fr3_finger_j
 
 
 def test_defaults_match_the_shipped_checkpoint_and_faster_rates_become_substeps():
-    assert check_checkpoint_matches(META, "sfp", PolicyNodeConfig()) == 1
-    assert check_checkpoint_matches(META, "sfp", PolicyNodeConfig(control_rate=50.0)) == 5
+    shipped = load_checkpoint(SHIPPED_CHECKPOINT).config
+    method = shipped["policy"]["method"]
+    assert check_checkpoint_matches(shipped, method, PolicyNodeConfig()) == 1
+    assert check_checkpoint_matches(shipped, method, PolicyNodeConfig(control_rate=50.0)) == 5
+    assert check_checkpoint_matches(META, "sfp", PolicyNodeConfig(control_rate=1000.0)) == 100
 
 
 @pytest.mark.parametrize("config, method, message", [
@@ -29,7 +34,9 @@ def test_mismatches_are_refused_with_the_reason(config, method, message):
 @pytest.mark.parametrize("kwargs, message", [
     ({"output": "velocity"}, "output"), ({"control_rate": 0.0}, "control_rate"),
     ({"arm_joints": ["a"] * 7}, "distinct"), ({"stale_timeout": -1.0}, "stale_timeout"),
-    ({"num_threads": 0}, "num_threads"),
+    ({"num_threads": 0}, "num_threads"), ({"jerk_scale": 1.5}, "jerk_scale"),
+    ({"max_tracking_error": 0.0}, "max_tracking_error"), ({"rearm_ticks": 0}, "rearm_ticks"),
+    ({"position_margin": -0.1}, "position_margin"),
 ])
 def test_bad_parameters_are_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):

@@ -89,7 +89,8 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
     policy = launcher.start("policy_node", config, log=tmp_path / "policy.log")
     bridge = None
     try:
-        probe.spin(40.0, until=lambda: "policy_node" in probe.diagnostics)
+        probe.spin(40.0, until=lambda: probe.diagnostics.get("policy_node", {}).get("state")
+                   == "active")
         assert "policy_node" in probe.diagnostics, (tmp_path / "policy.log").read_text()
         bridge = launcher.start("sim_bridge", config, {"camera_enabled": False, "seed": 7},
                                 log=tmp_path / "bridge.log")

@@ -50,7 +50,8 @@ class ControlConfig:
         stale_timeout: an input that arrived longer ago than this (s) holds.
         max_stamp_offset: a header stamp further than this (s) from the clock is invalid.
         max_tracking_error: arm further than this (rad) from the last command -> re-arm.
-        rearm_ticks: valid ticks in a row before streaming resumes after a fault.
+        rearm_ticks: after a fault, streaming resumes on the rearm_ticks-th valid tick in a
+            row (and once braking has stopped).
     """
 
     control_rate: float = 10.0
@@ -174,7 +175,7 @@ class StreamingController:
                                  f"(limit {self.config.max_stamp_offset} s)")
             previous = slot.value
             dt = stamp - slot.stamp if previous is not None else 0.0
-            jumped = self.rule.check(name, value, previous, dt if np.isfinite(dt) else 0.0)
+            jumped = self.rule.check(name, value, previous, dt)
         except ValueError as error:
             self.reject(name, str(error), now)
             return
@@ -211,7 +212,7 @@ class StreamingController:
     def tick(self, now: float) -> Tick:
         start = time.perf_counter()
         result = self._tick(now)
-        self._last_now = max(self._last_now, now)
+        self._last_now = now
         result.compute_s = time.perf_counter() - start
         s = self.stats
         s.ticks += 1

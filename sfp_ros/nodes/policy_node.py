@@ -230,9 +230,10 @@ class PolicyNode(LifecycleNode):
         if key == last_key and now - last_time < ERROR_PERIOD:
             return
         self._last_error = (key, now)
-        log = self.get_logger()
-        (log.info if reason.startswith(("waiting", "re-arming")) else log.error)(
-            f"holding: {reason}")
+        if reason.startswith(("waiting", "re-arming")):  # rclpy: one severity per call site
+            self.get_logger().info(f"holding: {reason}")
+        else:
+            self.get_logger().error(f"holding: {reason}")
 
     def _publish(self, setpoint: np.ndarray) -> None:
         c = self.config

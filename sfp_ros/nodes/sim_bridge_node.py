@@ -49,6 +49,7 @@ class BridgeConfig:
     publish_clock: bool = False
     command_timeout: float = 0.5
     default_segment_time: float = 0.1
+    reset_settle_time: float = 0.3
     trajectory_topic: str = topics.SETPOINT
     forward_topic: str = "/fr3_position_controller/commands"
     gripper_topic: str = topics.GRIPPER
@@ -65,6 +66,8 @@ class BridgeConfig:
             raise ValueError("real_time_factor != 1 needs publish_clock (nodes use sim time)")
         if self.command_timeout <= 0 or self.default_segment_time <= 0:
             raise ValueError("command_timeout and default_segment_time must be > 0")
+        if self.reset_settle_time < 0:
+            raise ValueError("reset_settle_time must be >= 0")
 
 
 class SetpointRamp:
@@ -104,6 +107,9 @@ class SimBridge(Node):
         self.accepted = 0
         self.episode = 0
         self._reset_requested = False
+        self._clock_offset = 0.0  # sim time of earlier episodes: the clock never goes back
+        self._settled_at = -np.inf  # arm commands before this (s) belong to the old episode
+        self.ignored_after_reset = 0
         self._last_command_time = -np.inf
         self._holding = False
         self._pending: list[tuple[np.ndarray | None, float | None, float]] = []
@@ -175,18 +181,28 @@ class SimBridge(Node):
         return response
 
     # ---- simulation (main thread) ---------------------------------------------------------
+    def _time(self) -> float:
+        """Bridge time: monotonic over episodes (stamps, /clock, pacing, diagnostics)."""
+        return self._clock_offset + self.env.data.time
+
     def _apply_pending(self, t: float) -> None:
         pending, self._pending = self._pending, []
         if self._reset_requested:
             self._reset_requested = False
             self.episode += 1
+            self._clock_offset = t
             self.observation = self.env.reset(self.config.seed + self.episode)
             self.ramp = SetpointRamp(self._measured_command())
             self.reflexes.reset(self.ramp.target[:7])
             self._last_command_time, self._holding = -np.inf, False
+            # commands in flight were computed for the old pose: not a motion to follow
+            self._settled_at = t + self.config.reset_settle_time
             self.get_logger().info(f"reset: episode {self.episode}")
             return
         for q, gripper, duration in pending:
+            if q is not None and t < self._settled_at:
+                self.ignored_after_reset += 1
+                continue
             target = self.ramp.target.copy()
             segment = duration if duration > 0 else self.config.default_segment_time
             if q is not None:
@@ -212,11 +228,11 @@ class SimBridge(Node):
         c = self.config
         substeps = int(round(c.physics_hz / c.joint_state_rate))
         dt = 1.0 / c.physics_hz
-        wall0, sim0 = time.monotonic(), self.env.data.time
+        wall0, sim0 = time.monotonic(), self._time()
         next_diag = 0.0
         while rclpy.ok():
-            t = self.env.data.time
-            self._apply_pending(t)
+            self._apply_pending(self._time())
+            t = self._time()
             if not self._holding and t - self._last_command_time > c.command_timeout \
                     and np.isfinite(self._last_command_time):
                 self._holding = True
@@ -225,13 +241,14 @@ class SimBridge(Node):
             for i in range(substeps):
                 self.env.physics_step(self.ramp.at(t + (i + 1) * dt))
             self.observation = self.env.observe()
-            self._publish(self.env.data.time)
-            if self.env.data.time >= next_diag:
-                self._publish_diagnostics(self.env.data.time, wall0, sim0)
-                next_diag = self.env.data.time + 1.0
+            now = self._time()
+            self._publish(now)
+            if now >= next_diag:
+                self._publish_diagnostics(now, wall0, sim0)
+                next_diag = now + 1.0
             executor.spin_once(timeout_sec=0.0)
             if c.real_time_factor > 0:
-                due = wall0 + (self.env.data.time - sim0) / c.real_time_factor
+                due = wall0 + (self._time() - sim0) / c.real_time_factor
                 while rclpy.ok() and (lag := due - time.monotonic()) > 0:
                     executor.spin_once(timeout_sec=lag)
 
@@ -279,6 +296,7 @@ class SimBridge(Node):
                   "episode": str(self.episode), "success": str(self.observation.success),
                   "commands_accepted": str(self.accepted),
                   "commands_rejected": str(total_rejected),
+                  "ignored_after_reset": str(self.ignored_after_reset),
                   "reflexes": str(self.reflexes.total)}
         values.update({f"rejected.{k}": str(v) for k, v in self.rejected.items()})
         values.update({f"reflex.{k}": str(v) for k, v in self.reflexes.counts.items()})

@@ -138,9 +138,9 @@ class FR3ObservationRule:
             if not -POSITION_TOLERANCE <= value[7] <= FINGER_MAX + POSITION_TOLERANCE:
                 raise ValueError(f"{FINGER_JOINTS[0]} at {value[7]:.4f} m is outside "
                                  f"[0, {FINGER_MAX}]")
-            if previous is not None and dt > 0:
+            if previous is not None:  # a stamp that did not advance allows no motion
                 step = np.abs(arm - previous[:7])
-                allowed = DQ_MAX * dt + JUMP_SLACK
+                allowed = DQ_MAX * max(dt, 0.0) + JUMP_SLACK
                 if np.any(step > allowed):
                     i = int(np.argmax(step - allowed))
                     return (f"joint_states jumped: {ARM_JOINTS[i]} moved {step[i]:.3f} rad in "

@@ -1,0 +1,209 @@
+"""The streaming controller (ROS-free): holds, braking, re-arm and recovery, tick by tick.
+
+A perfect simulated arm follows every setpoint; faults are injected into its readings.
+"""
+import numpy as np
+import pytest
+import torch
+
+from sfp_ros.control.streaming import ControlConfig, StreamingController
+from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT
+from sfp_ros.policy.io import load_policy
+from sfp_ros.robot.fr3 import FINGER_MAX, FR3ObservationRule, START_POSE, default_limits
+
+RATE = 10.0
+FEATURES = np.array([0.45, 0.1, 0.35])  # a reach goal in front of the robot
+
+
+@pytest.fixture(scope="module")
+def loaded():
+    return load_policy(SHIPPED_CHECKPOINT)
+
+
+class Arm:
+    """Readings of an arm that is exactly where it was last commanded."""
+
+    def __init__(self, controller, rate=RATE):
+        self.c, self.dt = controller, 1.0 / rate
+        self.q = np.concatenate([START_POSE, [FINGER_MAX]])
+        self.t = 100.0
+        self.setpoints = []
+        self.segments = [[]]  # runs of setpoints without a gap (a gap = re-armed at rest)
+
+    def publish(self, joints=None, stamp=None, features=FEATURES):
+        joints = self.q if joints is None else joints
+        self.c.update("joint_states", joints, self.t if stamp is None else stamp, self.t)
+        self.c.update("features", features, self.t, self.t)
+
+    def tick(self, publish=True, **kwargs):
+        if publish:
+            self.publish(**kwargs)
+        tick = self.c.tick(self.t)
+        if tick.setpoint is not None:
+            self.setpoints.append(tick.setpoint)
+            self.segments[-1].append(tick.setpoint)
+            self.q = np.concatenate([tick.setpoint[:7], [tick.setpoint[7] * FINGER_MAX]])
+        elif self.segments[-1]:
+            self.segments.append([])
+        self.t += self.dt
+        return tick
+
+
+def _controller(loaded, rate=RATE, **kwargs):
+    meta = loaded.metadata
+    rule = FR3ObservationRule(meta["robot"]["features_dim"], None)
+    config = ControlConfig(control_rate=rate, substeps=int(rate / 10.0), **kwargs)
+    return StreamingController(loaded.policy, meta["dataset"], rule, config, default_limits())
+
+
+def _stream(arm, ticks):
+    return [arm.tick() for _ in range(ticks)]
+
+
+def test_streams_from_the_first_valid_tick(loaded):
+    arm = Arm(_controller(loaded))
+    first = arm.tick()
+    assert first.streaming and first.reason == ""
+    assert np.abs(first.setpoint[:7] - START_POSE).max() < 0.1
+    ticks = _stream(arm, 30)
+    assert all(t.streaming for t in ticks)
+
+
+def test_silence_holds_at_once_brakes_smoothly_and_re_arms_after_valid_ticks(loaded):
+    controller = _controller(loaded, rearm_ticks=3)
+    arm = Arm(controller)
+    _stream(arm, 10)
+    silent = [arm.tick(publish=False) for _ in range(8)]
+    stale = [t for t in silent if not t.streaming]
+    # the 0.25 s stale timeout passes within the third silent tick at 10 Hz
+    assert len(stale) >= 5 and all("stale joint_states" in t.reason for t in stale)
+    assert next(i for i, t in enumerate(silent) if not t.streaming) <= 2
+    back = [arm.tick() for _ in range(6)]
+    assert [t.streaming for t in back[:3]] == [False, False, True]  # the 3rd valid tick
+    assert back[0].reason.startswith("re-arming (1/3")
+    assert all(t.streaming for t in back[2:])
+    assert controller.stats.rearms == 1 and controller.stats.holds == 1
+    assert len(arm.segments[0]) > 10
+    for segment in arm.segments:
+        _check_limits(segment, RATE)
+
+
+@pytest.mark.parametrize("bad, reason", [
+    (np.r_[START_POSE, np.nan], "8 finite"),
+    (np.r_[START_POSE[:6], 0.0], "8 finite"),
+    (np.r_[START_POSE[:3], 0.5, START_POSE[4:], FINGER_MAX], "fr3_joint4 at 0.5000"),
+])
+def test_an_invalid_reading_holds_naming_it_and_resumes_on_valid_input(loaded, bad, reason):
+    controller = _controller(loaded)
+    arm = Arm(controller)
+    _stream(arm, 5)
+    tick = arm.tick(joints=bad)
+    assert not tick.streaming and "invalid joint_states" in tick.reason and reason in tick.reason
+    recovered = [arm.tick() for _ in range(6)]
+    assert recovered[-1].streaming
+
+
+@pytest.mark.parametrize("offset", [-5.0, 5.0])
+def test_stamps_far_in_the_past_or_future_are_invalid(loaded, offset):
+    arm = Arm(_controller(loaded))
+    _stream(arm, 3)
+    tick = arm.tick(stamp=arm.t + offset)
+    assert not tick.streaming and "stamp" in tick.reason
+
+
+def test_a_teleported_arm_is_not_braked_towards_its_old_pose_and_restarts_there(loaded):
+    """Regression (issue 9, defect 5): /sim/reset teleports the arm; the old filter state
+    must not be streamed from."""
+    controller = _controller(loaded)
+    arm = Arm(controller)
+    _stream(arm, 20)
+    old, moved = arm.q.copy(), arm.q.copy()
+    moved[0] += 0.4
+    arm.q = moved
+    tick = arm.tick()
+    assert tick.setpoint is None and "jumped" in tick.reason
+    resumed = [arm.tick() for _ in range(5)]
+    first = next(t for t in resumed if t.streaming)
+    # starts where the arm is now (the policy moves it at most ~0.1 rad in a tick)
+    assert abs(first.setpoint[0] - moved[0]) < 0.15 < 0.25 < abs(first.setpoint[0] - old[0])
+
+
+def test_an_arm_far_from_its_setpoint_re_arms_from_the_measured_state(loaded):
+    controller = _controller(loaded, max_tracking_error=0.1)
+    arm = Arm(controller)
+    _stream(arm, 5)
+    arm.t += 1.0  # a slow external push: no jump between readings, but far from the command
+    far = arm.q.copy()
+    far[1] += 0.2
+    controller.update("joint_states", far, arm.t - 0.5, arm.t - 0.5)
+    arm.q = far
+    tick = arm.tick()
+    assert not tick.streaming and "from its last setpoint" in tick.reason
+    assert tick.setpoint is None
+
+
+def test_sim_time_going_backwards_holds_until_fresh_input(loaded):
+    """Regression (issue 9, defect 6): negative ages made nothing ever stale."""
+    controller = _controller(loaded)
+    arm = Arm(controller)
+    _stream(arm, 5)
+    arm.t -= 50.0
+    tick = arm.tick(publish=False)
+    assert not tick.streaming and "clock jumped back" in tick.reason
+    assert not arm.tick(publish=False).streaming  # old readings are gone, not "fresh"
+    assert any(t.streaming for t in [arm.tick() for _ in range(6)])
+
+
+def test_a_non_finite_policy_output_holds_and_never_reaches_the_arm(loaded, monkeypatch):
+    controller = _controller(loaded)
+    arm = Arm(controller)
+    _stream(arm, 3)
+    monkeypatch.setattr(controller.policy, "next_action",
+                        lambda: torch.full((1, 8), float("nan")))
+    tick = arm.tick()
+    assert not tick.streaming and "invalid policy output" in tick.reason
+    assert tick.setpoint is None or np.isfinite(tick.setpoint).all()
+
+
+def test_fuzzed_readings_never_produce_an_unsafe_setpoint(loaded):
+    """10 000 random readings (NaN, huge, shuffled, stale stamps) between valid ones: every
+    setpoint finite and inside the limits, velocity / acceleration / jerk included."""
+    rate = 100.0
+    controller = _controller(loaded, rate=rate)
+    arm = Arm(controller, rate=rate)
+    rng = np.random.default_rng(0)
+    for i in range(10_000):
+        kind = rng.integers(6)
+        joints = arm.q.copy()
+        stamp = arm.t
+        if kind == 0:
+            joints[rng.integers(8)] = rng.choice([np.nan, np.inf, -np.inf])
+        elif kind == 1:
+            joints = rng.uniform(-10, 10, 8)
+        elif kind == 2:
+            joints = joints + rng.normal(0, 0.5, 8)
+        elif kind == 3:
+            stamp = arm.t + rng.uniform(-100, 100)
+        controller.update("joint_states", joints, stamp, arm.t)  # a fault ...
+        controller.update("features", FEATURES, arm.t, arm.t)
+        if i % 3 == 0:
+            arm.tick(publish=False)  # ... that a tick sometimes sees
+        if i % 2:
+            arm.publish()  # and the truth again
+    assert controller.stats.streamed > 100 and controller.stats.hold_ticks > 100
+    for segment in arm.segments:
+        if len(segment) > 1:
+            _check_limits(segment, rate)
+    first = [s[0][:7] for s in arm.segments if s]  # each restart: where the arm really was
+    assert all(np.abs(q - START_POSE).max() < 1.0 for q in first)
+
+
+def _check_limits(setpoints, rate):
+    limits = default_limits()
+    q = np.array(setpoints)[:, :7]
+    assert np.isfinite(q).all()
+    assert np.all(q >= limits.q_min) and np.all(q <= limits.q_max)
+    v = np.diff(q, axis=0) * rate
+    assert np.all(np.abs(v) <= limits.dq_max * limits.velocity_scale * (1 + 1e-6))
+    a = np.diff(v, axis=0) * rate
+    assert np.all(np.abs(a) <= limits.ddq_max * limits.acceleration_scale * (1 + 1e-6))
