@@ -17,3 +17,26 @@ torch.set_num_threads(1)
 def _seed() -> None:
     torch.manual_seed(0)
     random.seed(0)
+
+
+RELIABILITY: list[dict] = []
+
+
+@pytest.fixture(scope="session")
+def reliability():
+    """Fault-matrix rows (group, case, expected, observed, counts); written at the end of the
+    session to out/reliability.json and out/reliability.md (copied to docs/reliability.md)."""
+    yield RELIABILITY
+    if not RELIABILITY:
+        return
+    import json
+    from pathlib import Path
+    out = Path(__file__).resolve().parent.parent / "out"
+    out.mkdir(exist_ok=True)
+    (out / "reliability.json").write_text(json.dumps(RELIABILITY, indent=1))
+    lines = ["| group | case | expected | observed | counts |", "|---|---|---|---|---|"]
+    for row in RELIABILITY:
+        counts = ", ".join(f"{k} {v}" for k, v in row["counts"].items())
+        lines.append(f"| {row['group']} | {row['case']} | {row['expected']} | "
+                     f"{row['observed']} | {counts} |")
+    (out / "reliability.md").write_text("\n".join(lines) + "\n")

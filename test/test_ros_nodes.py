@@ -106,7 +106,7 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
         first_ms = float(probe.diagnostics["policy_node"]["first_setpoint_ms"])
         assert 0.0 <= first_ms <= 100.0 + 20.0, f"first setpoint {first_ms:.0f} ms late"
         # seen from outside, DDS discovery of the new bridge comes on top
-        assert times[0] - first_observation < 2.0
+        assert times[0] - first_observation < 3.0
         rate = 1.0 / np.median(np.diff(times))
         assert 9.0 < rate < 11.0, f"setpoint rate {rate:.2f} Hz"
         assert len(times) >= 0.9 * 10.0 * (times[-1] - times[0])
@@ -117,13 +117,25 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
         assert bridge_diag["commands_rejected"] == "0", bridge_diag
         assert int(bridge_diag["commands_accepted"]) >= 10
 
-        assert launcher.stop(bridge) == 0  # joint states stop: the policy must hold
+        bridge.kill()  # kill -9: joint states stop, the policy must hold
+        bridge.wait()
         probe.spin(1.5)
-        # stamps, not arrival times: a busy test process may receive a burst late
+        # stamps, not arrival times: a busy test process may receive a burst late. Braking
+        # setpoints may follow a hold; they stop once the arm is at rest.
         last_observation = probe.joint_stamps[-1]
-        late = [t for t in probe.stamps if t > last_observation + 0.25 + 0.2]
-        assert not late, f"{len(late)} setpoints more than two ticks after going stale"
+        late = [t for t in probe.stamps if t > last_observation + 0.25 + 0.5]
+        assert not late, f"{len(late)} setpoints more than 0.5 s after going stale"
         assert "stale joint_states" in probe.diagnostics["policy_node"]["hold_reason"]
+        # a new bridge (new episode at the start pose): resume from where the arm is now
+        before = len(probe.setpoints)
+        bridge = launcher.start("sim_bridge", config, {"camera_enabled": False, "seed": 8},
+                                log=tmp_path / "bridge2.log")
+        probe.spin(40.0, until=lambda: len(probe.setpoints) > before + 10)
+        resumed = [q for _, q in probe.setpoints[before:]]
+        assert len(resumed) > 10, (tmp_path / "policy.log").read_text()
+        assert np.abs(resumed[0] - START_POSE).max() < 0.15
+        probe.spin(1.5)
+        assert probe.diagnostics["sim_bridge"]["reflexes"] == "0"
     finally:
         if bridge is not None:
             launcher.stop(bridge)

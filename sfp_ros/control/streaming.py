@@ -104,7 +104,13 @@ class ControlStats:
     holds: int = 0  # number of separate holds
     clipped: int = 0
     rearms: int = 0
-    reasons: dict[str, int] = field(default_factory=dict)
+    reasons: dict[str, int] = field(default_factory=dict)  # hold ticks by reason
+    rejected: dict[str, int] = field(default_factory=dict)  # unusable readings by input
+
+
+def reason_key(reason: str) -> str:
+    """'stale joint_states: last message 300 ms ago' -> 'stale joint_states' (for counts)."""
+    return reason.split(":")[0].split("(")[0].strip()
 
 
 class ObservationHistory:
@@ -187,6 +193,7 @@ class StreamingController:
     def reject(self, name: str, reason: str, now: float) -> None:
         """A reading of ``name`` that could not be used (malformed message, ...)."""
         self.slots[name].error = reason
+        self.stats.rejected[name] = self.stats.rejected.get(name, 0) + 1
 
     @property
     def first_complete_arrival(self) -> float:
@@ -222,7 +229,7 @@ class StreamingController:
         else:
             s.hold_ticks += 1
             s.braking += result.setpoint is not None
-            key = result.reason.split(":")[0]
+            key = reason_key(result.reason)
             s.reasons[key] = s.reasons.get(key, 0) + 1
         return result
 

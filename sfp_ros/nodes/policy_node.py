@@ -30,7 +30,7 @@ from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from sfp_ros.control.streaming import ControlConfig, StreamingController
+from sfp_ros.control.streaming import ControlConfig, StreamingController, reason_key
 from sfp_ros.core.checkpoint import CheckpointError
 from sfp_ros.nodes.conversions import (image_to_array, positions_by_name, stamp_seconds,
                                        trajectory_message)
@@ -55,6 +55,7 @@ class PolicyNode(LifecycleNode):
         self._published = 0
         self._first_setpoint_ms = np.nan
         self._last_error = ("", -np.inf)
+        self._last_tick = -np.inf
         self._guard_change_state()
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics,
@@ -149,6 +150,7 @@ class PolicyNode(LifecycleNode):
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.controller.reset(self.config.seed)
         self._first_setpoint_ms = np.nan
+        self._last_tick = time.monotonic()
         self.timer = self.create_timer(1.0 / self.config.control_rate, self._tick)
         self.get_logger().info("active: streaming setpoints")
         return super().on_activate(state)
@@ -211,6 +213,7 @@ class PolicyNode(LifecycleNode):
     # ---- control loop -----------------------------------------------------------------------
     def _tick(self) -> None:
         start = time.perf_counter()
+        self._last_tick = time.monotonic()
         tick = self.controller.tick(self._now())
         if tick.reason:
             self._report(tick.reason)
@@ -224,7 +227,7 @@ class PolicyNode(LifecycleNode):
 
     def _report(self, reason: str) -> None:
         """One error per distinct reason and at most one a second (waiting is only info)."""
-        key = reason.split(":")[0].split("(")[0].strip()
+        key = reason_key(reason)
         last_key, last_time = self._last_error
         now = time.monotonic()
         if key == last_key and now - last_time < ERROR_PERIOD:
@@ -255,9 +258,14 @@ class PolicyNode(LifecycleNode):
         reason = controller.reason if controller is not None else ""
         status.message = ("holding: " + reason) if active and holding else \
             ("streaming" if active else ("inactive" if controller else "unconfigured"))
+        stalled = active and time.monotonic() - self._last_tick > 5.0 / self.config.control_rate
+        if stalled:  # on sim time the timer waits for /clock
+            status.level = DiagnosticStatus.WARN
+            status.message = "control timer stalled (is /clock running?)"
         ticks = np.array(self._tick_ms) if self._tick_ms else np.zeros(1)
         values = {"state": "active" if active else ("inactive" if controller else
                                                     "unconfigured"),
+                  "stalled": str(stalled),
                   "hold_reason": reason if holding else "",
                   "setpoints_published": str(self._published),
                   "first_setpoint_ms": f"{self._first_setpoint_ms:.1f}",
@@ -270,6 +278,8 @@ class PolicyNode(LifecycleNode):
                            "braking_setpoints": str(s.braking), "rearms": str(s.rearms),
                            "safety_clipped": str(s.clipped)})
             values.update({f"hold.{k}": str(v) for k, v in s.reasons.items()})
+            values.update({f"rejected.{k}": str(v) for k, v in s.rejected.items()})
+            values["streamed"] = str(s.streamed)
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()

@@ -1,0 +1,603 @@
+"""The fault matrix over real DDS: policy_node (installed executable, own process) against a
+test-side FR3 + camera stand-in that follows every setpoint exactly, with faults injected into
+what it publishes. Every row also lands in out/reliability.{json,md} (docs/reliability.md).
+"""
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from lifecycle_msgs.srv import ChangeState, GetState  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from sensor_msgs.msg import Image, JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+
+from sfp_ros.core.checkpoint import load_checkpoint, save_checkpoint  # noqa: E402
+from sfp_ros.nodes import launcher  # noqa: E402
+from sfp_ros.nodes.conversions import array_to_image  # noqa: E402
+from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT  # noqa: E402
+from sfp_ros.robot.fr3 import (ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, START_POSE,  # noqa: E402
+                               default_limits)
+
+pytestmark = pytest.mark.ros
+
+RATE = 10.0
+STALE = 0.25
+TRAJECTORY = "/fr3_arm_controller/joint_trajectory"
+NAMES = list(ARM_JOINTS + FINGER_JOINTS)
+FEATURES = [0.45, 0.1, 0.35]
+
+
+class FakeFR3:
+    """franka_ros2 + realsense-ros as seen on the topics: joint states at 100 Hz (and colour
+    at 15 Hz) of an arm that is exactly at its last setpoint; `mode` / `image_mode` inject
+    faults."""
+
+    def __init__(self, image_shape: tuple[int, int] | None = None) -> None:
+        self.node = rclpy.create_node("fake_fr3")
+        n = self.node
+        self.q = np.concatenate([START_POSE, [FINGER_MAX, FINGER_MAX]])
+        self.mode, self.image_mode = "ok", "ok"
+        self.setpoints: list[tuple[float, float, np.ndarray]] = []  # (arrival, stamp, q)
+        self.diag: dict[str, str] = {}
+        self.diag_arrival = 0.0
+        self.rng = np.random.default_rng(0)
+        self.image_shape = image_shape
+        self.pub_joints = n.create_publisher(JointState, "/joint_states", 50)
+        self.pub_features = n.create_publisher(Float64MultiArray, "/sfp/task_features", 10)
+        self.pub_image = n.create_publisher(Image, "/camera/camera/color/image_raw", 5)
+        n.create_subscription(JointTrajectory, TRAJECTORY, self._on_setpoint, 100)
+        n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
+        n.create_timer(0.01, self._publish_joints)
+        n.create_timer(0.1, lambda: self.pub_features.publish(Float64MultiArray(data=FEATURES)))
+        if image_shape:
+            n.create_timer(1 / 15, self._publish_image)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(n)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._stop = False
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def close(self) -> None:
+        self._stop = True
+        self._thread.join()
+        self.node.destroy_node()
+
+    def _on_setpoint(self, msg: JointTrajectory) -> None:
+        q = np.array(msg.points[0].positions)
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.setpoints.append((time.monotonic(), stamp, q))
+        self.q[:7] = q
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name == "policy_node":
+                self.diag = {kv.key: kv.value for kv in status.values}
+                self.diag["message"] = status.message
+                self.diag_arrival = time.monotonic()
+
+    def _joint_message(self) -> JointState:
+        msg = JointState()
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        names, q = list(NAMES), [float(v) for v in self.q]
+        mode = self.mode
+        if mode == "nan":
+            q[2] = float("nan")
+        elif mode == "inf":
+            q[5] = float("inf")
+        elif mode == "short":
+            q = q[:6]
+        elif mode == "unknown_names":
+            names = [n.replace("fr3", "panda") for n in names]
+        elif mode == "missing_name":
+            names, q = names[:7] + names[8:], q[:7] + q[8:]
+        elif mode == "duplicate_name":
+            names, q = names + ["fr3_joint3"], q + [0.3]
+        elif mode == "shuffled":
+            order = self.rng.permutation(len(names))
+            names, q = [names[i] for i in order], [q[i] for i in order]
+        elif mode == "outside_limits":
+            q[3] = 0.5
+        elif mode in ("stamp_past", "stamp_future"):
+            t = self.node.get_clock().now().nanoseconds * 1e-9
+            t += -10.0 if mode == "stamp_past" else 10.0
+            msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int((t % 1) * 1e9)
+        msg.name, msg.position = names, q
+        return msg
+
+    def _publish_joints(self) -> None:
+        if self.mode == "silence":
+            return
+        for _ in range(20 if self.mode == "burst" else 1):
+            self.pub_joints.publish(self._joint_message())
+
+    def _publish_image(self) -> None:
+        mode = self.image_mode
+        if mode == "silence":
+            return
+        h, w = self.image_shape
+        image = self.rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
+        msg = array_to_image(image, "rgb8")
+        if mode == "mono8":
+            msg = array_to_image(image, "rgb8")
+            msg.encoding, msg.step, msg.data = "mono8", w, image[..., 0].tobytes()
+        elif mode == "bgr8":
+            msg.encoding = "bgr8"
+        elif mode == "rgba8":
+            rgba = np.concatenate([image, np.zeros((h, w, 1), np.uint8)], axis=2)
+            msg.encoding, msg.step, msg.data = "rgba8", 4 * w, rgba.tobytes()
+        elif mode == "padded_step":
+            padded = np.zeros((h, 3 * w + 4), np.uint8)
+            padded[:, :3 * w] = image.reshape(h, -1)
+            msg.step, msg.data = 3 * w + 4, padded.tobytes()
+        elif mode == "wrong_size":
+            msg = array_to_image(np.zeros((h + 8, w + 8, 3), np.uint8), "rgb8")
+        elif mode == "empty":
+            msg.height, msg.width, msg.step, msg.data = 0, 0, 0, b""
+        elif mode == "short_data":
+            msg.data = msg.data[: len(msg.data) // 2]
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        self.pub_image.publish(msg)
+
+    def fresh_diag(self, timeout: float = 4.0) -> dict[str, str]:
+        """The first policy_node diagnostics record that arrives after now."""
+        since = time.monotonic()
+        end = since + timeout
+        while time.monotonic() < end and self.diag_arrival <= since:
+            time.sleep(0.02)
+        assert self.diag_arrival > since, "no diagnostics from policy_node"
+        return dict(self.diag)
+
+    def wait(self, condition, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if condition():
+                return True
+            time.sleep(0.02)
+        return False
+
+
+def _count(diag: dict[str, str], key: str) -> int:
+    return int(diag.get(key, "0"))
+
+
+def _errors_since(log: Path, offset: int, text: str) -> int:
+    return sum(text in line and "[ERROR]" in line
+               for line in log.read_text()[offset:].splitlines())
+
+
+def _check_setpoints(setpoints, rate=RATE):
+    """Finite, inside the limits, and no velocity above the filter's limit between
+    consecutive setpoints of one stream (a gap of > 1.5 periods starts a new one)."""
+    limits = default_limits()
+    stamps = np.array([s for _, s, _ in setpoints])
+    q = np.array([p for _, _, p in setpoints])
+    assert np.isfinite(q).all()
+    assert np.all(q >= limits.q_min) and np.all(q <= limits.q_max)
+    joined = (np.diff(stamps) > 0) & (np.diff(stamps) < 1.5 / rate)
+    step = np.abs(np.diff(q, axis=0))[joined]
+    assert np.all(step <= limits.dq_max * limits.velocity_scale / rate * (1 + 1e-6))
+    return len(q), float(step.max()) if len(step) else 0.0
+
+
+def _start_policy(params, log: Path):
+    return launcher.start("policy_node", launcher.config_file("sim.yaml"), params, log=log)
+
+
+def _wait_streaming(robot: FakeFR3, timeout: float = 60.0) -> None:
+    assert robot.wait(lambda: robot.diag.get("state") == "active"
+                      and _count(robot.diag, "streamed") > 5, timeout), robot.diag
+
+
+def _run_case(reliability, robot, log, group, case, expected, apply, hold_key,
+              duration=1.0, recover=1.5):
+    """Inject one fault for `duration` s, then valid input; measure from diagnostics."""
+    before = robot.fresh_diag()
+    offset = len(log.read_text())
+    apply()
+    time.sleep(duration)
+    robot.mode = robot.image_mode = "ok"
+    time.sleep(recover)
+    after = robot.fresh_diag()
+    held = _count(after, "hold_ticks") - _count(before, "hold_ticks")
+    by_reason = _count(after, f"hold.{hold_key}") - _count(before, f"hold.{hold_key}") \
+        if hold_key else 0
+    streamed = _count(after, "streamed") - _count(before, "streamed")
+    errors = _errors_since(log, offset, f"holding: {hold_key}") if hold_key else 0
+    row = {"group": group, "case": case, "expected": expected,
+           "observed": (f"held {by_reason} ticks ({hold_key})" if hold_key else
+                        f"held {held} ticks") + f", then streamed {streamed}",
+           "counts": {"hold_ticks": held, "hold_ticks_reason": by_reason, "streamed": streamed,
+                      "errors_logged": errors}}
+    reliability.append(row)
+    resumed = (recover - 0.5) * RATE
+    if hold_key:
+        onset = duration - (STALE if hold_key.startswith("stale") else 0.0)
+        assert by_reason >= onset * RATE - 2, row  # held within two ticks of the fault
+        assert 1 <= errors <= duration + 2, row  # one clear, rate-limited error
+    else:
+        assert held == 0, row
+    assert streamed >= resumed, row  # resumed on valid input
+    return row
+
+
+JOINT_CASES = [
+    ("nan", "invalid joint_states"), ("inf", "invalid joint_states"),
+    ("short", "invalid joint_states"), ("unknown_names", "invalid joint_states"),
+    ("missing_name", "invalid joint_states"), ("duplicate_name", "invalid joint_states"),
+    ("outside_limits", "invalid joint_states"), ("stamp_past", "invalid joint_states"),
+    ("stamp_future", "invalid joint_states"), ("silence", "stale joint_states"),
+    ("shuffled", ""), ("burst", ""),
+]
+
+
+def test_joint_state_faults_hold_name_the_input_and_resume(tmp_path, reliability):
+    rclpy.init()
+    robot = FakeFR3()
+    log = tmp_path / "policy.log"
+    policy = _start_policy({}, log)
+    try:
+        _wait_streaming(robot)
+        for mode, hold_key in JOINT_CASES:
+            expected = f"hold ({hold_key}) within 2 ticks, resume" if hold_key else \
+                "streams (matched by name / newest kept)"
+            _run_case(reliability, robot, log, "joint_states", mode, expected,
+                      lambda m=mode: setattr(robot, "mode", m), hold_key)
+        count, largest = _check_setpoints(robot.setpoints)
+        reliability.append({"group": "joint_states", "case": "all setpoints of the run",
+                            "expected": "finite, inside limits, each step <= v_max dt",
+                            "observed": f"{count} setpoints, largest step {largest:.4f} rad",
+                            "counts": {"setpoints": count}})
+        assert policy.poll() is None, log.read_text()
+    finally:
+        code = launcher.stop(policy)
+        robot.close()
+        rclpy.try_shutdown()
+    assert code == 0 and "Traceback" not in log.read_text()
+
+
+@pytest.fixture(scope="module")
+def image_checkpoint(tmp_path_factory):
+    """A tiny camera-only policy (what it does does not matter here, only its inputs)."""
+    from sfp_ros.policy.train import TrainConfig, train
+    from sim_bridge.collect import main as collect
+    root = tmp_path_factory.mktemp("image")
+    collect(["--task", "reach", "--episodes", "3", "--width", "16", "--height", "16",
+             "--out", str(root)])
+    return train(TrainConfig(data=str(root / "reach"), out=str(root / "run"),
+                             variant="sfp_state", steps=10, batch_size=8, hidden_dim=32,
+                             image=True, features=False, val_episodes=1))
+
+
+IMAGE_CASES = [
+    ("mono8", "invalid image"), ("wrong_size", "invalid image"), ("empty", "invalid image"),
+    ("short_data", "invalid image"), ("silence", "stale image"),
+    ("bgr8", ""), ("rgba8", ""), ("padded_step", ""),
+]
+
+
+def test_image_faults_convert_what_is_clear_and_hold_on_the_rest(tmp_path, reliability,
+                                                                  image_checkpoint):
+    rclpy.init()
+    robot = FakeFR3(image_shape=(16, 16))
+    log = tmp_path / "policy.log"
+    policy = _start_policy({"checkpoint": str(image_checkpoint)}, log)
+    try:
+        _wait_streaming(robot)
+        for mode, hold_key in IMAGE_CASES:
+            expected = f"hold ({hold_key}) within 2 ticks, resume" if hold_key else \
+                "converted, streams"
+            _run_case(reliability, robot, log, "images", mode, expected,
+                      lambda m=mode: setattr(robot, "image_mode", m), hold_key)
+        _check_setpoints(robot.setpoints)
+    finally:
+        code = launcher.stop(policy)
+        robot.close()
+        rclpy.try_shutdown()
+    assert code == 0 and "Traceback" not in log.read_text()
+
+
+def _call(node, client, request, timeout=10.0):
+    future = client.call_async(request)
+    end = time.monotonic() + timeout
+    while not future.done() and time.monotonic() < end:
+        time.sleep(0.01)
+    assert future.done(), "no lifecycle service response"
+    return future.result()
+
+
+def test_lifecycle_by_id_in_any_order_fuzz_and_sigint(tmp_path, reliability):
+    """Regression (issue 9, defects 2-4): an invalid transition id killed the node, cleanup
+    left the diagnostics timer on a destroyed publisher, SIGINT printed a traceback."""
+    rclpy.init()
+    robot = FakeFR3()
+    log = tmp_path / "policy.log"
+    policy = _start_policy({"autostart": False, "control_rate": 100.0}, log)
+    node = robot.node
+    change = node.create_client(ChangeState, "/policy_node/change_state")
+    get = node.create_client(GetState, "/policy_node/get_state")
+    try:
+        assert change.wait_for_service(60.0)
+        rng = np.random.default_rng(1)
+        answers = {True: 0, False: 0}
+
+        def transition(tid):
+            request = ChangeState.Request()
+            request.transition.id = int(tid)
+            ok = _call(node, change, request).success
+            answers[ok] += 1
+            assert policy.poll() is None, log.read_text()
+            return ok
+
+        def state():
+            return _call(node, get, GetState.Request()).current_state.label
+
+        # configure 1, cleanup 2, activate 3, deactivate 4; 0, 10, 11, 99: never valid here
+        # (5-8 are the shutdown transitions, which end the node by design)
+        for tid in rng.choice([0, 1, 2, 3, 4, 10, 11, 99], 40):
+            transition(tid)
+        for tid in {"active": [4, 2], "inactive": [2]}.get(state(), []):
+            assert transition(tid)
+        assert not transition(3)  # activate from unconfigured: refused, node alive
+        assert transition(1) and transition(3) and state() == "active"
+        assert not transition(3) and not transition(1)  # activate / configure while active
+        _wait_streaming(robot)
+        assert transition(4) and transition(2) and transition(1) and transition(3)
+        robot.diag = {}
+        _wait_streaming(robot)  # cleanup + configure + activate streams again
+        reliability.append({
+            "group": "processes", "case": "lifecycle: 40 random transition ids, then cycles",
+            "expected": "valid ones succeed, invalid ones return false, the node lives",
+            "observed": f"{answers[True]} succeeded, {answers[False]} refused, alive, "
+                        "streams after configure + activate (cleanup cycles included)",
+            "counts": {"succeeded": answers[True], "refused": answers[False]}})
+        time.sleep(2.5)  # the diagnostics timer survived the cleanups (it used to kill it)
+        assert policy.poll() is None, log.read_text()
+
+        # fuzz: 10 000 malformed joint states into the streaming node (100 Hz)
+        fuzz = node.create_publisher(JointState, "/joint_states", 100)
+        before = robot.fresh_diag()
+        rng = np.random.default_rng(2)
+        for i in range(10_000):
+            msg = JointState()
+            msg.header.stamp = node.get_clock().now().to_msg()
+            k = rng.integers(5)
+            count = int(rng.integers(0, 12))
+            msg.name = [NAMES[j % 9] if k != 0 else f"j{j}" for j in rng.permutation(count)]
+            values = rng.uniform(-10, 10, count if k != 1 else count + 1)
+            if k == 2 and len(values):
+                values[rng.integers(len(values))] = rng.choice([np.nan, np.inf])
+            if k == 3:
+                msg.header.stamp.sec = int(rng.integers(0, 2 ** 31 - 1))
+            msg.position = [float(v) for v in values]
+            fuzz.publish(msg)
+            if i % 50 == 0:
+                time.sleep(0.005)
+        time.sleep(1.0)
+        after = robot.fresh_diag()
+        rejected = _count(after, "rejected.joint_states") - _count(before,
+                                                                   "rejected.joint_states")
+        count, largest = _check_setpoints(robot.setpoints, rate=100.0)
+        assert policy.poll() is None, log.read_text()
+        reliability.append({
+            "group": "fuzz", "case": "10 000 malformed joint states over DDS at 100 Hz",
+            "expected": "every setpoint finite and inside the limits, no exception",
+            "observed": f"{rejected} rejected by the node (the rest dropped by best-effort "
+                        f"QoS), {count} setpoints all inside, largest step {largest:.4f} rad",
+            "counts": {"sent": 10_000, "rejected": rejected, "setpoints": count}})
+        assert rejected > 1000
+    finally:
+        code = launcher.stop(policy)  # SIGINT while streaming at 100 Hz
+        robot.close()
+        rclpy.try_shutdown()
+    text = log.read_text()
+    reliability.append({"group": "processes", "case": "SIGINT while streaming at 100 Hz",
+                        "expected": "exit 0, no traceback",
+                        "observed": f"exit {code}, traceback: {'Traceback' in text}",
+                        "counts": {"exit_code": code}})
+    assert code == 0 and "Traceback" not in text, text[-3000:]
+
+
+def _modified_checkpoint(path: Path, kind: str) -> tuple[Path, str]:
+    if kind == "truncated":
+        path.write_bytes(SHIPPED_CHECKPOINT.read_bytes()[: SHIPPED_CHECKPOINT.stat().st_size // 2])
+        return path, "cannot read checkpoint"
+    checkpoint = load_checkpoint(SHIPPED_CHECKPOINT)
+    config = dict(checkpoint.config)
+    sections = {p: checkpoint.section(p) for p in {k.split(".")[0] for k in checkpoint.tensors}}
+    expected = ""
+    if kind == "nan_weights":
+        name = next(k for k in sections["model"] if k.endswith("weight"))
+        sections["model"][name] = sections["model"][name].clone().fill_(float("nan"))
+        expected = "non-finite weights"
+    elif kind == "wrong_joints":
+        config["robot"] = {**config["robot"],
+                           "arm_joints": [f"panda_joint{i}" for i in range(1, 8)]}
+        expected = "trained for joints"
+    elif kind == "wrong_observation":
+        config["robot"] = {**config["robot"], "obs_dim": config["robot"]["obs_dim"] + 2}
+        expected = "observation size"
+    save_checkpoint(path, config, sections)
+    return path, expected
+
+
+@pytest.mark.parametrize("kind", ["truncated", "nan_weights", "wrong_joints",
+                                  "wrong_observation", "bad_parameter"])
+def test_bad_checkpoints_and_parameters_are_refused_at_configure(tmp_path, reliability, kind):
+    log = tmp_path / "policy.log"
+    if kind == "bad_parameter":
+        params, expected = {"control_rate": -5.0}, "control_rate must be > 0"
+    else:
+        path, expected = _modified_checkpoint(tmp_path / f"{kind}.safetensors", kind)
+        params = {"checkpoint": str(path)}
+    process = _start_policy(params, log)
+    try:
+        process.wait(60)
+    finally:
+        launcher.stop(process)
+    text = log.read_text()
+    reliability.append({"group": "checkpoints" if kind != "bad_parameter" else "parameters",
+                        "case": kind, "expected": "refused at configure, exit 1, reason",
+                        "observed": f"exit {process.returncode}, log names '{expected}': "
+                                    f"{expected in text}",
+                        "counts": {"exit_code": process.returncode}})
+    assert process.returncode == 1 and expected in text, text
+
+
+class Listener:
+    """What `ros2 topic echo` would show: setpoints, joint-state stamps, both diagnostics."""
+
+    def __init__(self) -> None:
+        from std_srvs.srv import Trigger
+        self.node = rclpy.create_node("listener")
+        self.setpoints: list[tuple[float, float, np.ndarray]] = []
+        self.joint_stamps: list[float] = []
+        self.joints = np.zeros(9)
+        self.diag: dict[str, dict[str, str]] = {}
+        self.diag_times: dict[str, list[float]] = {"policy_node": [], "sim_bridge": []}
+        self.node.create_subscription(JointTrajectory, TRAJECTORY, self._on_setpoint, 100)
+        self.node.create_subscription(JointState, "/joint_states", self._on_joints, 100)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 20)
+        self.reset = self.node.create_client(Trigger, "/sim/reset")
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self._stop = False
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def close(self) -> None:
+        self._stop = True
+        self._thread.join()
+        self.node.destroy_node()
+
+    def _on_setpoint(self, msg):
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.setpoints.append((time.monotonic(), stamp, np.array(msg.points[0].positions)))
+
+    def _on_joints(self, msg):
+        self.joint_stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        self.joints = np.array(msg.position)
+
+    def _on_diag(self, msg):
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            values["message"] = status.message
+            self.diag[status.name] = values
+            self.diag_times.setdefault(status.name, []).append(time.monotonic())
+
+    def wait(self, condition, timeout):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if condition():
+                return True
+            time.sleep(0.02)
+        return False
+
+    def streamed(self) -> int:
+        return int(self.diag.get("policy_node", {}).get("streamed", "0"))
+
+
+def _start_bridge(log, seed):
+    return launcher.start("sim_bridge", launcher.config_file("sim.yaml"),
+                          {"camera_enabled": False, "seed": seed, "publish_clock": True},
+                          log=log)
+
+
+def test_process_faults_reset_clock_stop_and_time_going_back(tmp_path, reliability):
+    """Regression (issue 9, defect 5): /sim/reset mid-episode teleported the arm under a
+    filter that kept the old pose, and the bridge's clock jumped back."""
+    rclpy.init()
+    listen = Listener()
+    policy_log, bridge_log = tmp_path / "policy.log", tmp_path / "bridge.log"
+    policy = _start_policy({"use_sim_time": True}, policy_log)
+    bridge = _start_bridge(bridge_log, 11)
+    bridge2 = None
+    try:
+        assert listen.wait(lambda: listen.streamed() > 10, 60), policy_log.read_text()
+        # --- /sim/reset mid-stream --------------------------------------------------------
+        assert listen.reset.wait_for_service(10)
+        listen.wait(lambda: listen.streamed() > 25, 10)
+        t_reset = time.monotonic()
+        listen.reset.call_async(__import__("std_srvs.srv", fromlist=["Trigger"]).Trigger
+                                .Request())
+        listen.wait(lambda: any(t > t_reset + 2.5 for t in listen.diag_times["sim_bridge"])
+                    and listen.streamed() > 0, 15)
+        time.sleep(1.5)
+        bridge_diag = listen.diag["sim_bridge"]
+        after = [q for t, _, q in listen.setpoints if t > t_reset + 0.6]
+        assert after, "no setpoints after the reset"
+        offset = np.abs(after[0] - START_POSE).max()
+        stamps = np.array(listen.joint_stamps)
+        row = {"group": "processes", "case": "/sim/reset mid-stream",
+               "expected": "no jump from the new pose, no would-be reflex, clock monotonic",
+               "observed": f"first setpoint after reset {offset:.3f} rad from the new pose, "
+                           f"reflexes {bridge_diag['reflexes']}, ignored in-flight commands "
+                           f"{bridge_diag['ignored_after_reset']}, stamps monotonic "
+                           f"{bool(np.all(np.diff(stamps) > 0))}",
+               "counts": {"reflexes": int(bridge_diag["reflexes"])}}
+        reliability.append(row)
+        assert bridge_diag["reflexes"] == "0" and bridge_diag["commands_rejected"] == "0", row
+        assert offset < 0.15 and np.all(np.diff(stamps) > 0), row
+        # --- kill -9 the bridge: /clock stops ------------------------------------------------
+        bridge.kill()
+        bridge.wait()
+        t_kill = time.monotonic()
+        time.sleep(3.5)
+        diags = [t for t in listen.diag_times["policy_node"] if t > t_kill]
+        stalled = listen.diag["policy_node"].get("stalled")
+        reliability.append({"group": "processes", "case": "kill -9 the bridge on sim time "
+                            "(/clock stops)", "expected": "no setpoints, diagnostics keep "
+                            "coming and say the timer stalled",
+                            "observed": f"{len(diags)} diagnostics in 3.5 s, stalled={stalled}",
+                            "counts": {"diagnostics": len(diags)}})
+        assert len(diags) >= 2 and stalled == "True" and policy.poll() is None
+        late = [t for t, _, _ in listen.setpoints if t > t_kill + 0.3]
+        assert not late
+        # --- restart: sim time starts again at 0 (jumps back) ----------------------------------
+        before = listen.streamed()
+        t_restart = time.monotonic()
+        bridge2 = _start_bridge(tmp_path / "bridge2.log", 12)
+        assert listen.wait(lambda: listen.streamed() > before + 10, 60), policy_log.read_text()
+        time.sleep(2.0)
+        after = [q for t, _, q in listen.setpoints if t > t_restart]
+        diag2 = listen.diag["sim_bridge"]
+        reliability.append({
+            "group": "processes", "case": "restart the bridge (sim time jumps back to 0)",
+            "expected": "hold, then resume from the measured pose with a fresh history",
+            "observed": f"resumed; first setpoint {np.abs(after[0] - START_POSE).max():.3f} rad "
+                        f"from the start pose; reflexes {diag2['reflexes']}",
+            "counts": {"reflexes": int(diag2["reflexes"])}})
+        assert np.abs(after[0] - START_POSE).max() < 0.15 and diag2["reflexes"] == "0"
+        # --- kill -9 the policy: the bridge holds after its command timeout -------------------
+        policy.kill()
+        policy.wait()
+        t_policy = time.monotonic()
+        held = listen.wait(lambda: "command timeout" in listen.diag["sim_bridge"]["message"]
+                           and listen.diag_times["sim_bridge"][-1] > t_policy + 0.5, 5.0)
+        reliability.append({"group": "processes", "case": "kill -9 the policy",
+                            "expected": "the bridge holds after its 0.5 s command timeout",
+                            "observed": listen.diag["sim_bridge"]["message"],
+                            "counts": {"held": int(held)}})
+        assert held
+        _check_setpoints(listen.setpoints)
+    finally:
+        for process in (policy, bridge, bridge2):
+            if process is not None:
+                launcher.stop(process)
+        listen.close()
+        rclpy.try_shutdown()
