@@ -12,6 +12,7 @@ policy_node:
     autostart: false          # configure + activate by hand once the robot is ready
     control_rate: 10.0
     output: joint_trajectory
+    trajectory_stamp: zero    # stamp 0: the JTC starts on receipt (a clock offset cannot reject)
     joint_states_topic: /joint_states            # merged by franka_bringup (30 Hz default)
     trajectory_topic: /fr3_arm_controller/joint_trajectory
     forward_topic: /fr3_position_controller/commands

@@ -14,8 +14,11 @@ sim_bridge:
     camera_depth: true
     real_time_factor: 1.0     # != 1 needs publish_clock and use_sim_time on every node
     publish_clock: false
-    command_timeout: 0.5      # s without a command -> hold, as ros2_control does
-    default_segment_time: 0.1 # s to reach a command that has no time_from_start
+    command_timeout: 0.5      # s without a command -> reported as holding (controllers hold)
+    gripper_segment_time: 0.1 # s for the fingers to reach a new /sfp/gripper_command
+    trajectory_interface: effort  # the JTC's command interface (config/fr3_controllers.yaml);
+                              # `position` also checks acceleration / jerk of its reference
+    reset_settle_time: 0.3    # s after /sim/reset in which arm commands in flight are ignored
     trajectory_topic: /fr3_arm_controller/joint_trajectory
     forward_topic: /fr3_position_controller/commands
     gripper_topic: /sfp/gripper_command
@@ -27,6 +30,7 @@ policy_node:
     autostart: true
     control_rate: 10.0        # Hz; a multiple of the demo rate runs Euler sub-steps
     output: joint_trajectory  # joint_trajectory | forward_command
+    trajectory_stamp: zero    # zero: the JTC starts on receipt (immune to clock offsets) | now
     joint_states_topic: /joint_states
     trajectory_topic: /fr3_arm_controller/joint_trajectory
     forward_topic: /fr3_position_controller/commands

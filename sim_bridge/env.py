@@ -128,6 +128,11 @@ class FR3Env:
         self._setpoint = target
         return self.observe()
 
+    @property
+    def arm_velocities(self) -> np.ndarray:
+        """Measured arm joint velocities (7,) now (between observations)."""
+        return self.data.qvel[self._dof[:7]]
+
     def physics_step(self, command: np.ndarray) -> None:
         """One physics step towards a (checked) command; the ROS bridge paces these itself."""
         self._apply(command)

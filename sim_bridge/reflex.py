@@ -15,6 +15,12 @@ from sfp_ros.robot.fr3 import DDDQ_MAX, DDQ_MAX, DQ_MAX, Q_MAX, Q_MIN
 
 KINDS = ("position_limits_violation", "velocity_limits_violation",
          "acceleration_discontinuity", "jerk_discontinuity")
+# what libfranka checks of the commanded stream per command interface: the joint-position
+# motion generator checks its position, velocity, acceleration and jerk; under torque control
+# (JTC + PID on the effort interface, torques rate-limited by franka_hardware) the reference
+# never reaches libfranka, only its position limits matter; measured velocities are checked
+# in both (check_measured)
+INTERFACE_KINDS = {"position": KINDS, "effort": KINDS[:1]}
 
 
 class ReflexMonitor:
@@ -33,9 +39,9 @@ class ReflexMonitor:
     def total(self) -> int:
         return sum(self.counts.values())
 
-    def check(self, q: np.ndarray, duration: float) -> list[str]:
+    def check(self, q: np.ndarray, duration: float, kinds: tuple[str, ...] = KINDS) -> list[str]:
         """Record setpoint q (7,) to be reached ``duration`` s after the previous one; returns
-        the kinds it violates."""
+        the kinds (of ``kinds``) it violates."""
         if not duration > 0:
             raise ValueError(f"duration must be > 0, got {duration}")
         found = []
@@ -54,5 +60,12 @@ class ReflexMonitor:
                 found.append(KINDS[3])
             self._velocity, self._acceleration = velocity, acceleration
         self._last = np.asarray(q, dtype=np.float64).copy()
+        found = [k for k in found if k in kinds]
+        self.counts.update(found)
+        return found
+
+    def check_measured(self, dq: np.ndarray) -> list[str]:
+        """The measured joint velocities (7,) against the limits (checked in every mode)."""
+        found = [KINDS[1]] if np.any(np.abs(dq) > DQ_MAX - self.margin) else []
         self.counts.update(found)
         return found

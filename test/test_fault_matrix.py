@@ -192,7 +192,9 @@ def _check_setpoints(setpoints, rate=RATE):
 
 
 def _start_policy(params, log: Path):
-    return launcher.start("policy_node", launcher.config_file("sim.yaml"), params, log=log)
+    """Trajectories stamped with the node's clock, so tests can read its tick times."""
+    return launcher.start("policy_node", launcher.config_file("sim.yaml"),
+                          {"trajectory_stamp": "now", **params}, log=log)
 
 
 def _wait_streaming(robot: FakeFR3, timeout: float = 60.0) -> None:

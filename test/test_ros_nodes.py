@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
+import rclpy.duration  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64, Float64MultiArray  # noqa: E402
@@ -86,7 +87,8 @@ def test_executables_resolve_through_the_ament_index():
 
 def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(probe, tmp_path):
     config = launcher.config_file("sim.yaml")
-    policy = launcher.start("policy_node", config, log=tmp_path / "policy.log")
+    policy = launcher.start("policy_node", config, {"trajectory_stamp": "now"},
+                            log=tmp_path / "policy.log")
     bridge = None
     try:
         probe.spin(40.0, until=lambda: probe.diagnostics.get("policy_node", {}).get("state")
@@ -182,6 +184,26 @@ def test_bridge_rejects_bad_commands_counts_reflexes_and_publishes_the_camera(pr
         diag = probe.diagnostics["sim_bridge"]
         assert int(diag.get("reflex.velocity_limits_violation", 0)) >= 1, diag
 
+        # JTC semantics: a trajectory stamped 1 s in the past ends in the past: rejected
+        probe.spin(1.0)  # settled
+        here = probe.joints[-1][1][:7].copy()
+        past = trajectory_message(ARM_JOINTS, here + np.r_[0.2, np.zeros(6)], 0.1)
+        past.header.stamp = (probe.node.get_clock().now()
+                             - rclpy.duration.Duration(seconds=1.0)).to_msg()
+        traj.publish(past)
+        probe.spin(15.0, until=lambda: probe.diagnostics["sim_bridge"]["commands_rejected"]
+                   == "6")
+        probe.spin(0.5)
+        assert probe.diagnostics["sim_bridge"]["commands_rejected"] == "6"
+        assert abs(probe.joints[-1][1][0] - here[0]) < 2e-3  # did not move
+        # forward commands are written straight through: a 0.05 rad step is a reflex
+        reflexes = int(probe.diagnostics["sim_bridge"]["reflexes"])
+        forward.publish(Float64MultiArray(data=list(here + np.r_[0.05, np.zeros(6)])))
+        probe.spin(15.0, until=lambda: int(probe.diagnostics["sim_bridge"]["reflexes"])
+                   > reflexes)
+        diag = probe.diagnostics["sim_bridge"]
+        assert int(diag.get("reflex.acceleration_discontinuity", 0)) >= 1, diag
+
         color, depth, info = (probe.images.get(k) for k in ("color", "depth", "info"))
         assert color is not None
         assert (color.encoding, color.width, color.height) == ("rgb8", 32, 24)
@@ -225,7 +247,8 @@ def test_policy_node_refuses_a_checkpoint_that_does_not_fit(tmp_path, kind):
 def test_faster_than_real_time_on_sim_clock(probe, tmp_path):
     """real_time_factor 3 with /clock: the policy's timer runs on sim time, 10 Hz of it."""
     config = launcher.config_file("sim.yaml")
-    policy = launcher.start("policy_node", config, {"use_sim_time": True},
+    policy = launcher.start("policy_node", config, {"use_sim_time": True,
+                                                    "trajectory_stamp": "now"},
                             log=tmp_path / "policy.log")
     bridge = None
     try:

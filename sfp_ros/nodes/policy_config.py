@@ -11,6 +11,7 @@ from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS
 SHIPPED_CHECKPOINT = (Path(__file__).resolve().parent.parent / "checkpoints"
                       / "reach_sfp.safetensors")
 OUTPUTS = ("joint_trajectory", "forward_command")
+TRAJECTORY_STAMPS = ("zero", "now")
 
 
 @dataclass(frozen=True)
@@ -21,6 +22,9 @@ class PolicyNodeConfig:
         control_rate: timer rate (Hz); an integer multiple of the checkpoint's demo rate, the
             extra ticks being Euler sub-steps (SFP only).
         output: "joint_trajectory" (JointTrajectoryController) or "forward_command".
+        trajectory_stamp: "zero" (the JTC starts each trajectory on receipt: a clock offset
+            between this PC and the controller's cannot reject it) or "now" (this node's
+            clock is the start time; the JTC rejects a trajectory that ends in its past).
         stale_timeout: an input that arrived longer ago than this (s) holds the robot.
         max_stamp_offset: a message stamped further than this (s) from the node's clock is
             invalid (stale, or clocks not synchronised).
@@ -39,6 +43,7 @@ class PolicyNodeConfig:
     autostart: bool = True
     control_rate: float = 10.0
     output: str = "joint_trajectory"
+    trajectory_stamp: str = "zero"
     joint_states_topic: str = topics.JOINT_STATES
     trajectory_topic: str = topics.SETPOINT
     forward_topic: str = "/fr3_position_controller/commands"
@@ -64,6 +69,9 @@ class PolicyNodeConfig:
             raise ValueError(f"control_rate must be > 0, got {self.control_rate}")
         if self.output not in OUTPUTS:
             raise ValueError(f"output must be one of {OUTPUTS}, got {self.output!r}")
+        if self.trajectory_stamp not in TRAJECTORY_STAMPS:
+            raise ValueError(f"trajectory_stamp must be one of {TRAJECTORY_STAMPS}, got "
+                             f"{self.trajectory_stamp!r}")
         if len(self.arm_joints) != 7 or len(set(self.arm_joints)) != 7:
             raise ValueError(f"arm_joints must be 7 distinct names, got {self.arm_joints}")
         if self.num_threads < 1:

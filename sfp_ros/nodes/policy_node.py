@@ -242,7 +242,8 @@ class PolicyNode(LifecycleNode):
         c = self.config
         if c.output == "joint_trajectory":
             msg = trajectory_message(c.arm_joints, setpoint[:7], 1.0 / c.control_rate)
-            msg.header.stamp = self.get_clock().now().to_msg()
+            if c.trajectory_stamp == "now":  # start time on this clock: needs synced clocks
+                msg.header.stamp = self.get_clock().now().to_msg()
         else:
             msg = Float64MultiArray(data=setpoint[:7].tolist())
         self.pub_arm.publish(msg)

@@ -24,12 +24,12 @@ from std_msgs.msg import Bool, Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from sfp_ros.nodes.conversions import array_to_image, trajectory_target
+from sfp_ros.nodes.conversions import array_to_image, duration_to_seconds, stamp_seconds
 from sfp_ros.recording import episode as topics
 from sim_bridge.camera import CameraConfig
 from sim_bridge.env import EnvConfig, FR3Env
-from sfp_ros.robot.fr3 import ARM_JOINTS
-from sim_bridge.reflex import ReflexMonitor
+from sim_bridge.controllers import ArmReference, Trajectory, validate_trajectory
+from sim_bridge.reflex import INTERFACE_KINDS, ReflexMonitor
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,8 @@ class BridgeConfig:
     real_time_factor: float = 1.0
     publish_clock: bool = False
     command_timeout: float = 0.5
-    default_segment_time: float = 0.1
+    gripper_segment_time: float = 0.1
+    trajectory_interface: str = "effort"
     reset_settle_time: float = 0.3
     trajectory_topic: str = topics.SETPOINT
     forward_topic: str = "/fr3_position_controller/commands"
@@ -64,28 +65,27 @@ class BridgeConfig:
             raise ValueError("real_time_factor must be >= 0 (0 = as fast as possible)")
         if self.real_time_factor != 1.0 and not self.publish_clock:
             raise ValueError("real_time_factor != 1 needs publish_clock (nodes use sim time)")
-        if self.command_timeout <= 0 or self.default_segment_time <= 0:
-            raise ValueError("command_timeout and default_segment_time must be > 0")
+        if self.command_timeout <= 0 or self.gripper_segment_time <= 0:
+            raise ValueError("command_timeout and gripper_segment_time must be > 0")
+        if self.trajectory_interface not in INTERFACE_KINDS:
+            raise ValueError(f"trajectory_interface must be one of {list(INTERFACE_KINDS)}")
         if self.reset_settle_time < 0:
             raise ValueError("reset_settle_time must be >= 0")
 
 
-class SetpointRamp:
-    """Linear motion of the 8-D command (7 joints + gripper) to a target over a duration."""
+class GripperRamp:
+    """The finger command moving linearly to a new opening (the gripper's own speed)."""
 
-    def __init__(self, command: np.ndarray) -> None:
-        self.start = self.target = command.copy()
+    def __init__(self, opening: float) -> None:
+        self.start = self.target = opening
         self.t0, self.duration = 0.0, 1.0
 
-    def at(self, t: float) -> np.ndarray:
-        s = np.clip((t - self.t0) / self.duration, 0.0, 1.0)
+    def at(self, t: float) -> float:
+        s = min(max((t - self.t0) / self.duration, 0.0), 1.0)
         return self.start + (self.target - self.start) * s
 
-    def retarget(self, t: float, target: np.ndarray, duration: float) -> None:
+    def retarget(self, t: float, target: float, duration: float) -> None:
         self.start, self.target, self.t0, self.duration = self.at(t), target, t, duration
-
-    def hold(self, t: float) -> None:
-        self.retarget(t, self.at(t), 1.0)
 
 
 class SimBridge(Node):
@@ -112,9 +112,10 @@ class SimBridge(Node):
         self.ignored_after_reset = 0
         self._last_command_time = -np.inf
         self._holding = False
-        self._pending: list[tuple[np.ndarray | None, float | None, float]] = []
+        self._pending: list[tuple[str, object]] = []  # (kind, command) from the executor
+        self._ros_offset = 0.0  # ROS clock - bridge time (0 on /clock)
         self.observation = self.env.reset(c.seed)
-        self.ramp = SetpointRamp(self._measured_command())
+        self._start_episode()
 
         self.pub_joints = self.create_publisher(JointState, c.joint_states_topic, 10)
         self.pub_features = self.create_publisher(Float64MultiArray, topics.FEATURES, 10)
@@ -135,8 +136,10 @@ class SimBridge(Node):
             f"{camera_text}, real-time factor {c.real_time_factor:g}")
 
     # ---- commands (executor thread) -------------------------------------------------------
-    def _measured_command(self) -> np.ndarray:
-        return np.concatenate([self.observation.joint_positions[:7], [self.observation.gripper]])
+    def _start_episode(self) -> None:
+        self.arm = ArmReference(self.observation.joint_positions[:7])
+        self.gripper = GripperRamp(self.observation.gripper)
+        self.reflexes.reset(self.observation.joint_positions[:7])
 
     def _reject(self, reason: str) -> None:
         self.rejected[reason.split(":")[0]] += 1
@@ -144,11 +147,15 @@ class SimBridge(Node):
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         try:
-            q, duration = trajectory_target(msg, ARM_JOINTS)
+            trajectory = validate_trajectory(
+                list(msg.joint_names),
+                [(list(p.positions), duration_to_seconds(p.time_from_start))
+                 for p in msg.points],
+                stamp_seconds(msg.header.stamp))
         except ValueError as error:
             self._reject(f"malformed trajectory: {error}")
             return
-        self._queue_arm(q, duration)
+        self._pending.append(("trajectory", trajectory))
 
     def _on_forward(self, msg: Float64MultiArray) -> None:
         values = np.asarray(msg.data, dtype=np.float64)
@@ -157,21 +164,18 @@ class SimBridge(Node):
         if values.size != 7:
             self._reject(f"wrong length: forward command has {values.size} values, need 7")
             return
-        self._queue_arm(values, 0.0)
-
-    def _queue_arm(self, q: np.ndarray, duration: float) -> None:
         try:
-            FR3Env.check_setpoint(np.concatenate([q, [self.ramp.target[7]]]))
+            FR3Env.check_setpoint(np.concatenate([values, [1.0]]))
         except ValueError as error:
             self._reject(str(error))
             return
-        self._pending.append((q, None, duration))
+        self._pending.append(("forward", values))
 
     def _on_gripper(self, msg: Float64) -> None:
         if not (np.isfinite(msg.data) and 0.0 <= msg.data <= 1.0):
             self._reject(f"gripper command must be in [0, 1], got {msg.data}")
             return
-        self._pending.append((None, float(msg.data), 0.0))
+        self._pending.append(("gripper", float(msg.data)))
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
         self._reset_requested = True
@@ -192,32 +196,44 @@ class SimBridge(Node):
             self.episode += 1
             self._clock_offset = t
             self.observation = self.env.reset(self.config.seed + self.episode)
-            self.ramp = SetpointRamp(self._measured_command())
-            self.reflexes.reset(self.ramp.target[:7])
+            self._start_episode()
             self._last_command_time, self._holding = -np.inf, False
             # commands in flight were computed for the old pose: not a motion to follow
             self._settled_at = t + self.config.reset_settle_time
             self.get_logger().info(f"reset: episode {self.episode}")
             return
-        for q, gripper, duration in pending:
-            if q is not None and t < self._settled_at:
+        for kind, command in pending:
+            if kind == "gripper":
+                self.gripper.retarget(t, command, self.config.gripper_segment_time)
+                continue
+            if t < self._settled_at:
                 self.ignored_after_reset += 1
                 continue
-            target = self.ramp.target.copy()
-            segment = duration if duration > 0 else self.config.default_segment_time
-            if q is not None:
-                if t - self._last_command_time >= self.config.command_timeout:
-                    self.reflexes.reset(self.ramp.at(t)[:7])  # a new motion, from rest
-                kinds = self.reflexes.check(q, segment)
-                for kind in kinds:
-                    self.get_logger().warn(f"would-be reflex: {kind}", throttle_duration_sec=1.0)
-                target[:7] = q
-                self._last_command_time = t
-                self.accepted += 1
-                self._holding = False
-            if gripper is not None:
-                target[7] = gripper
-            self.ramp.retarget(t, target, segment)
+            if t - self._last_command_time >= self.config.command_timeout:
+                self.reflexes.reset(self.arm.at(t))  # a new motion, from rest
+            if kind == "trajectory":
+                try:  # header stamps are on the ROS clock
+                    stamped = command.stamp - self._ros_offset if command.stamp else 0.0
+                    self.arm.follow(Trajectory(stamped, command.times, command.positions),
+                                    self.observation.joint_positions[:7], t)
+                except ValueError as error:
+                    self._reject(f"rejected trajectory: {error}")
+                    continue
+            else:
+                self.arm.write(command)
+            self._last_command_time = t
+            self.accepted += 1
+            self._holding = False
+
+    def _servo_checks(self, q_reference: np.ndarray) -> None:
+        """libfranka's checks at the servo rate on what the hardware executes."""
+        interface = "position" if self.arm.controller == "forward_command" else \
+            self.config.trajectory_interface
+        found = self.reflexes.check(q_reference, 1.0 / self.config.physics_hz,
+                                    INTERFACE_KINDS[interface])
+        found += self.reflexes.check_measured(self.env.arm_velocities)
+        for kind in found:
+            self.get_logger().warn(f"would-be reflex: {kind}", throttle_duration_sec=1.0)
 
     def _stamp(self, t: float) -> Time:
         if self.pub_clock is not None:
@@ -235,11 +251,14 @@ class SimBridge(Node):
             t = self._time()
             if not self._holding and t - self._last_command_time > c.command_timeout \
                     and np.isfinite(self._last_command_time):
-                self._holding = True
-                self.ramp.hold(t)
+                self._holding = True  # the controllers hold their last reference anyway
                 self.get_logger().warn("command timeout: holding the last setpoint")
+            if self.pub_clock is None:
+                self._ros_offset = self.get_clock().now().nanoseconds * 1e-9 - t
             for i in range(substeps):
-                self.env.physics_step(self.ramp.at(t + (i + 1) * dt))
+                q = self.arm.at(t + (i + 1) * dt)
+                self.env.physics_step(np.concatenate([q, [self.gripper.at(t + (i + 1) * dt)]]))
+                self._servo_checks(q)
             self.observation = self.env.observe()
             now = self._time()
             self._publish(now)
