@@ -1,11 +1,30 @@
-# Real FR3 with franka_ros2 (jazzy) and realsense-ros 4.x; only policy_node runs from sfp_ros.
-# Prerequisites (see README "From the simulator to the robot"):
-#   - franka_bringup running with a JointTrajectoryController named fr3_arm_controller
-#   - realsense2_camera with align_depth.enable:=true and rgb_camera.color_profile matching
-#     the policy (the node refuses other image sizes)
-#   - the gripper adapter mapping /sfp/gripper_command onto franka_gripper Move/Grasp
+# Real FR3 with franka_ros2 (jazzy) and realsense-ros 4.x: `ros2 launch sfp_ros
+# fr3_real.launch.py robot_ip:=<ip> params:=<this file>` (README "From the simulator to the
+# robot" lists every step). policy_node and sfp_gripper_adapter read their sections; the
+# sim_bridge section is only read by the swap rehearsal (test/test_swap_rehearsal.py), where
+# the bridge stands in for franka_bringup exactly as configured here.
+#   - franka_bringup: robot_type:=fr3 load_gripper:=true joint_state_rate:=30
+#     controllers_yaml:=<share>/config/fr3_controllers.yaml (JTC fr3_arm_controller, effort)
+#   - realsense2_camera with align_depth.enable:=true (image policies)
 #   - a perception node publishing the task features the checkpoint was trained with on
 #     /sfp/task_features (only for checkpoints that use features)
+sim_bridge:
+  ros__parameters:
+    joint_state_rate: 30.0      # franka_bringup's default
+    physics_hz: 1020.0          # a multiple of 30 Hz close to the FR3's 1 kHz servo rate
+    trajectory_topic: /fr3_arm_controller/joint_trajectory
+    trajectory_interface: effort
+    gripper_topic: ""           # a real FR3 has only the franka_gripper actions
+    gripper_namespace: /franka_gripper
+    camera_enabled: false
+
+sfp_gripper_adapter:
+  ros__parameters:
+    namespace: /franka_gripper
+    speed: 0.1                  # m/s
+    force: 70.0                 # N, the Franka Hand's continuous grasp force
+    server_timeout: 30.0        # s to wait for franka_gripper's action servers
+
 policy_node:
   ros__parameters:
     checkpoint: /path/to/your/policy.safetensors

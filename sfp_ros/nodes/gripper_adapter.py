@@ -1,8 +1,10 @@
 """`gripper_adapter`: /sfp/gripper_command (0 closed .. 1 open) -> franka_gripper actions.
 
-Runs on the robot PC, where franka_msgs is installed (it is not on PyPI, so not here). The
-continuous command becomes discrete Move (open to a width) and Grasp (close with force)
-goals, with hysteresis so a command hovering at a threshold does not chatter the fingers.
+Runs on the robot PC, where franka_msgs is installed (it is not on PyPI; the tests build a
+type-compatible copy, test/franka_msgs_compat). It waits for franka_gripper's action servers
+(`/franka_gripper/{homing,move,grasp}`), homes the hand, then turns the continuous command
+into discrete Move (open to a width) and Grasp (close with force) goals, with hysteresis so a
+command hovering at a threshold does not chatter the fingers, and logs every result.
 """
 from __future__ import annotations
 
@@ -41,46 +43,104 @@ class GripperDecider:
         return None
 
 
-def main(argv: list[str] | None = None) -> int:  # pragma: no cover - needs franka_msgs
-    import rclpy
-    from rclpy.action import ActionClient
-    from std_msgs.msg import Float64
-    try:
-        from franka_msgs.action import Grasp, Move
-    except ImportError:
-        print("[gripper_adapter] franka_msgs is not installed: build franka_ros2 on the robot "
-              "PC and source it (this adapter is for the real Franka Hand only)")
-        return 2
-    rclpy.init(args=argv)
-    node = rclpy.create_node("sfp_gripper_adapter")
-    move = ActionClient(node, Move, "/fr3_gripper/move")
-    grasp = ActionClient(node, Grasp, "/fr3_gripper/grasp")
-    decider = GripperDecider()
+class GripperAdapter:
+    """The node: waits for franka_gripper's action servers, homes the hand, then sends one
+    goal per change of /sfp/gripper_command and reports every result."""
 
-    def on_command(msg: Float64) -> None:
+    def __init__(self, node, actions, namespace: str = "/franka_gripper",
+                 speed: float = 0.1, force: float = 70.0, epsilon: float = 0.08) -> None:
+        from rclpy.action import ActionClient
+        from std_msgs.msg import Float64
+        self.node, self.actions = node, actions
+        self.speed, self.force, self.epsilon = speed, force, epsilon
+        self.clients = {name: ActionClient(node, getattr(actions, name.capitalize()),
+                                           f"{namespace}/{name}")
+                        for name in ("homing", "move", "grasp")}
+        self.decider = GripperDecider()
+        self.results: list[tuple[str, bool, str]] = []
+        self.ready = False
+        node.create_subscription(Float64, "/sfp/gripper_command", self._on_command, 10)
+
+    def wait_for_servers(self, timeout: float) -> list[str]:
+        """Names of the action servers that did not appear within timeout (s)."""
+        return [c._action_name for c in self.clients.values()  # noqa: SLF001
+                if not c.wait_for_server(timeout_sec=timeout)]
+
+    def home(self) -> None:
+        self._send("homing", self.actions.Homing.Goal())
+
+    def _send(self, name: str, goal) -> None:
+        future = self.clients[name].send_goal_async(goal)
+        future.add_done_callback(lambda f, n=name: self._on_accepted(n, f))
+
+    def _on_accepted(self, name: str, future) -> None:
+        handle = future.result()
+        if not handle.accepted:
+            self._report(name, False, "goal rejected by franka_gripper")
+            return
+        handle.get_result_async().add_done_callback(
+            lambda f, n=name: self._report(n, f.result().result.success,
+                                           f.result().result.error))
+
+    def _report(self, name: str, success: bool, error: str) -> None:
+        self.results.append((name, success, error))
+        if name == "homing" and success:
+            self.ready = True
+        if success:
+            self.node.get_logger().info(f"{name} succeeded")
+        else:  # a grasp that closes on nothing ends here too (franka reports it as failed)
+            self.node.get_logger().error(f"{name} failed: {error or 'no reason given'}")
+
+    def _on_command(self, msg) -> None:
         try:
-            goal = decider.update(msg.data)
+            goal = self.decider.update(msg.data)
         except ValueError as error:
-            node.get_logger().error(str(error), throttle_duration_sec=1.0)
+            self.node.get_logger().error(str(error), throttle_duration_sec=1.0)
             return
         if goal is None:
             return
         if goal.kind == "grasp":
-            request = Grasp.Goal(width=0.0, speed=0.1, force=70.0)
-            request.epsilon.inner, request.epsilon.outer = 0.08, 0.08
-            grasp.send_goal_async(request)
+            request = self.actions.Grasp.Goal(width=0.0, speed=self.speed, force=self.force)
+            request.epsilon.inner, request.epsilon.outer = self.epsilon, self.epsilon
+            self._send("grasp", request)
         else:
-            move.send_goal_async(Move.Goal(width=goal.width, speed=0.1))
+            self._send("move", self.actions.Move.Goal(width=goal.width, speed=self.speed))
 
-    node.create_subscription(Float64, "/sfp/gripper_command", on_command, 10)
+
+def main(argv: list[str] | None = None) -> int:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
     try:
-        rclpy.spin(node)
-    except KeyboardInterrupt:
+        import franka_msgs.action as actions
+    except ImportError:
+        print("[gripper_adapter] franka_msgs is not installed: build franka_ros2 (jazzy) on "
+              "the robot PC and source its install/setup.bash before this package's")
+        return 2
+    rclpy.init(args=argv)
+    node = rclpy.create_node("sfp_gripper_adapter")
+    for name, value in (("namespace", "/franka_gripper"), ("speed", 0.1), ("force", 70.0),
+                        ("server_timeout", 30.0)):
+        node.declare_parameter(name, value)
+    p = {n: node.get_parameter(n).value for n in ("namespace", "speed", "force",
+                                                   "server_timeout")}
+    adapter = GripperAdapter(node, actions, p["namespace"], p["speed"], p["force"])
+    code = 0
+    try:
+        missing = adapter.wait_for_servers(p["server_timeout"])
+        if missing:
+            node.get_logger().error(f"no franka_gripper action servers {missing} after "
+                                    f"{p['server_timeout']:g} s: is franka_bringup running "
+                                    "with load_gripper:=true?")
+            code = 1
+        else:
+            adapter.home()
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return code
 
 
 if __name__ == "__main__":

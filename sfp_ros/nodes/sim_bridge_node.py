@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from collections import Counter
+from functools import partial
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from sfp_ros.nodes.conversions import array_to_image, duration_to_seconds, stamp_seconds
 from sfp_ros.recording import episode as topics
+from sfp_ros.robot.fr3 import FINGER_MAX
 from sim_bridge.camera import CameraConfig
 from sim_bridge.env import EnvConfig, FR3Env
 from sim_bridge.controllers import ArmReference, Trajectory, validate_trajectory
@@ -54,6 +56,7 @@ class BridgeConfig:
     trajectory_topic: str = topics.SETPOINT
     forward_topic: str = "/fr3_position_controller/commands"
     gripper_topic: str = topics.GRIPPER
+    gripper_namespace: str = "/franka_gripper"
     joint_states_topic: str = topics.JOINT_STATES
 
     def __post_init__(self) -> None:
@@ -127,7 +130,11 @@ class SimBridge(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", 10) if c.publish_clock else None
         self.create_subscription(JointTrajectory, c.trajectory_topic, self._on_trajectory, 10)
         self.create_subscription(Float64MultiArray, c.forward_topic, self._on_forward, 10)
-        self.create_subscription(Float64, c.gripper_topic, self._on_gripper, 10)
+        if c.gripper_topic:  # the sim's shortcut; a real FR3 only has the franka_gripper actions
+            self.create_subscription(Float64, c.gripper_topic, self._on_gripper, 10)
+        self._gripper_goal = None
+        self.gripper_results: Counter[str] = Counter()
+        self.gripper_actions = self._create_gripper_servers()
         self.create_service(Trigger, "/sim/reset", self._on_reset)
         camera_text = f"{c.camera_width}x{c.camera_height} at {c.camera_rate:g} Hz" \
             if camera else "off"
@@ -171,6 +178,33 @@ class SimBridge(Node):
             return
         self._pending.append(("forward", values))
 
+    def _create_gripper_servers(self) -> bool:
+        """franka_gripper's Homing / Move / Grasp action servers, where franka_msgs is built."""
+        try:
+            import franka_msgs.action as actions
+        except ImportError:
+            return False
+        from rclpy.action import ActionServer
+        self._gripper_results = {n: getattr(actions, n.capitalize()).Result
+                                 for n in ("homing", "move", "grasp")}
+        self._gripper_servers = [
+            ActionServer(self, getattr(actions, name.capitalize()),
+                         f"{self.config.gripper_namespace}/{name}",
+                         execute_callback=partial(self._execute_gripper, name))  # a coroutine fn
+            for name in ("homing", "move", "grasp")]
+        return True
+
+    async def _execute_gripper(self, name: str, handle):
+        """Runs in the executor; the sim loop moves the fingers and completes the future."""
+        from rclpy.task import Future
+        done = Future()
+        self._pending.append(("gripper_goal", (name, handle, done)))
+        success, error = await done
+        (handle.succeed if success else handle.abort)()
+        result = self._gripper_results[name]()
+        result.success, result.error = success, error
+        return result
+
     def _on_gripper(self, msg: Float64) -> None:
         if not (np.isfinite(msg.data) and 0.0 <= msg.data <= 1.0):
             self._reject(f"gripper command must be in [0, 1], got {msg.data}")
@@ -206,6 +240,9 @@ class SimBridge(Node):
             if kind == "gripper":
                 self.gripper.retarget(t, command, self.config.gripper_segment_time)
                 continue
+            if kind == "gripper_goal":
+                self._start_gripper_goal(t, *command)
+                continue
             if t < self._settled_at:
                 self.ignored_after_reset += 1
                 continue
@@ -224,6 +261,38 @@ class SimBridge(Node):
             self._last_command_time = t
             self.accepted += 1
             self._holding = False
+
+    def _start_gripper_goal(self, t: float, name: str, handle, done) -> None:
+        if self._gripper_goal is not None:  # franka_gripper aborts the running goal
+            self._gripper_goal[2].set_result((False, "preempted by a new goal"))
+        goal = handle.request
+        width = 2 * FINGER_MAX if name == "homing" else float(goal.width)
+        if not 0.0 <= width <= 2 * FINGER_MAX:
+            done.set_result((False, f"width {width} outside [0, {2 * FINGER_MAX}]"))
+            return
+        speed = 0.1 if name == "homing" else max(float(goal.speed), 1e-3)
+        opening = width / (2 * FINGER_MAX)
+        duration = max(abs(opening - self.gripper.at(t)) * 2 * FINGER_MAX / speed, 1e-3)
+        self.gripper.retarget(t, opening, duration)
+        self._gripper_goal = (name, goal, done, t + duration + 0.2)
+
+    def _update_gripper_goal(self, t: float) -> None:
+        """Complete the running gripper goal once the fingers had time to get there."""
+        if self._gripper_goal is None or t < self._gripper_goal[3]:
+            return
+        name, goal, done, _ = self._gripper_goal
+        self._gripper_goal = None
+        done.add_done_callback(lambda f, n=name: self.gripper_results.update(
+            [f"{n}.{'succeeded' if f.result()[0] else 'failed'}"]))
+        width = 2 * float(self.observation.joint_positions[7])
+        if name == "grasp":  # franka: success if the fingers stopped within epsilon
+            ok = goal.width - goal.epsilon.inner <= width <= goal.width + goal.epsilon.outer
+            done.set_result((ok, "" if ok else f"grasp ended at width {width:.4f} m"))
+        elif name == "move":
+            ok = abs(width - goal.width) < 0.005
+            done.set_result((ok, "" if ok else f"blocked at width {width:.4f} m"))
+        else:
+            done.set_result((True, ""))
 
     def _servo_checks(self, q_reference: np.ndarray) -> None:
         """libfranka's checks at the servo rate on what the hardware executes."""
@@ -260,6 +329,7 @@ class SimBridge(Node):
                 self.env.physics_step(np.concatenate([q, [self.gripper.at(t + (i + 1) * dt)]]))
                 self._servo_checks(q)
             self.observation = self.env.observe()
+            self._update_gripper_goal(self._time())
             now = self._time()
             self._publish(now)
             if now >= next_diag:
@@ -317,6 +387,8 @@ class SimBridge(Node):
                   "commands_rejected": str(total_rejected),
                   "ignored_after_reset": str(self.ignored_after_reset),
                   "reflexes": str(self.reflexes.total)}
+        values["gripper_actions"] = str(self.gripper_actions)
+        values.update({f"gripper.{k}": str(v) for k, v in self.gripper_results.items()})
         values.update({f"rejected.{k}": str(v) for k, v in self.rejected.items()})
         values.update({f"reflex.{k}": str(v) for k, v in self.reflexes.counts.items()})
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]

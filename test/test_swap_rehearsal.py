@@ -1,0 +1,180 @@
+"""The swap rehearsal: the bridge standing in for franka_bringup exactly as config/fr3_real.yaml
+configures the robot (30 Hz joint states, the JTC on the effort interface, the gripper only
+through franka_gripper's actions), policy_node and the gripper adapter started with that same
+file, a full episode driven through the lifecycle, 0 would-be reflexes.
+
+franka_msgs is not on PyPI: a type-compatible copy (test/franka_msgs_compat) is built into a
+temporary workspace for these tests only.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from sfp_ros.nodes import launcher  # noqa: E402
+from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT  # noqa: E402
+from sfp_ros.robot.fr3 import FINGER_MAX, Q_MAX, Q_MIN  # noqa: E402
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).resolve().parent.parent
+SEED = 30_000  # far from every training seed
+
+
+@pytest.fixture(scope="module")
+def franka_msgs(tmp_path_factory):
+    """Build the compatible franka_msgs and put it on every path the processes use."""
+    ws = tmp_path_factory.mktemp("franka_ws")
+    result = subprocess.run(["bash", str(ROOT / "scripts" / "build_franka_msgs_compat.sh"),
+                             str(ws)], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    prefix = Path(result.stdout.strip().splitlines()[-1])
+    site = prefix / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / \
+        "site-packages"
+    saved = {k: os.environ.get(k) for k in ("AMENT_PREFIX_PATH", "PYTHONPATH",
+                                             "LD_LIBRARY_PATH")}
+    for key, value in (("AMENT_PREFIX_PATH", prefix), ("PYTHONPATH", site),
+                       ("LD_LIBRARY_PATH", prefix / "lib")):
+        os.environ[key] = f"{value}{os.pathsep}{os.environ.get(key, '')}".rstrip(os.pathsep)
+    sys.path.insert(0, str(site))
+    yield prefix
+    sys.path.remove(str(site))
+    for key, value in saved.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
+
+
+class Watch:
+    """Diagnostics, joint states and setpoints as `ros2 topic echo` shows them."""
+
+    def __init__(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Bool
+        from trajectory_msgs.msg import JointTrajectory
+        self.node = rclpy.create_node("rehearsal_watch")
+        self.diag: dict[str, dict[str, str]] = {}
+        self.joints: list[tuple[float, np.ndarray]] = []
+        self.setpoints: list[np.ndarray] = []
+        self.success = False
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 20)
+        self.node.create_subscription(JointState, "/joint_states", lambda m: self.joints.append(
+            (m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, np.array(m.position))), 50)
+        self.node.create_subscription(
+            JointTrajectory, "/fr3_arm_controller/joint_trajectory",
+            lambda m: self.setpoints.append(np.array(m.points[0].positions)), 50)
+        self.node.create_subscription(Bool, "/sim/task_success", self._on_success, 10)
+
+    def _on_success(self, msg) -> None:
+        self.success = self.success or msg.data
+
+    def _on_diag(self, msg) -> None:
+        for status in msg.status:
+            self.diag[status.name] = {kv.key: kv.value for kv in status.values}
+
+    def spin(self, seconds: float, until=lambda: False) -> bool:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            if until():
+                return True
+            rclpy.spin_once(self.node, timeout_sec=0.01)
+        return until()
+
+    def lifecycle(self, transition_id: int) -> bool:
+        from lifecycle_msgs.srv import ChangeState
+        client = self.node.create_client(ChangeState, "/policy_node/change_state")
+        assert client.wait_for_service(60.0)
+        request = ChangeState.Request()
+        request.transition.id = transition_id
+        future = client.call_async(request)
+        self.spin(30.0, until=future.done)
+        return future.result().success
+
+
+@pytest.fixture
+def watch():
+    rclpy.init()
+    w = Watch()
+    yield w
+    w.node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def _gripper_width(watch) -> float:
+    return 2 * float(watch.joints[-1][1][7])
+
+
+def test_gripper_adapter_homes_grasps_and_opens_through_franka_gripper_actions(
+        franka_msgs, watch, tmp_path):
+    from std_msgs.msg import Float64
+    real = launcher.config_file("fr3_real.yaml")
+    bridge = launcher.start("sim_bridge", real, {"seed": SEED, "task": "pick_lift"},
+                            log=tmp_path / "bridge.log")
+    adapter = launcher.start("gripper_adapter", real, log=tmp_path / "adapter.log")
+    try:
+        assert watch.spin(60.0, until=lambda: watch.diag.get("sim_bridge", {}).get(
+            "gripper.homing.succeeded") == "1"), (tmp_path / "adapter.log").read_text()
+        assert watch.diag["sim_bridge"]["gripper_actions"] == "True"
+        command = watch.node.create_publisher(Float64, "/sfp/gripper_command", 10)
+        watch.spin(1.0)
+        command.publish(Float64(data=0.0))  # grasp (nothing between the fingers here)
+        assert watch.spin(20.0, until=lambda: "grasp succeeded" in
+                          (tmp_path / "adapter.log").read_text())
+        watch.spin(0.5)
+        assert _gripper_width(watch) < 0.005
+        command.publish(Float64(data=1.0))  # open
+        assert watch.spin(20.0, until=lambda: "move succeeded" in
+                          (tmp_path / "adapter.log").read_text())
+        watch.spin(0.5)
+        assert _gripper_width(watch) == pytest.approx(2 * FINGER_MAX, abs=0.005)
+        assert adapter.poll() is None
+    finally:
+        codes = launcher.stop(adapter), launcher.stop(bridge)
+    assert codes == (0, 0), (tmp_path / "adapter.log").read_text()
+
+
+def test_adapter_without_franka_gripper_servers_fails_with_the_reason(franka_msgs, tmp_path):
+    log = tmp_path / "adapter.log"
+    adapter = launcher.start("gripper_adapter", None, {"server_timeout": 2.0}, log=log)
+    adapter.wait(60)
+    assert adapter.returncode == 1 and "load_gripper:=true" in log.read_text()
+
+
+def test_swap_rehearsal_full_episode_with_the_real_robot_parameter_file(franka_msgs, watch,
+                                                                        tmp_path):
+    real = launcher.config_file("fr3_real.yaml")
+    bridge = launcher.start("sim_bridge", real, {"seed": SEED}, log=tmp_path / "bridge.log")
+    adapter = launcher.start("gripper_adapter", real, log=tmp_path / "adapter.log")
+    policy = launcher.start("policy_node", real, {"checkpoint": str(SHIPPED_CHECKPOINT)},
+                            log=tmp_path / "policy.log")
+    try:
+        assert watch.spin(60.0, until=lambda: watch.diag.get("sim_bridge", {}).get(
+            "gripper.homing.succeeded") == "1"), (tmp_path / "adapter.log").read_text()
+        assert watch.spin(60.0, until=lambda: watch.diag.get("policy_node", {}).get(
+            "state") == "unconfigured")  # autostart: false, as on the robot
+        stamps = np.array([t for t, _ in watch.joints[-40:]])
+        rate = 1.0 / np.median(np.diff(stamps))
+        assert 27.0 < rate < 33.0, rate  # franka_bringup's 30 Hz
+        assert watch.lifecycle(1) and watch.lifecycle(3)  # configure, activate
+        assert watch.spin(30.0, until=lambda: watch.success), (tmp_path / "policy.log").read_text()
+        watch.spin(2.0)
+        assert watch.lifecycle(4)  # deactivate: the controller holds
+        watch.spin(1.5)
+        bridge_diag = watch.diag["sim_bridge"]
+        assert bridge_diag["reflexes"] == "0", bridge_diag
+        assert bridge_diag["commands_rejected"] == "0", bridge_diag
+        assert int(bridge_diag["commands_accepted"]) >= 10
+        setpoints = np.array(watch.setpoints)
+        assert np.all(setpoints >= Q_MIN + 0.1 - 1e-9) and np.all(setpoints <= Q_MAX - 0.1 + 1e-9)
+    finally:
+        codes = tuple(launcher.stop(p) for p in (policy, adapter, bridge))
+    assert codes == (0, 0, 0), (tmp_path / "policy.log").read_text()
