@@ -24,3 +24,48 @@ def test_launch_files_are_valid_python():
     """launch_ros is not installable here; at least the files must compile."""
     for path in sorted((ROOT / "launch").glob("*.launch.py")):
         compile(path.read_text(), str(path), "exec")
+
+
+def test_a_node_without_torch_names_the_missing_package():
+    """On a robot PC without the pip dependencies, policy_node says what to install."""
+    code = ("import sys; sys.modules['torch'] = None; "  # import torch -> ModuleNotFoundError
+            "from sfp_ros.nodes.entry import policy_node; raise SystemExit(policy_node())")
+    result = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                            text=True)
+    assert result.returncode == 2
+    assert "missing Python package 'torch'" in result.stderr
+    assert "requirements-robot.txt" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_every_import_of_the_package_is_declared():
+    """Each third-party module the package imports is pinned for the robot PC or comes
+    from ROS / the system as a package.xml dependency."""
+    import re
+    robot = (ROOT / "requirements-robot.txt").read_text().lower()
+    package = (ROOT / "package.xml").read_text()
+    declared = {"torch": "torch", "safetensors": "safetensors", "diffusers": "diffusers",
+                "tqdm": "tqdm", "mcap": "mcap", "mcap_ros2": "mcap-ros2-support"}
+    system = {"numpy": "python3-numpy", "yaml": "python3-yaml",
+              "matplotlib": "python3-matplotlib", "rclpy": "rclpy",
+              "lifecycle_msgs": "lifecycle_msgs", "sensor_msgs": "sensor_msgs",
+              "std_msgs": "std_msgs", "trajectory_msgs": "trajectory_msgs",
+              "diagnostic_msgs": "diagnostic_msgs", "builtin_interfaces": "builtin_interfaces",
+              "ament_index_python": "ament_index_python", "std_srvs": "std_srvs",
+              "rosgraph_msgs": "rosgraph_msgs", "franka_msgs": "franka_msgs",
+              "launch": "launch", "launch_ros": "launch_ros"}
+    sim_only = {"mujoco", "pinocchio", "imageio", "gymnasium", "gym_pusht", "pygame",
+                "pymunk", "shapely", "cv2"}  # the simulator and benchmarks (requirements.txt)
+    files = [p for p in (ROOT / "sfp_ros").rglob("*.py")] + list((ROOT / "launch").glob("*.py"))
+    imported = set()
+    for path in files:
+        for line in path.read_text().splitlines():
+            match = re.match(r"\s*(?:from\s+(\w+)[\w.]*\s+import\s|import\s+(\w+))", line)
+            if match:
+                imported.add(match.group(1) or match.group(2))
+    stdlib = set(sys.stdlib_module_names) | {"sfp_ros", "sim_bridge", "__future__"}
+    for name in sorted(imported - stdlib - sim_only):
+        if name in declared:
+            assert declared[name] in robot, f"{name} is not in requirements-robot.txt"
+        else:
+            assert name in system, f"{name} is imported but not declared anywhere"
+            assert f"<exec_depend>{system[name]}</exec_depend>" in package, name
