@@ -41,14 +41,14 @@ def test_random_data_round_trips_bit_exactly(tmp_path):
 
 
 def test_schemas_are_standard_ros2_definitions(tmp_path):
-    definition = message_definition("sensor_msgs/JointState")
+    definition = message_definition("sensor_msgs/msg/JointState")
     assert "MSG: std_msgs/Header" in definition and "MSG: builtin_interfaces/Time" in definition
     writer = EpisodeWriter(tmp_path / "e.mcap", {})
     writer.joint_state(1, ["a"], [0.0], [0.0], [0.0])
     writer.close()
     with open(tmp_path / "e.mcap", "rb") as f:
         schemas = {s.name: s.encoding for s in make_reader(f).get_summary().schemas.values()}
-    assert schemas == {"sensor_msgs/JointState": "ros2msg"}
+    assert schemas == {"sensor_msgs/msg/JointState": "ros2msg"}  # rosbag2's type name
 
 
 def test_unfinished_episode_never_appears_and_damaged_file_is_reported(tmp_path):
@@ -158,3 +158,24 @@ def test_kill_9_mid_episode_keeps_finished_episodes_and_the_next_run_cleans_up(t
     assert result.returncode == 0 and "removed 1 unfinished episode" in result.stdout
     assert not list(folder.glob("*.part"))
     assert len(list(folder.glob("*.mcap"))) == len(finished) + 1
+
+
+def test_an_independent_rosbag2_decoder_reads_our_episodes_without_renaming(tmp_path):
+    """rosbags (Jazzy typestore) decodes the project's episodes as they are: rosbag2 type
+    names (sensor_msgs/msg/JointState) and message stamps."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+    env = FR3Env(EnvConfig(task="reach", camera=CameraConfig(width=16, height=12)))
+    record_episode(env, ScriptedExpert(env), 4, tmp_path / "ep.mcap")
+    env.close()
+    ours = read_episode(tmp_path / "ep.mcap")
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(tmp_path / "ep.mcap") as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        joints = [store.deserialize_cdr(raw, c.msgtype) for c, _, raw in reader.messages()
+                  if c.topic == "/joint_states"]
+    assert types["/joint_states"] == "sensor_msgs/msg/JointState"
+    assert types["/camera/camera/color/image_raw"] == "sensor_msgs/msg/Image"
+    assert np.array_equal(np.array([m.position for m in joints]), ours.joint_positions)
+    stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in joints])
+    assert np.allclose(stamps, ours.joint_time)

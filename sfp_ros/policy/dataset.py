@@ -34,6 +34,8 @@ class DatasetConfig:
         target: "state" or "action" imitation.
         image: use the colour image as an observation.
         features: use the task feature vector as an observation.
+        demo_hz: control steps per second the recordings are resampled to, for recordings
+            without the project's episode metadata (e.g. `ros2 bag record` on the robot).
     """
 
     obs_horizon: int = 2
@@ -41,6 +43,7 @@ class DatasetConfig:
     target: str = "state"
     image: bool = False
     features: bool = True
+    demo_hz: float | None = None
 
     def __post_init__(self) -> None:
         if self.obs_horizon < 1 or self.t_pred < 1:
@@ -141,13 +144,17 @@ def newest_before(times: np.ndarray, at: np.ndarray, what: str, path: Path) -> n
 
 
 def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays:
-    """An MCAP FR3 episode as arrays: joints matched by name, and every stream paired with
-    each setpoint by stamp (the newest message at or before the setpoint)."""
+    """An FR3 recording as arrays: joints matched by name, every stream resampled by its own
+    stamps to the control steps (the newest message at or before each step)."""
     names = list(episode.joint_names)
     missing = [n for n in ARM_JOINTS + FINGER_JOINTS[:1] if n not in names]
     if missing:
         raise ValueError(f"{episode.path}: joint states lack {missing}")
-    at = episode.setpoint_time
+    demo_hz = float(episode.metadata.get("control_hz") or config.demo_hz or 0)
+    if not demo_hz > 0:
+        raise ValueError(f"{episode.path}: no control_hz in the recording's metadata; set "
+                         "the dataset's demo_hz (the rate to resample it to)")
+    at = step_times(episode, demo_hz)
     joints = newest_before(episode.joint_time, at, "joint state", episode.path)
     arm = episode.joint_positions[joints][:, [names.index(n) for n in ARM_JOINTS]]
     finger = episode.joint_positions[joints, names.index(FINGER_JOINTS[0])]
@@ -158,8 +165,10 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
     obs = np.stack([observation_vector(arm[i], finger[i],
                                        None if features is None else features[i])
                     for i in range(len(at))])
+    actions = episode.setpoints[newest_before(episode.setpoint_time, at, "setpoint",
+                                              episode.path)]
     start = measured_setpoint(arm[0], finger[0])
-    previous_command = np.vstack([start, episode.setpoints[:-1]])  # command before step i
+    previous_command = np.vstack([start, actions[:-1]])  # command before step i
     state = np.column_stack([arm, previous_command[:, 7]])
     images = None
     if config.image:
@@ -167,8 +176,18 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
             raise ValueError(f"{episode.path}: needs colour images")
         images = episode.color[newest_before(episode.image_time, at, "colour image",
                                              episode.path)]
-    return EpisodeArrays(obs=obs, state=state, actions=episode.setpoints, images=images,
-                         metadata={**episode.metadata, "path": str(episode.path)})
+    return EpisodeArrays(obs=obs, state=state, actions=actions, images=images,
+                         metadata={**episode.metadata, "control_hz": demo_hz,
+                                   "path": str(episode.path)})
+
+
+def step_times(episode: Episode, demo_hz: float) -> np.ndarray:
+    """The control steps of a recording: its setpoint stamps when they come at the demo rate
+    (the project's recorder), else a demo-rate grid over the span of its setpoints."""
+    t = episode.setpoint_time
+    if len(t) > 1 and abs(np.median(np.diff(t)) * demo_hz - 1.0) < 0.1:
+        return t
+    return np.arange(t[0], t[-1] + 1e-9, 1.0 / demo_hz)
 
 
 class WindowDataset:

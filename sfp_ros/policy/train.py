@@ -34,7 +34,7 @@ from sfp_ros.policy.dataset import (DatasetConfig, EpisodeArrays, WindowDataset,
 from sfp_ros.policy.encoders import EncoderConfig
 from sfp_ros.policy.io import build_policy, save_policy
 from sfp_ros.policy.variants import variant
-from sfp_ros.recording.episode import read_folder
+from sfp_ros.recording.episode import describe, read_folder
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS
 
 
@@ -44,6 +44,8 @@ class TrainConfig:
         data: folder of *.mcap episodes.  out: output folder (policy.safetensors, loss.png).
         variant: method variant name (sfp_state, dp_ddpm, ...).
         image / features: observations used besides joints and gripper.
+        demo_hz: resample recordings without episode metadata (rosbag2 from the robot)
+            to this control rate (Hz).
         steps, batch_size, lr, weight_decay, warmup_steps, ema_decay: optimisation.
         hidden_dim, num_blocks: head size (same for every method).
         val_episodes: episodes held out (the normaliser never sees them).
@@ -55,6 +57,7 @@ class TrainConfig:
     variant: str = "sfp_state"
     image: bool = False
     features: bool = True
+    demo_hz: float | None = None
     steps: int = 3000
     batch_size: int = 256
     lr: float = 1e-3
@@ -118,7 +121,8 @@ def train(config: TrainConfig) -> Path:
         raise ValueError(f"batch_size {config.batch_size} must divide by {world} processes")
     spec = variant(config.variant)
     dcfg = DatasetConfig(obs_horizon=config.obs_horizon, t_pred=config.t_pred,
-                         target=spec.target, image=config.image, features=config.features)
+                         target=spec.target, image=config.image, features=config.features,
+                         demo_hz=config.demo_hz)
     episodes, fr3 = load_episodes(config.data, dcfg)
     if len(episodes) <= config.val_episodes:
         raise ValueError(f"{config.data}: {len(episodes)} episodes, need > val_episodes")
@@ -209,8 +213,11 @@ def load_episodes(folder: str, config: DatasetConfig) -> tuple[list[EpisodeArray
     """Episodes of a folder: MCAP FR3 recordings, or .npz arrays of any other task.
 
     Returns the episodes and whether they are FR3 episodes."""
-    if any(Path(folder).glob("*.mcap")):
+    if any(Path(folder).glob("*.mcap")) or any(Path(folder).glob("*/metadata.yaml")):
         episodes = read_folder(folder, load_images=config.image)
+        streams = ", ".join(f"{topic} {s['messages']} msgs at {s['rate_hz']:g} Hz"
+                            for topic, s in describe(episodes[0]).items())
+        print(f"[train] {len(episodes)} recordings; the first has: {streams}")
         return [fr3_episode_arrays(e, config) for e in episodes], True
     return read_array_folder(folder, load_images=config.image), False
 

@@ -20,10 +20,12 @@ from typing import Any
 
 import numpy as np
 from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
 from mcap_ros2.writer import Writer
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
 
 from sfp_ros.recording.msgdefs import message_definition
+from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, FINGER_MAX
 
 JOINT_STATES = "/joint_states"
 SETPOINT = "/fr3_arm_controller/joint_trajectory"
@@ -34,16 +36,17 @@ COLOR = "/camera/camera/color/image_raw"
 DEPTH = "/camera/camera/aligned_depth_to_color/image_raw"
 CAMERA_INFO = "/camera/camera/color/camera_info"
 OPTICAL_FRAME = "camera_color_optical_frame"
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
-SCHEMAS = {
-    JOINT_STATES: "sensor_msgs/JointState",
-    SETPOINT: "trajectory_msgs/JointTrajectory",
-    GRIPPER: "std_msgs/Float64",
-    FEATURES: "std_msgs/Float64MultiArray",
-    SUCCESS: "std_msgs/Bool",
-    COLOR: "sensor_msgs/Image",
-    DEPTH: "sensor_msgs/Image",
-    CAMERA_INFO: "sensor_msgs/CameraInfo",
+SCHEMAS = {  # rosbag2's type names, as `ros2 bag record` writes them
+    JOINT_STATES: "sensor_msgs/msg/JointState",
+    SETPOINT: "trajectory_msgs/msg/JointTrajectory",
+    GRIPPER: "std_msgs/msg/Float64",
+    FEATURES: "std_msgs/msg/Float64MultiArray",
+    SUCCESS: "std_msgs/msg/Bool",
+    COLOR: "sensor_msgs/msg/Image",
+    DEPTH: "sensor_msgs/msg/Image",
+    CAMERA_INFO: "sensor_msgs/msg/CameraInfo",
 }
 
 
@@ -182,66 +185,126 @@ class Episode:
     camera_k: np.ndarray | None = None
 
 
+def _stamp_or_log_time(msg, log_time_ns: int) -> float:
+    """Header stamp (s) where the message has a non-zero one, else the recording time."""
+    header = getattr(msg, "header", None)
+    if header is not None and (header.stamp.sec or header.stamp.nanosec):
+        return header.stamp.sec + header.stamp.nanosec * 1e-9
+    return log_time_ns * 1e-9
+
+
+def _episode_metadata(path: Path) -> dict[str, str]:
+    """The project's "episode" MCAP metadata record (absent in robot recordings)."""
+    files = [path] if path.is_file() else sorted(path.glob("*.mcap"))
+    for file in files:
+        with open(file, "rb") as handle:
+            for record in make_reader(handle).iter_metadata():
+                if record.name == "episode":
+                    return dict(record.metadata)
+    return {}
+
+
+def _newest_before(times: np.ndarray, at: np.ndarray) -> np.ndarray:
+    return np.clip(np.searchsorted(times, at + 1e-9, side="right") - 1, 0, None)
+
+
 def read_episode(path: str | Path, load_images: bool = True) -> Episode:
-    """Decode one MCAP episode into arrays; raises ValueError for a truncated or foreign file."""
+    """Decode one recording: a project episode (.mcap), a `ros2 bag record` MCAP file without
+    its metadata.yaml, or a rosbag2 directory. One reader (rosbags, with the ROS 2 Jazzy
+    typestore) for all; every stream keeps its own stamps. Raises ValueError naming the
+    problem for damaged or foreign files."""
     path = Path(path)
     joints, setpoints, grippers, features, colors, depths = [], [], [], [], [], []
-    names: list[str] = []
+    names: list[str] | None = None
     success, camera_k = False, None
     try:
-        with open(path, "rb") as handle:
-            reader = make_reader(handle, decoder_factories=[DecoderFactory()])
-            metadata = {}
-            for record in reader.iter_metadata():
-                if record.name == "episode":
-                    metadata = dict(record.metadata)
-            topics = None if load_images else [t for t in SCHEMAS if t not in (COLOR, DEPTH)]
-            for _schema, channel, message, ros in reader.iter_decoded_messages(topics=topics):
-                topic, t = channel.topic, message.log_time * 1e-9
+        metadata = _episode_metadata(path)
+        with Reader(path) as reader:
+            wanted = [c for c in reader.connections if c.topic in SCHEMAS
+                      and (load_images or c.topic not in (COLOR, DEPTH))]
+            for connection, log_time, raw in reader.messages(connections=wanted):
+                ros = TYPESTORE.deserialize_cdr(raw, connection.msgtype)
+                topic, t = connection.topic, _stamp_or_log_time(ros, log_time)
                 if topic == JOINT_STATES:
-                    names = list(ros.name)
-                    joints.append((t, ros.position, ros.velocity, ros.effort))
-                elif topic == SETPOINT:
-                    setpoints.append((t, list(ros.points[0].positions)))
+                    names = names or list(ros.name)
+                    index = {n: i for i, n in enumerate(ros.name)}
+                    if set(names) - set(index) or len(ros.position) != len(ros.name):
+                        continue  # a partial message (e.g. only the gripper's joints)
+                    order = [index[n] for n in names]
+                    joints.append((t, np.asarray(ros.position)[order],
+                                   np.asarray(ros.velocity)[order] if len(ros.velocity)
+                                   else np.zeros(len(names)),
+                                   np.asarray(ros.effort)[order] if len(ros.effort)
+                                   else np.zeros(len(names))))
+                elif topic == SETPOINT and ros.points:
+                    point = ros.points[-1]
+                    order = [list(ros.joint_names).index(n) for n in ARM_JOINTS]
+                    setpoints.append((t, np.asarray(point.positions)[order]))
                 elif topic == GRIPPER:
-                    grippers.append(ros.data)
+                    grippers.append((log_time * 1e-9, float(ros.data)))
                 elif topic == FEATURES:
-                    features.append((t, list(ros.data)))
+                    features.append((log_time * 1e-9, list(ros.data)))
                 elif topic == SUCCESS:
-                    success = bool(ros.data)
+                    success = success or bool(ros.data)
                 elif topic == COLOR:
-                    colors.append((t, np.frombuffer(ros.data, np.uint8).reshape(
-                        ros.height, ros.width, 3)))
+                    colors.append((t, np.asarray(ros.data, np.uint8).reshape(
+                        ros.height, ros.width, -1)[..., :3]))
                 elif topic == DEPTH:
-                    depths.append(np.frombuffer(ros.data, "<u2").reshape(ros.height, ros.width))
+                    depths.append(np.asarray(ros.data, np.uint8).view("<u2").reshape(
+                        ros.height, ros.width))
                 elif topic == CAMERA_INFO:
                     camera_k = np.array(ros.k, dtype=np.float64).reshape(3, 3)
-    except Exception as error:  # mcap raises several types for damaged files
+    except Exception as error:  # mcap / rosbags raise several types for damaged files
         raise ValueError(f"cannot read episode {path}: {error}") from error
     if not joints or not setpoints:
-        raise ValueError(f"episode {path} has no joint states or setpoints")
+        raise ValueError(f"episode {path} has no joint states or setpoints on "
+                         f"{JOINT_STATES} / {SETPOINT}")
+    setpoint_time = np.array([s[0] for s in setpoints])
+    if grippers:  # the gripper command in force at each setpoint
+        gripper_time = np.array([g[0] for g in grippers])
+        gripper = np.array([g[1] for g in grippers])[_newest_before(gripper_time,
+                                                                    setpoint_time)]
+    else:  # a recording without /sfp/gripper_command: the opening the fingers had
+        finger = names.index(FINGER_JOINTS[0])
+        joint_time = np.array([j[0] for j in joints])
+        gripper = np.clip(np.array([j[1][finger] for j in joints])[
+            _newest_before(joint_time, setpoint_time)] / FINGER_MAX, 0.0, 1.0)
     episode = Episode(
         path=path, metadata=metadata, joint_names=names,
         joint_time=np.array([j[0] for j in joints]),
         joint_positions=np.array([j[1] for j in joints]),
         joint_velocities=np.array([j[2] for j in joints]),
         joint_efforts=np.array([j[3] for j in joints]),
-        setpoint_time=np.array([s[0] for s in setpoints]),
-        setpoints=np.column_stack([np.array([s[1] for s in setpoints]), grippers]),
+        setpoint_time=setpoint_time,
+        setpoints=np.column_stack([np.array([s[1] for s in setpoints]), gripper]),
         feature_time=np.array([f[0] for f in features]),
         features=np.array([f[1] for f in features]), success=success,
     )
     if colors:
         episode.image_time = np.array([c[0] for c in colors])
         episode.color = np.stack([c[1] for c in colors])
-        episode.depth_mm = np.stack(depths)
+        episode.depth_mm = np.stack(depths) if depths else None
         episode.camera_k = camera_k
     return episode
 
 
+def describe(episode: Episode) -> dict[str, dict[str, float]]:
+    """Which streams a recording has, how many messages and at what median rate."""
+    streams = {JOINT_STATES: episode.joint_time, SETPOINT: episode.setpoint_time,
+               FEATURES: episode.feature_time, COLOR: episode.image_time}
+    found = {}
+    for topic, times in streams.items():
+        if len(times):
+            rate = 1.0 / np.median(np.diff(times)) if len(times) > 1 else 0.0
+            found[topic] = {"messages": int(len(times)), "rate_hz": round(float(rate), 2)}
+    return found
+
+
 def read_folder(folder: str | Path, load_images: bool = True) -> list[Episode]:
-    """All finished episodes (*.mcap, sorted by name); .part files of crashed runs are skipped."""
-    paths = sorted(Path(folder).glob("*.mcap"))
+    """All finished recordings of a folder, sorted by name: *.mcap files and rosbag2
+    directories (with metadata.yaml); .part files of crashed runs are skipped."""
+    folder = Path(folder)
+    paths = sorted([*folder.glob("*.mcap"), *(p.parent for p in folder.glob("*/metadata.yaml"))])
     if not paths:
-        raise ValueError(f"no .mcap episodes in {folder}")
+        raise ValueError(f"no .mcap episodes or rosbag2 directories in {folder}")
     return [read_episode(p, load_images) for p in paths]

@@ -23,7 +23,7 @@ def _share_dirs() -> list[Path]:
 
 @lru_cache(maxsize=None)
 def _msg_text(datatype: str) -> str:
-    package, name = datatype.split("/")
+    package, name = datatype.replace("/msg/", "/").split("/")
     for share in _share_dirs():
         path = share / package / "msg" / f"{name}.msg"
         if path.is_file():
@@ -32,7 +32,7 @@ def _msg_text(datatype: str) -> str:
 
 
 def _dependencies(datatype: str) -> list[str]:
-    package = datatype.split("/")[0]
+    package = datatype.split("/")[0]  # "pkg/Type" or rosbag2's "pkg/msg/Type"
     found = []
     for raw in _msg_text(datatype).splitlines():
         line = raw.split("#", 1)[0].strip()
@@ -48,7 +48,8 @@ def _dependencies(datatype: str) -> list[str]:
 
 
 def message_definition(datatype: str) -> str:
-    """e.g. message_definition("sensor_msgs/JointState") -> ros2msg schema text."""
+    """e.g. message_definition("sensor_msgs/msg/JointState") -> ros2msg schema text (the
+    dependencies under "MSG: pkg/Type" headers, as rosbag2 writes them)."""
     order: list[str] = []
 
     def visit(t: str) -> None:
