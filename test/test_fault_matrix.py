@@ -141,8 +141,11 @@ class FakeFR3:
             padded = np.zeros((h, 3 * w + 4), np.uint8)
             padded[:, :3 * w] = image.reshape(h, -1)
             msg.step, msg.data = 3 * w + 4, padded.tobytes()
-        elif mode == "wrong_size":
-            msg = array_to_image(np.zeros((h + 8, w + 8, 3), np.uint8), "rgb8")
+        elif mode == "too_small":
+            msg = array_to_image(np.zeros((h // 2, w // 2, 3), np.uint8), "rgb8")
+        elif mode == "native_4_3":  # the camera's own 4:3 stream, larger than the input
+            msg = array_to_image(self.rng.integers(0, 255, (3 * h, 4 * w, 3), np.uint8),
+                                 "rgb8")
         elif mode == "empty":
             msg.height, msg.width, msg.step, msg.data = 0, 0, 0, b""
         elif mode == "short_data":
@@ -283,9 +286,9 @@ def image_checkpoint(tmp_path_factory):
 
 
 IMAGE_CASES = [
-    ("mono8", "invalid image"), ("wrong_size", "invalid image"), ("empty", "invalid image"),
+    ("mono8", "invalid image"), ("too_small", "invalid image"), ("empty", "invalid image"),
     ("short_data", "invalid image"), ("silence", "stale image"),
-    ("bgr8", ""), ("rgba8", ""), ("padded_step", ""),
+    ("bgr8", ""), ("rgba8", ""), ("padded_step", ""), ("native_4_3", ""),
 ]
 
 
@@ -299,7 +302,7 @@ def test_image_faults_convert_what_is_clear_and_hold_on_the_rest(tmp_path, relia
         _wait_streaming(robot)
         for mode, hold_key in IMAGE_CASES:
             expected = f"hold ({hold_key}) within 2 ticks, resume" if hold_key else \
-                "converted, streams"
+                "converted (4:3 frame: centre crop + area resize), streams"
             _run_case(reliability, robot, log, "images", mode, expected,
                       lambda m=mode: setattr(robot, "image_mode", m), hold_key)
         _check_setpoints(robot.setpoints)

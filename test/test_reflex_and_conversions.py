@@ -95,3 +95,18 @@ def test_trajectory_round_trip_by_name():
     msg.points = []
     with pytest.raises(ValueError, match="no points"):
         trajectory_target(msg, names)
+
+
+def test_the_camera_stream_is_cropped_and_area_resized_to_the_network_input():
+    from sfp_ros.robot.camera import centre_crop, fit_image
+    rng = np.random.default_rng(0)
+    native = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)  # realsense-ros default
+    assert centre_crop(480, 640, 1.0) == (0, 80, 480, 480)  # full height: the same fovy
+    small = fit_image(native, (96, 96))
+    assert small.shape == (96, 96, 3) and small.dtype == np.uint8
+    block = native[:5, 80:85].reshape(-1, 3).mean(axis=0)  # 480 / 96 = 5: 5x5 blocks
+    assert np.allclose(small[0, 0], np.rint(block), atol=0.5)
+    assert np.array_equal(fit_image(small, (96, 96)), small)
+    assert fit_image(native, (48, 64)).shape == (48, 64, 3)  # same aspect: no crop
+    with pytest.raises(ValueError, match="no upscaling"):
+        fit_image(native[:40, :40], (96, 96))

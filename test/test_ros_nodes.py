@@ -46,6 +46,8 @@ class Probe:
                               lambda m: self.images.__setitem__("depth", m), 5)
         n.create_subscription(CameraInfo, "/camera/camera/color/camera_info",
                               lambda m: self.images.__setitem__("info", m), 5)
+        n.create_subscription(CameraInfo, "/camera/camera/aligned_depth_to_color/camera_info",
+                              lambda m: self.images.__setitem__("depth_info", m), 5)
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
 
     def _on_joints(self, msg: JointState) -> None:
@@ -212,6 +214,9 @@ def test_bridge_rejects_bad_commands_counts_reflexes_and_publishes_the_camera(pr
         k = np.array(info.k).reshape(3, 3)
         assert k[0, 2] == pytest.approx(15.5) and k[1, 2] == pytest.approx(11.5)
         assert np.frombuffer(bytes(depth.data), "<u2").max() > 0
+        depth_info = probe.images.get("depth_info")  # realsense-ros publishes it with align
+        assert depth_info is not None and list(depth_info.k) == list(info.k)
+        assert depth_info.header.frame_id == "camera_color_optical_frame"
     finally:
         code = launcher.stop(bridge)
     assert code == 0

@@ -36,6 +36,7 @@ from sfp_ros.nodes.conversions import (image_to_array, positions_by_name, stamp_
                                        trajectory_message)
 from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
 from sfp_ros.policy.io import LoadedPolicy, load_policy
+from sfp_ros.robot.camera import fit_image
 from sfp_ros.robot.fr3 import FR3ObservationRule, default_limits
 
 ERROR_PERIOD = 1.0  # s between repeats of the same error
@@ -208,7 +209,9 @@ class PolicyNode(LifecycleNode):
         self._hand_over("features", lambda m: np.asarray(m.data, dtype=np.float64), msg, None)
 
     def _on_image(self, msg: Image) -> None:
-        self._hand_over("image", image_to_array, msg, stamp_seconds(msg.header.stamp))
+        size = self.controller.rule.image_shape  # the camera's own size -> the network's
+        self._hand_over("image", lambda m: fit_image(image_to_array(m), size), msg,
+                        stamp_seconds(msg.header.stamp))
 
     # ---- control loop -----------------------------------------------------------------------
     def _tick(self) -> None:

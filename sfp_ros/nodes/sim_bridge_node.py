@@ -126,6 +126,7 @@ class SimBridge(Node):
         self.pub_color = self.create_publisher(Image, topics.COLOR, 5)
         self.pub_depth = self.create_publisher(Image, topics.DEPTH, 5)
         self.pub_info = self.create_publisher(CameraInfo, topics.CAMERA_INFO, 5)
+        self.pub_depth_info = self.create_publisher(CameraInfo, topics.DEPTH_INFO, 5)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.pub_clock = self.create_publisher(Clock, "/clock", 10) if c.publish_clock else None
         self.create_subscription(JointTrajectory, c.trajectory_topic, self._on_trajectory, 10)
@@ -359,10 +360,6 @@ class SimBridge(Node):
             color = array_to_image(o.frame.color, "rgb8")
             color.header.stamp, color.header.frame_id = stamp, topics.OPTICAL_FRAME
             self.pub_color.publish(color)
-            if o.frame.depth_mm is not None:
-                depth = array_to_image(o.frame.depth_mm, "16UC1")
-                depth.header = color.header
-                self.pub_depth.publish(depth)
             info = CameraInfo()
             info.header = color.header
             info.height, info.width = color.height, color.width
@@ -373,6 +370,11 @@ class SimBridge(Node):
             info.r = np.eye(3).reshape(-1).tolist()
             info.p = np.column_stack([k, np.zeros(3)]).reshape(-1).tolist()
             self.pub_info.publish(info)
+            if o.frame.depth_mm is not None:  # aligned to colour: same intrinsics and frame
+                depth = array_to_image(o.frame.depth_mm, "16UC1")
+                depth.header = color.header
+                self.pub_depth.publish(depth)
+                self.pub_depth_info.publish(info)
 
     def _publish_diagnostics(self, t: float, wall0: float, sim0: float) -> None:
         status = DiagnosticStatus(name="sim_bridge", hardware_id="fr3_sim")

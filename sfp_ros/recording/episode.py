@@ -35,6 +35,7 @@ SUCCESS = "/sim/task_success"
 COLOR = "/camera/camera/color/image_raw"
 DEPTH = "/camera/camera/aligned_depth_to_color/image_raw"
 CAMERA_INFO = "/camera/camera/color/camera_info"
+DEPTH_INFO = "/camera/camera/aligned_depth_to_color/camera_info"
 OPTICAL_FRAME = "camera_color_optical_frame"
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
