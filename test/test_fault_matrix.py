@@ -17,6 +17,7 @@ from lifecycle_msgs.srv import ChangeState, GetState  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from sensor_msgs.msg import Image, JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from sfp_ros.core.checkpoint import load_checkpoint, save_checkpoint  # noqa: E402
@@ -35,34 +36,20 @@ NAMES = list(ARM_JOINTS + FINGER_JOINTS)
 FEATURES = [0.45, 0.1, 0.35]
 
 
-class FakeFR3:
-    """franka_ros2 + realsense-ros as seen on the topics: joint states at 100 Hz (and colour
-    at 15 Hz) of an arm that is exactly at its last setpoint; `mode` / `image_mode` inject
-    faults."""
+class SpunNode:
+    """A test-side node spun in a thread of its own; records every setpoint it sees as
+    (arrival, header stamp, positions)."""
 
-    def __init__(self, image_shape: tuple[int, int] | None = None) -> None:
-        self.node = rclpy.create_node("fake_fr3")
-        n = self.node
-        self.q = np.concatenate([START_POSE, [FINGER_MAX, FINGER_MAX]])
-        self.mode, self.image_mode = "ok", "ok"
-        self.setpoints: list[tuple[float, float, np.ndarray]] = []  # (arrival, stamp, q)
-        self.diag: dict[str, str] = {}
-        self.diag_arrival = 0.0
-        self.rng = np.random.default_rng(0)
-        self.image_shape = image_shape
-        self.pub_joints = n.create_publisher(JointState, "/joint_states", 50)
-        self.pub_features = n.create_publisher(Float64MultiArray, "/sfp/task_features", 10)
-        self.pub_image = n.create_publisher(Image, "/camera/camera/color/image_raw", 5)
-        n.create_subscription(JointTrajectory, TRAJECTORY, self._on_setpoint, 100)
-        n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
-        n.create_timer(0.01, self._publish_joints)
-        n.create_timer(0.1, lambda: self.pub_features.publish(Float64MultiArray(data=FEATURES)))
-        if image_shape:
-            n.create_timer(1 / 15, self._publish_image)
+    def __init__(self, name: str) -> None:
+        self.node = rclpy.create_node(name)
+        self.setpoints: list[tuple[float, float, np.ndarray]] = []
+        self.node.create_subscription(JointTrajectory, TRAJECTORY, self._on_setpoint, 100)
+
+    def start(self) -> None:
         self.executor = SingleThreadedExecutor()
-        self.executor.add_node(n)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self.executor.add_node(self.node)
         self._stop = False
+        self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
@@ -75,10 +62,45 @@ class FakeFR3:
         self.node.destroy_node()
 
     def _on_setpoint(self, msg: JointTrajectory) -> None:
-        q = np.array(msg.points[0].positions)
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.setpoints.append((time.monotonic(), stamp, q))
-        self.q[:7] = q
+        self.setpoints.append((time.monotonic(), stamp, np.array(msg.points[0].positions)))
+
+    def wait(self, condition, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if condition():
+                return True
+            time.sleep(0.02)
+        return False
+
+
+class FakeFR3(SpunNode):
+    """franka_ros2 + realsense-ros as seen on the topics: joint states at 100 Hz (and colour
+    at 15 Hz) of an arm that is exactly at its last setpoint; `mode` / `image_mode` inject
+    faults."""
+
+    def __init__(self, image_shape: tuple[int, int] | None = None) -> None:
+        super().__init__("fake_fr3")
+        n = self.node
+        self.q = np.concatenate([START_POSE, [FINGER_MAX, FINGER_MAX]])
+        self.mode, self.image_mode = "ok", "ok"
+        self.diag: dict[str, str] = {}
+        self.diag_arrival = 0.0
+        self.rng = np.random.default_rng(0)
+        self.image_shape = image_shape
+        self.pub_joints = n.create_publisher(JointState, "/joint_states", 50)
+        self.pub_features = n.create_publisher(Float64MultiArray, "/sfp/task_features", 10)
+        self.pub_image = n.create_publisher(Image, "/camera/camera/color/image_raw", 5)
+        n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
+        n.create_timer(0.01, self._publish_joints)
+        n.create_timer(0.1, lambda: self.pub_features.publish(Float64MultiArray(data=FEATURES)))
+        if image_shape:
+            n.create_timer(1 / 15, self._publish_image)
+        self.start()
+
+    def _on_setpoint(self, msg: JointTrajectory) -> None:
+        super()._on_setpoint(msg)
+        self.q[:7] = self.setpoints[-1][2]
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
@@ -161,14 +183,6 @@ class FakeFR3:
             time.sleep(0.02)
         assert self.diag_arrival > since, "no diagnostics from policy_node"
         return dict(self.diag)
-
-    def wait(self, condition, timeout: float) -> bool:
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if condition():
-                return True
-            time.sleep(0.02)
-        return False
 
 
 def _count(diag: dict[str, str], key: str) -> int:
@@ -460,39 +474,19 @@ def test_bad_checkpoints_and_parameters_are_refused_at_configure(tmp_path, relia
     assert process.returncode == 1 and expected in text, text
 
 
-class Listener:
+class Listener(SpunNode):
     """What `ros2 topic echo` would show: setpoints, joint-state stamps, both diagnostics."""
 
     def __init__(self) -> None:
-        from std_srvs.srv import Trigger
-        self.node = rclpy.create_node("listener")
-        self.setpoints: list[tuple[float, float, np.ndarray]] = []
+        super().__init__("listener")
         self.joint_stamps: list[float] = []
         self.joints = np.zeros(9)
         self.diag: dict[str, dict[str, str]] = {}
         self.diag_times: dict[str, list[float]] = {"policy_node": [], "sim_bridge": []}
-        self.node.create_subscription(JointTrajectory, TRAJECTORY, self._on_setpoint, 100)
         self.node.create_subscription(JointState, "/joint_states", self._on_joints, 100)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 20)
         self.reset = self.node.create_client(Trigger, "/sim/reset")
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self._stop = False
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def close(self) -> None:
-        self._stop = True
-        self._thread.join()
-        self.node.destroy_node()
-
-    def _on_setpoint(self, msg):
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.setpoints.append((time.monotonic(), stamp, np.array(msg.points[0].positions)))
+        self.start()
 
     def _on_joints(self, msg):
         self.joint_stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
@@ -504,14 +498,6 @@ class Listener:
             values["message"] = status.message
             self.diag[status.name] = values
             self.diag_times.setdefault(status.name, []).append(time.monotonic())
-
-    def wait(self, condition, timeout):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if condition():
-                return True
-            time.sleep(0.02)
-        return False
 
     def streamed(self) -> int:
         return int(self.diag.get("policy_node", {}).get("streamed", "0"))
@@ -538,8 +524,7 @@ def test_process_faults_reset_clock_stop_and_time_going_back(tmp_path, reliabili
         assert listen.reset.wait_for_service(10)
         listen.wait(lambda: listen.streamed() > 25, 10)
         t_reset = time.monotonic()
-        listen.reset.call_async(__import__("std_srvs.srv", fromlist=["Trigger"]).Trigger
-                                .Request())
+        listen.reset.call_async(Trigger.Request())
         listen.wait(lambda: any(t > t_reset + 2.5 for t in listen.diag_times["sim_bridge"])
                     and listen.streamed() > 0, 15)
         time.sleep(1.5)
