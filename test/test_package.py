@@ -44,7 +44,8 @@ def test_every_import_of_the_package_is_declared():
     robot = (ROOT / "requirements-robot.txt").read_text().lower()
     package = (ROOT / "package.xml").read_text()
     declared = {"torch": "torch", "safetensors": "safetensors", "diffusers": "diffusers",
-                "tqdm": "tqdm", "mcap": "mcap", "mcap_ros2": "mcap-ros2-support"}
+                "tqdm": "tqdm", "mcap": "mcap", "mcap_ros2": "mcap-ros2-support",
+                "rosbags": "rosbags"}
     system = {"numpy": "python3-numpy", "yaml": "python3-yaml",
               "matplotlib": "python3-matplotlib", "rclpy": "rclpy",
               "lifecycle_msgs": "lifecycle_msgs", "sensor_msgs": "sensor_msgs",

@@ -5,7 +5,7 @@ import torch
 
 pytest.importorskip("gym_pusht")
 
-from sfp_ros.policy.dataset import read_array_folder  # noqa: E402
+from sfp_ros.recording.arrays import read_array_folder  # noqa: E402
 from sfp_ros.evaluation.evaluate import evaluate_variant  # noqa: E402
 from sfp_ros.policy.io import load_policy  # noqa: E402
 from sfp_ros.policy.train import TrainConfig, train  # noqa: E402

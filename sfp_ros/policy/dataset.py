@@ -11,15 +11,14 @@ and observations before its start repeat the first, as Diffusion Policy pads.
 """
 from __future__ import annotations
 
-import json
-import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 from torch import Tensor
 
+from sfp_ros.recording.arrays import EpisodeArrays
 from sfp_ros.recording.episode import Episode
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, measured_setpoint, observation_vector
 
@@ -67,66 +66,6 @@ class Batch:
     def to(self, device: torch.device | str) -> "Batch":
         image = None if self.image is None else self.image.to(device)
         return Batch(self.obs_state.to(device), self.trajectory.to(device), image)
-
-
-@dataclass
-class EpisodeArrays:
-    """One episode as arrays, whatever simulator or robot it came from.
-
-    Attributes:
-        obs: (N, S) low-dimensional observations per control step.
-        state: (N, D) measured action-space state per step (knot 0 of state imitation).
-        actions: (N, D) commanded actions per step.
-        images: (N, h, w, 3) uint8, or None.
-        metadata: task, control_hz, seed, ...
-    """
-
-    obs: np.ndarray
-    state: np.ndarray
-    actions: np.ndarray
-    images: np.ndarray | None = None
-    metadata: dict = field(default_factory=dict)
-
-    def targets(self, target: str) -> np.ndarray:
-        """Knot values per step: measured state, or the command issued before the step."""
-        if target == "state":
-            return self.state
-        return np.vstack([self.state[:1], self.actions[:-1]])
-
-
-def save_array_episode(path: str | Path, obs: np.ndarray, state: np.ndarray,
-                       actions: np.ndarray, images: np.ndarray | None, metadata: dict) -> Path:
-    """Write an episode as .npz (via .part + rename, so a crash never leaves half a file)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = {"obs": obs, "state": state, "actions": actions,
-              "metadata": np.array(json.dumps(metadata))}
-    if images is not None:
-        arrays["images"] = images
-    tmp = path.with_name(path.name + ".part")
-    with open(tmp, "wb") as handle:
-        np.savez_compressed(handle, **arrays)
-        handle.flush()
-        os.fsync(handle.fileno())
-    tmp.replace(path)
-    return path
-
-
-def read_array_folder(folder: str | Path, load_images: bool = True) -> list[EpisodeArrays]:
-    """All finished *.npz episodes of a folder, sorted by name."""
-    paths = sorted(Path(folder).glob("*.npz"))
-    if not paths:
-        raise ValueError(f"no .npz episodes in {folder}")
-    episodes = []
-    for path in paths:
-        try:
-            with np.load(path) as data:
-                images = data["images"] if load_images and "images" in data else None
-                episodes.append(EpisodeArrays(data["obs"], data["state"], data["actions"],
-                                              images, json.loads(str(data["metadata"]))))
-        except (OSError, KeyError, ValueError) as error:
-            raise ValueError(f"cannot read episode {path}: {error}") from error
-    return episodes
 
 
 def newest_before(times: np.ndarray, at: np.ndarray, what: str, path: Path) -> np.ndarray:

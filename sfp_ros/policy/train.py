@@ -29,8 +29,8 @@ from tqdm import tqdm
 
 from sfp_ros.core.normalizer import MinMaxNormalizer
 from sfp_ros.policy.base import PolicyConfig
-from sfp_ros.policy.dataset import (DatasetConfig, EpisodeArrays, WindowDataset,
-                                    fr3_episode_arrays, read_array_folder)
+from sfp_ros.policy.dataset import DatasetConfig, WindowDataset, fr3_episode_arrays
+from sfp_ros.recording.arrays import EpisodeArrays, read_array_folder
 from sfp_ros.policy.encoders import EncoderConfig
 from sfp_ros.policy.io import build_policy, save_policy
 from sfp_ros.policy.variants import variant

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from sfp_ros.policy.dataset import save_array_episode
+from sfp_ros.recording.arrays import save_array_episode
 from sfp_ros.tasks.base import StepResult
 
 GOAL_XY = np.array([256.0, 256.0])
