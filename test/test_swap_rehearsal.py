@@ -150,7 +150,7 @@ def test_adapter_without_franka_gripper_servers_fails_with_the_reason(franka_msg
 
 
 def test_swap_rehearsal_full_episode_with_the_real_robot_parameter_file(franka_msgs, watch,
-                                                                        tmp_path):
+                                                                        tmp_path, reliability):
     real = launcher.config_file("fr3_real.yaml")
     bridge = launcher.start("sim_bridge", real, {"seed": SEED}, log=tmp_path / "bridge.log")
     adapter = launcher.start("gripper_adapter", real, log=tmp_path / "adapter.log")
@@ -174,6 +174,13 @@ def test_swap_rehearsal_full_episode_with_the_real_robot_parameter_file(franka_m
         assert bridge_diag["commands_rejected"] == "0", bridge_diag
         assert int(bridge_diag["commands_accepted"]) >= 10
         setpoints = np.array(watch.setpoints)
+        reliability.append({
+            "group": "swap rehearsal", "case": "config/fr3_real.yaml: 30 Hz joint states, JTC "
+            "on effort, gripper via franka_gripper actions, lifecycle by hand",
+            "expected": "a full episode, 0 would-be reflexes, 0 rejected commands",
+            "observed": f"success, {len(setpoints)} setpoints, reflexes "
+                        f"{bridge_diag['reflexes']}, rejected {bridge_diag['commands_rejected']}",
+            "counts": {"setpoints": len(setpoints), "reflexes": int(bridge_diag["reflexes"])}})
         assert np.all(setpoints >= Q_MIN + 0.1 - 1e-9) and np.all(setpoints <= Q_MAX - 0.1 + 1e-9)
     finally:
         codes = tuple(launcher.stop(p) for p in (policy, adapter, bridge))
