@@ -183,14 +183,14 @@ class StreamingController:
             dt = stamp - slot.stamp if previous is not None else 0.0
             jumped = self.rule.check(name, value, previous, dt)
         except ValueError as error:
-            self.reject(name, str(error), now)
+            self.reject(name, str(error))
             return
         slot.value, slot.stamp, slot.arrival, slot.error = value, stamp, now, ""
         slot.jumped = slot.jumped or jumped
         if np.isnan(slot.first_arrival):
             slot.first_arrival = now
 
-    def reject(self, name: str, reason: str, now: float) -> None:
+    def reject(self, name: str, reason: str) -> None:
         """A reading of ``name`` that could not be used (malformed message, ...)."""
         self.slots[name].error = reason
         self.stats.rejected[name] = self.stats.rejected.get(name, 0) + 1
@@ -243,7 +243,7 @@ class StreamingController:
         if problem:
             return self._hold(problem, lost_pose=False)
         values = {name: slot.value for name, slot in self.slots.items()}
-        _, _, measured = self.rule.compose(values, self.command)
+        obs_state, state, measured = self.rule.compose(values, self.command)
         n = self.rule.tracked_dims
         if not self.holding and self.filter is not None:
             error = np.abs(measured[:n] - self.command[:n]).max()
@@ -260,7 +260,7 @@ class StreamingController:
                                f"{', braking' if moving else ''}) after: {self.reason}")
                 return tick
             self._rearm(measured)
-        obs_state, state, _ = self.rule.compose(values, self.command)
+            obs_state, state, _ = self.rule.compose(values, self.command)  # the new command
         if self._tick_index % self.config.substeps == 0:
             self.history.push(obs_state, values.get("image"))
         self._tick_index += 1

@@ -194,7 +194,7 @@ class PolicyNode(LifecycleNode):
         try:
             value = parse(msg)
         except ValueError as error:
-            self.controller.reject(name, str(error), now)
+            self.controller.reject(name, str(error))
             return
         self.controller.update(name, value, now if stamp is None else stamp, now)
 
