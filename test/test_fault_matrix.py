@@ -199,6 +199,8 @@ def _check_setpoints(setpoints, rate=RATE):
     consecutive setpoints of one stream (a gap of > 1.5 periods starts a new one)."""
     limits = default_limits()
     stamps = np.array([s for _, s, _ in setpoints])
+    if not stamps.any():  # trajectory_stamp zero: the arrival times mark the ticks
+        stamps = np.array([t for t, _, _ in setpoints])
     q = np.array([p for _, _, p in setpoints])
     assert np.isfinite(q).all()
     assert np.all(q >= limits.q_min) and np.all(q <= limits.q_max)
@@ -515,7 +517,9 @@ def test_process_faults_reset_clock_stop_and_time_going_back(tmp_path, reliabili
     rclpy.init()
     listen = Listener()
     policy_log, bridge_log = tmp_path / "policy.log", tmp_path / "bridge.log"
-    policy = _start_policy({"use_sim_time": True}, policy_log)
+    # stamp 0 (the default): a trajectory stamped on sim time can arrive after its end on a
+    # loaded machine, and the JTC semantics then reject it (as a real JTC would)
+    policy = _start_policy({"use_sim_time": True, "trajectory_stamp": "zero"}, policy_log)
     bridge = _start_bridge(bridge_log, 11)
     bridge2 = None
     try:
