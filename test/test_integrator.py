@@ -67,3 +67,23 @@ def test_misuse_raises_clear_errors():
 def test_bad_config_is_rejected(kwargs):
     with pytest.raises(ValueError):
         IntegratorConfig(**kwargs)
+
+
+@pytest.mark.parametrize("substeps, batch", [(1, 1), (10, 1), (2, 3)])
+def test_the_prepared_chunk_gives_the_eager_network_s_actions(substeps, batch):
+    """Precomputing the chunk's time embeddings and FiLM modulations (one batched pass at
+    the chunk start) changes no action: the same arithmetic, per sub-step only the state
+    path runs."""
+    from sfp_ros.core.networks import VelocityMLP, VelocityNetConfig
+    torch.manual_seed(0)
+    flow = StabilizingConditionalFlow(StabilizingFlowConfig(sigma0=0.4, k=10.0))
+    net = VelocityMLP(VelocityNetConfig(state_dim=8, cond_dim=32, hidden_dim=64,
+                                        num_blocks=3)).eval()
+    config = IntegratorConfig(t_pred=16, t_chunk=8, substeps=substeps)
+    eager = StreamingIntegrator(flow, net, config)
+    prepared = StreamingIntegrator(flow, net, config, prepare=net.prepare_chunk)
+    start, cond = torch.randn(batch, 8), torch.randn(batch, 32)
+    a = torch.stack(list(eager.stream(start, cond)))
+    b = torch.stack(list(prepared.stream(start, cond)))
+    assert a.shape == (8, batch, 8)
+    assert torch.allclose(a, b, atol=1e-5, rtol=0), (a - b).abs().max()

@@ -134,13 +134,16 @@ def test_every_method_trains_and_executes_through_one_interface(name, tmp_path):
 
 def test_sfp_streams_one_forward_per_action_and_starts_at_the_given_state():
     policy, data = _policy("sfp_state")
-    calls = []
-    policy.net.register_forward_hook(lambda *args: calls.append(1))
+    calls = []  # the state path (input layer) runs once per network evaluation
+    policy.net.input.register_forward_hook(lambda *args: calls.append(1))
     policy.eval().reset(0)
     start = data.trajectory[:1, 0]
     policy.begin_chunk(data.obs_state[:1], None, start)
+    assert len(calls) == 0  # the chunk start precomputes conditioning, evaluates nothing
     first = policy.next_action()
     assert len(calls) == 1  # the first action exists after a single network forward
+    policy.next_action()
+    assert len(calls) == 2
     # one Euler step of size 1/t_pred from the start: |a_1 - a_0| is small
     assert torch.all((first - start).abs() < 1.0)
 

@@ -8,13 +8,14 @@ afford.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Iterator
+from typing import Callable, Iterator
 
 import torch
 from torch import Tensor
 
 from sfp_ros.core.loss import ConditionalFlow, VelocityFn
 
+ChunkStep = Callable[[Tensor, int], Tensor]  # (x (B, S), sub-step index k) -> velocity
 
 @dataclass(frozen=True)
 class IntegratorConfig:
@@ -54,10 +55,16 @@ class IntegratorConfig:
 class StreamingIntegrator:
     """Integrates a <- a + v_theta(a, t | h_chunk) dt with the conditioning fixed per chunk."""
 
-    def __init__(self, flow: ConditionalFlow, velocity: VelocityFn, config: IntegratorConfig):
+    def __init__(self, flow: ConditionalFlow, velocity: VelocityFn, config: IntegratorConfig,
+                 prepare: Callable[[Tensor, Tensor, torch.dtype], ChunkStep] | None = None):
+        """prepare(times (K,), cond, dtype) -> step(x, k), optional: the velocity with
+        everything that is fixed over a chunk (conditioning, flow times) precomputed, so each
+        sub-step runs only what depends on x (see VelocityMLP.prepare_chunk)."""
         self.flow = flow
         self.velocity = velocity
         self.config = config
+        self.prepare = prepare
+        self._chunk_step: ChunkStep | None = None
         self._x: Tensor | None = None
         self._cond: Tensor | None = None
         self._step = 0
@@ -73,7 +80,7 @@ class StreamingIntegrator:
 
     def reset(self) -> None:
         """Forget the current chunk (new episode): the next step needs start_chunk()."""
-        self._x, self._cond, self._step = None, None, 0
+        self._x, self._cond, self._step, self._chunk_step = None, None, 0, None
 
     def start_chunk(
         self, a_start: Tensor, cond: Tensor, generator: torch.Generator | None = None
@@ -89,6 +96,11 @@ class StreamingIntegrator:
         self._x = x0.clone()
         self._cond = cond
         self._step = 0
+        if self.prepare is not None:
+            c = self.config
+            times = torch.tensor([k / (c.t_pred * c.substeps) for k in range(c.steps_per_chunk)],
+                                 dtype=x0.dtype, device=x0.device)  # as self.t, exactly
+            self._chunk_step = self.prepare(times, cond, x0.dtype)
 
     @torch.no_grad()
     def step(self) -> Tensor:
@@ -98,8 +110,12 @@ class StreamingIntegrator:
         if self.chunk_done:
             raise RuntimeError("chunk finished; call start_chunk() with a new observation")
         x = self._x
-        t = torch.full((x.shape[0],), self.t, device=x.device, dtype=x.dtype)
-        self._x = x + self.velocity(x, t, self._cond) * self.config.dt
+        if self._chunk_step is not None:
+            velocity = self._chunk_step(x, self._step)
+        else:
+            t = torch.full((x.shape[0],), self.t, device=x.device, dtype=x.dtype)
+            velocity = self.velocity(x, t, self._cond)
+        self._x = x + velocity * self.config.dt
         self._step += 1
         return self.flow.action(self._x)
 

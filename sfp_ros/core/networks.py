@@ -63,10 +63,16 @@ class FiLMResidualBlock(nn.Module):
         self.act = nn.Mish()
 
     def forward(self, h: Tensor, c: Tensor) -> Tensor:
+        return self.modulated(h, *self.modulation(c))
+
+    def modulation(self, c: Tensor) -> tuple[Tensor, Tensor]:
+        """(1 + gamma(c), beta(c)): fixed while c is (a chunk's conditioning and times)."""
         gamma, beta = self.film(c).chunk(2, dim=-1)
+        return 1.0 + gamma, beta
+
+    def modulated(self, h: Tensor, scale: Tensor, shift: Tensor) -> Tensor:
         y = self.fc1(self.act(self.norm(h)))
-        y = y * (1.0 + gamma) + beta
-        return h + self.fc2(self.act(y))
+        return h + self.fc2(self.act(torch.addcmul(shift, y, scale)))
 
 
 class VelocityMLP(nn.Module):
@@ -89,14 +95,37 @@ class VelocityMLP(nn.Module):
             nn.Linear(config.hidden_dim, config.state_dim),
         )
 
-    def forward(self, x: Tensor, t: Tensor, cond: Tensor | None = None) -> Tensor:
-        c = self.time_embedding(t.to(x.dtype))
+    def _film_input(self, t: Tensor, cond: Tensor | None, dtype: torch.dtype) -> Tensor:
+        c = self.time_embedding(t.to(dtype))
         if self.config.cond_dim:
             if cond is None or cond.shape[-1] != self.config.cond_dim:
                 got = None if cond is None else tuple(cond.shape)
                 raise ValueError(f"expected cond (B, {self.config.cond_dim}), got {got}")
-            c = torch.cat([c, cond.to(x.dtype)], dim=-1)
+            c = torch.cat([c, cond.to(dtype)], dim=-1)
+        return c
+
+    def forward(self, x: Tensor, t: Tensor, cond: Tensor | None = None) -> Tensor:
+        c = self._film_input(t, cond, x.dtype)
         h = self.input(x)
         for block in self.blocks:
             h = block(h, c)
         return self.output(h)
+
+    @torch.no_grad()
+    def prepare_chunk(self, times: Tensor, cond: Tensor | None, dtype: torch.dtype):
+        """Streaming inference: a chunk visits known flow times (K,) with fixed cond (B, C),
+        so the time embedding and every FiLM modulation are computed here once, in one
+        batched pass; the returned step(x (B, S), k) -> velocity (B, S) then runs only the
+        state path (the same arithmetic as forward at t = times[k])."""
+        batch = 1 if cond is None else cond.shape[0]
+        t = times.to(dtype).repeat_interleave(batch)  # (K * B,)
+        c = self._film_input(t, None if cond is None else cond.repeat(len(times), 1), dtype)
+        films = [tuple(m.reshape(len(times), batch, -1) for m in block.modulation(c))
+                 for block in self.blocks]
+
+        def step(x: Tensor, k: int) -> Tensor:
+            h = self.input(x)
+            for block, (scale, shift) in zip(self.blocks, films):
+                h = block.modulated(h, scale[k], shift[k])
+            return self.output(h)
+        return step

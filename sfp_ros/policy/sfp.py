@@ -37,14 +37,16 @@ class StreamingFlowPolicy(Policy):
             hidden_dim=c.hidden_dim, num_blocks=c.num_blocks))
         self.integrator = StreamingIntegrator(
             self.flow, self.net,
-            IntegratorConfig(t_pred=c.t_pred, t_chunk=c.t_chunk, substeps=p["substeps"]))
+            IntegratorConfig(t_pred=c.t_pred, t_chunk=c.t_chunk, substeps=p["substeps"]),
+            prepare=self.net.prepare_chunk)
 
     def set_substeps(self, substeps: int) -> None:
         """Euler sub-steps per demo action, for a control loop faster than the demo rate."""
         c = self.config
         self.integrator = StreamingIntegrator(
             self.flow, self.net,
-            IntegratorConfig(t_pred=c.t_pred, t_chunk=c.t_chunk, substeps=substeps))
+            IntegratorConfig(t_pred=c.t_pred, t_chunk=c.t_chunk, substeps=substeps),
+            prepare=self.net.prepare_chunk)
 
     def loss(self, cond: Tensor, trajectory: Tensor) -> Tensor:
         return cfm_loss(self.net, self.flow, PiecewiseLinearTrajectory(trajectory), cond)
