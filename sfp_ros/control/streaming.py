@@ -38,8 +38,8 @@ class ObservationRule(Protocol):
     def check(self, name: str, value: np.ndarray, previous: np.ndarray | None,
               dt: float) -> str: ...
 
-    def compose(self, values: dict[str, np.ndarray],
-                command: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+    def compose(self, values: dict[str, np.ndarray], command: np.ndarray | None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
 
 @dataclass(frozen=True)
@@ -69,6 +69,19 @@ class ControlConfig:
                 raise ValueError(f"{name} must be > 0, got {value}")
         if self.substeps < 1 or self.rearm_ticks < 1:
             raise ValueError("substeps and rearm_ticks must be >= 1")
+
+
+def euler_substeps(control_rate: float, demo_hz: float, method: str) -> int:
+    """Euler sub-steps per demo action at control_rate; ValueError unless control_rate is an
+    integer multiple of the demo rate (and only SFP can run faster than it)."""
+    ratio = control_rate / demo_hz
+    substeps = int(round(ratio))
+    if substeps < 1 or abs(ratio - substeps) > 1e-6:
+        raise ValueError(f"control_rate {control_rate:g} Hz must be an integer multiple "
+                         f"of the demo rate {demo_hz:g} Hz")
+    if substeps > 1 and method != "sfp":
+        raise ValueError("only SFP can run faster than the demo rate (as Euler sub-steps)")
+    return substeps
 
 
 @dataclass

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from sfp_ros.control.streaming import ControlConfig
+from sfp_ros.control.streaming import ControlConfig, euler_substeps
 from sfp_ros.policy.io import load_policy
 from sfp_ros.evaluation.rollout import EpisodeResult, run_policy_episode
 from sfp_ros.policy.variants import VARIANTS, variant
@@ -83,11 +83,7 @@ def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
     image_shape = robot["image_shape"]
     demo_hz = robot["control_hz"]
     hz = control_rate or demo_hz
-    substeps = int(round(hz / demo_hz))
-    if substeps < 1 or abs(hz / demo_hz - substeps) > 1e-6 or \
-            (substeps > 1 and loaded.policy.config.method != "sfp"):
-        raise ValueError(f"control rate {hz:g} Hz must be a multiple of the demo rate "
-                         f"{demo_hz:g} Hz (and > demo rate only for SFP)")
+    substeps = euler_substeps(hz, demo_hz, loaded.policy.config.method)
     features = robot.get("features_dim") if meta["dataset"]["features"] else None
     shape = tuple(image_shape[1:]) if image_shape else None
     env = make_task_env(task, hz, shape, features, demo_hz=demo_hz)

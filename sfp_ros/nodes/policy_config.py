@@ -5,8 +5,10 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from sfp_ros.control.streaming import ControlConfig, euler_substeps
+from sfp_ros.core.safety import SafetyLimits
 from sfp_ros.recording import episode as topics
-from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS
+from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, default_limits
 
 SHIPPED_CHECKPOINT = (Path(__file__).resolve().parent.parent / "checkpoints"
                       / "reach_sfp.safetensors")
@@ -76,17 +78,17 @@ class PolicyNodeConfig:
             raise ValueError(f"arm_joints must be 7 distinct names, got {self.arm_joints}")
         if self.num_threads < 1:
             raise ValueError(f"num_threads must be >= 1, got {self.num_threads}")
-        for name in ("stale_timeout", "max_stamp_offset", "max_tracking_error"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        if self.rearm_ticks < 1:
-            raise ValueError(f"rearm_ticks must be >= 1, got {self.rearm_ticks}")
-        for name in ("velocity_scale", "acceleration_scale", "jerk_scale"):
-            if not 0.0 < getattr(self, name) <= 1.0:
-                raise ValueError(f"{name} must be in (0, 1], got {getattr(self, name)}")
-        if not self.position_margin >= 0:
-            raise ValueError(f"position_margin must be >= 0, got {self.position_margin}")
+        self.limits()  # the filter and controller configs validate their own fields
+        self.control(substeps=1)
         object.__setattr__(self, "arm_joints", list(self.arm_joints))
+
+    def limits(self) -> SafetyLimits:
+        return default_limits(self.position_margin, self.velocity_scale,
+                              self.acceleration_scale, self.jerk_scale)
+
+    def control(self, substeps: int) -> ControlConfig:
+        return ControlConfig(self.control_rate, substeps, self.stale_timeout,
+                             self.max_stamp_offset, self.max_tracking_error, self.rearm_ticks)
 
     @property
     def checkpoint_path(self) -> Path:
@@ -113,14 +115,7 @@ def check_checkpoint_matches(metadata: dict[str, Any], method: str,
     if robot.get("gripper_joint") != config.gripper_joint:
         raise ValueError(f"checkpoint gripper joint {robot.get('gripper_joint')!r} != "
                          f"{config.gripper_joint!r}")
-    demo_hz = float(robot["control_hz"])
-    ratio = config.control_rate / demo_hz
-    substeps = int(round(ratio))
-    if substeps < 1 or abs(ratio - substeps) > 1e-6:
-        raise ValueError(f"control_rate {config.control_rate:g} Hz must be an integer multiple "
-                         f"of the demo rate {demo_hz:g} Hz")
-    if substeps > 1 and method != "sfp":
-        raise ValueError("only SFP can run faster than the demo rate (as Euler sub-steps)")
+    substeps = euler_substeps(config.control_rate, float(robot["control_hz"]), method)
     expected = 8 + (robot["features_dim"] if metadata["dataset"]["features"] else 0)
     if robot["obs_dim"] != expected:
         raise ValueError(f"checkpoint observation size {robot['obs_dim']} != {expected}")

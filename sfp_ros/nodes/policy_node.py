@@ -30,14 +30,14 @@ from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from sfp_ros.control.streaming import ControlConfig, StreamingController, reason_key
+from sfp_ros.control.streaming import StreamingController, reason_key
 from sfp_ros.core.checkpoint import CheckpointError
 from sfp_ros.nodes.conversions import (image_to_array, positions_by_name, stamp_seconds,
                                        trajectory_message)
 from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
 from sfp_ros.policy.io import LoadedPolicy, load_policy
 from sfp_ros.robot.camera import fit_image
-from sfp_ros.robot.fr3 import FR3ObservationRule, default_limits
+from sfp_ros.robot.fr3 import FR3ObservationRule
 
 ERROR_PERIOD = 1.0  # s between repeats of the same error
 
@@ -92,12 +92,8 @@ class PolicyNode(LifecycleNode):
             rule = FR3ObservationRule(robot["features_dim"] if dataset["features"] else None,
                                       tuple(robot["image_shape"][1:]) if dataset["image"]
                                       else None)
-            limits = default_limits(c.position_margin, c.velocity_scale, c.acceleration_scale,
-                                    c.jerk_scale)
-            control = ControlConfig(c.control_rate, substeps, c.stale_timeout,
-                                    c.max_stamp_offset, c.max_tracking_error, c.rearm_ticks)
-            self.controller = StreamingController(self.loaded.policy, dataset, rule, control,
-                                                  limits)
+            self.controller = StreamingController(self.loaded.policy, dataset, rule,
+                                                  c.control(substeps), c.limits())
             warmup_ms = self._warm_up()
         except (ValueError, CheckpointError) as error:
             self.get_logger().error(f"configure failed: {error}")

@@ -19,7 +19,7 @@ import torch
 from torch import Tensor
 
 from sfp_ros.recording.arrays import EpisodeArrays
-from sfp_ros.recording.episode import Episode
+from sfp_ros.recording.episode import Episode, newest_index
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, measured_setpoint, observation_vector
 
 TARGETS = ("state", "action")
@@ -69,13 +69,12 @@ class Batch:
 
 
 def newest_before(times: np.ndarray, at: np.ndarray, what: str, path: Path) -> np.ndarray:
-    """Index of the newest message at or before each time in ``at`` (streams recorded at
-    their own rates and clocks are paired by stamp, never by index)."""
+    """newest_index, refusing streams that are empty, go backwards or start too late."""
     if len(times) == 0:
         raise ValueError(f"{path}: no {what} messages")
     if np.any(np.diff(times) < 0):
         raise ValueError(f"{path}: {what} stamps go backwards")
-    index = np.searchsorted(times, at + 1e-9, side="right") - 1
+    index = newest_index(times, at)
     if index[0] < 0:
         raise ValueError(f"{path}: the first setpoint ({at[0]:.3f} s) precedes every {what} "
                          f"message (first at {times[0]:.3f} s)")

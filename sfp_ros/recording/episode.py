@@ -205,8 +205,10 @@ def _episode_metadata(path: Path) -> dict[str, str]:
     return {}
 
 
-def _newest_before(times: np.ndarray, at: np.ndarray) -> np.ndarray:
-    return np.clip(np.searchsorted(times, at + 1e-9, side="right") - 1, 0, None)
+def newest_index(times: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Index of the newest message stamped at or before each time in ``at`` (-1: none yet);
+    streams recorded at their own rates and clocks are paired by stamp, never by index."""
+    return np.searchsorted(times, at + 1e-9, side="right") - 1
 
 
 def read_episode(path: str | Path, load_images: bool = True) -> Episode:
@@ -263,13 +265,13 @@ def read_episode(path: str | Path, load_images: bool = True) -> Episode:
     setpoint_time = np.array([s[0] for s in setpoints])
     if grippers:  # the gripper command in force at each setpoint
         gripper_time = np.array([g[0] for g in grippers])
-        gripper = np.array([g[1] for g in grippers])[_newest_before(gripper_time,
-                                                                    setpoint_time)]
+        gripper = np.array([g[1] for g in grippers])[
+            np.maximum(newest_index(gripper_time, setpoint_time), 0)]  # before any: the first
     else:  # a recording without /sfp/gripper_command: the opening the fingers had
         finger = names.index(FINGER_JOINTS[0])
         joint_time = np.array([j[0] for j in joints])
         gripper = np.clip(np.array([j[1][finger] for j in joints])[
-            _newest_before(joint_time, setpoint_time)] / FINGER_MAX, 0.0, 1.0)
+            np.maximum(newest_index(joint_time, setpoint_time), 0)] / FINGER_MAX, 0.0, 1.0)
     episode = Episode(
         path=path, metadata=metadata, joint_names=names,
         joint_time=np.array([j[0] for j in joints]),
