@@ -12,7 +12,8 @@ import mujoco
 import numpy as np
 
 from sim_bridge.camera import CameraConfig, CameraFrame, RealSenseCamera
-from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, Q_MAX, Q_MIN, START_POSE
+from sfp_ros.robot.fr3 import (ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, Q_MAX, Q_MIN, START_POSE,
+                               gripper_opening)
 from sim_bridge.scene import scene_assets, scene_xml
 from sim_bridge.tasks import Task, make_task
 
@@ -152,7 +153,7 @@ class FR3Env:
             joint_positions=self.data.qpos[qpos_index].copy(),
             joint_velocities=self.data.qvel[self._dof].copy(),
             joint_efforts=self.data.qfrc_actuator[self._dof].copy(),
-            gripper=float(np.clip(finger / FINGER_MAX, 0.0, 1.0)),
+            gripper=gripper_opening(finger),
             features=self.task.features(self.model, self.data),
             success=self.task.success(self.model, self.data),
             frame=frame,

@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 from collections import Counter
 from functools import partial
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import rclpy
@@ -30,7 +30,7 @@ from sfp_ros.recording import episode as topics
 from sfp_ros.robot.fr3 import FINGER_MAX
 from sim_bridge.camera import CameraConfig
 from sim_bridge.env import EnvConfig, FR3Env
-from sim_bridge.controllers import ArmReference, Trajectory, validate_trajectory
+from sim_bridge.controllers import ArmReference, validate_trajectory
 from sim_bridge.reflex import INTERFACE_KINDS, ReflexMonitor
 
 
@@ -251,8 +251,8 @@ class SimBridge(Node):
                 self.reflexes.reset(self.arm.at(t))  # a new motion, from rest
             if kind == "trajectory":
                 try:  # header stamps are on the ROS clock
-                    stamped = command.stamp - self._ros_offset if command.stamp else 0.0
-                    self.arm.follow(Trajectory(stamped, command.times, command.positions),
+                    stamp = command.stamp - self._ros_offset if command.stamp else 0.0
+                    self.arm.follow(replace(command, stamp=stamp),
                                     self.observation.joint_positions[:7], t)
                 except ValueError as error:
                     self._reject(f"rejected trajectory: {error}")
@@ -283,17 +283,16 @@ class SimBridge(Node):
             return
         name, goal, done, _ = self._gripper_goal
         self._gripper_goal = None
-        done.add_done_callback(lambda f, n=name: self.gripper_results.update(
-            [f"{n}.{'succeeded' if f.result()[0] else 'failed'}"]))
         width = 2 * float(self.observation.joint_positions[7])
+        ok, error = True, ""
         if name == "grasp":  # franka: success if the fingers stopped within epsilon
             ok = goal.width - goal.epsilon.inner <= width <= goal.width + goal.epsilon.outer
-            done.set_result((ok, "" if ok else f"grasp ended at width {width:.4f} m"))
+            error = "" if ok else f"grasp ended at width {width:.4f} m"
         elif name == "move":
             ok = abs(width - goal.width) < 0.005
-            done.set_result((ok, "" if ok else f"blocked at width {width:.4f} m"))
-        else:
-            done.set_result((True, ""))
+            error = "" if ok else f"blocked at width {width:.4f} m"
+        self.gripper_results[f"{name}.{'succeeded' if ok else 'failed'}"] += 1
+        done.set_result((ok, error))
 
     def _servo_checks(self, q_reference: np.ndarray) -> None:
         """libfranka's checks at the servo rate on what the hardware executes."""

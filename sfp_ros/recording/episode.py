@@ -25,7 +25,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from sfp_ros.recording.msgdefs import message_definition
-from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, FINGER_MAX
+from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, gripper_opening
 
 JOINT_STATES = "/joint_states"
 SETPOINT = "/fr3_arm_controller/joint_trajectory"
@@ -270,8 +270,9 @@ def read_episode(path: str | Path, load_images: bool = True) -> Episode:
     else:  # a recording without /sfp/gripper_command: the opening the fingers had
         finger = names.index(FINGER_JOINTS[0])
         joint_time = np.array([j[0] for j in joints])
-        gripper = np.clip(np.array([j[1][finger] for j in joints])[
-            np.maximum(newest_index(joint_time, setpoint_time), 0)] / FINGER_MAX, 0.0, 1.0)
+        fingers = np.array([j[1][finger] for j in joints])
+        gripper = np.array([gripper_opening(fingers[i]) for i in
+                            np.maximum(newest_index(joint_time, setpoint_time), 0)])
     episode = Episode(
         path=path, metadata=metadata, joint_names=names,
         joint_time=np.array([j[0] for j in joints]),
