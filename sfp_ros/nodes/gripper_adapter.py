@@ -53,24 +53,23 @@ class GripperAdapter:
         from std_msgs.msg import Float64
         self.node, self.actions = node, actions
         self.speed, self.force, self.epsilon = speed, force, epsilon
-        self.clients = {name: ActionClient(node, getattr(actions, name.capitalize()),
-                                           f"{namespace}/{name}")
-                        for name in ("homing", "move", "grasp")}
+        self.clients = {f"{namespace}/{name}": ActionClient(
+            node, getattr(actions, name.capitalize()), f"{namespace}/{name}")
+            for name in ("homing", "move", "grasp")}
+        self.namespace = namespace
         self.decider = GripperDecider()
-        self.results: list[tuple[str, bool, str]] = []
-        self.ready = False
         node.create_subscription(Float64, "/sfp/gripper_command", self._on_command, 10)
 
     def wait_for_servers(self, timeout: float) -> list[str]:
         """Names of the action servers that did not appear within timeout (s)."""
-        return [c._action_name for c in self.clients.values()  # noqa: SLF001
-                if not c.wait_for_server(timeout_sec=timeout)]
+        return [name for name, client in self.clients.items()
+                if not client.wait_for_server(timeout_sec=timeout)]
 
     def home(self) -> None:
         self._send("homing", self.actions.Homing.Goal())
 
     def _send(self, name: str, goal) -> None:
-        future = self.clients[name].send_goal_async(goal)
+        future = self.clients[f"{self.namespace}/{name}"].send_goal_async(goal)
         future.add_done_callback(lambda f, n=name: self._on_accepted(n, f))
 
     def _on_accepted(self, name: str, future) -> None:
@@ -83,9 +82,6 @@ class GripperAdapter:
                                            f.result().result.error))
 
     def _report(self, name: str, success: bool, error: str) -> None:
-        self.results.append((name, success, error))
-        if name == "homing" and success:
-            self.ready = True
         if success:
             self.node.get_logger().info(f"{name} succeeded")
         else:  # a grasp that closes on nothing ends here too (franka reports it as failed)
