@@ -263,20 +263,22 @@ JOINT_CASES = [
 ]
 
 
-def test_joint_state_faults_hold_name_the_input_and_resume(tmp_path, reliability):
+def _input_matrix(tmp_path, reliability, group, cases, mode_attribute, streams, params,
+                  image_shape=None):
+    """One policy_node against the fake robot; each case injected, measured, recovered; then
+    every setpoint of the run checked; SIGINT exits 0 without a traceback."""
     rclpy.init()
-    robot = FakeFR3()
+    robot = FakeFR3(image_shape)
     log = tmp_path / "policy.log"
-    policy = _start_policy({}, log)
+    policy = _start_policy(params, log)
     try:
         _wait_streaming(robot)
-        for mode, hold_key in JOINT_CASES:
-            expected = f"hold ({hold_key}) within 2 ticks, resume" if hold_key else \
-                "streams (matched by name / newest kept)"
-            _run_case(reliability, robot, log, "joint_states", mode, expected,
-                      lambda m=mode: setattr(robot, "mode", m), hold_key)
+        for mode, hold_key in cases:
+            expected = f"hold ({hold_key}) within 2 ticks, resume" if hold_key else streams
+            _run_case(reliability, robot, log, group, mode, expected,
+                      lambda m=mode: setattr(robot, mode_attribute, m), hold_key)
         count, largest = _check_setpoints(robot.setpoints)
-        reliability.append({"group": "joint_states", "case": "all setpoints of the run",
+        reliability.append({"group": group, "case": "all setpoints of the run",
                             "expected": "finite, inside limits, each step <= v_max dt",
                             "observed": f"{count} setpoints, largest step {largest:.4f} rad",
                             "counts": {"setpoints": count}})
@@ -286,6 +288,11 @@ def test_joint_state_faults_hold_name_the_input_and_resume(tmp_path, reliability
         robot.close()
         rclpy.try_shutdown()
     assert code == 0 and "Traceback" not in log.read_text()
+
+
+def test_joint_state_faults_hold_name_the_input_and_resume(tmp_path, reliability):
+    _input_matrix(tmp_path, reliability, "joint_states", JOINT_CASES, "mode",
+                  "streams (matched by name / newest kept)", {})
 
 
 @pytest.fixture(scope="module")
@@ -310,23 +317,9 @@ IMAGE_CASES = [
 
 def test_image_faults_convert_what_is_clear_and_hold_on_the_rest(tmp_path, reliability,
                                                                   image_checkpoint):
-    rclpy.init()
-    robot = FakeFR3(image_shape=(16, 16))
-    log = tmp_path / "policy.log"
-    policy = _start_policy({"checkpoint": str(image_checkpoint)}, log)
-    try:
-        _wait_streaming(robot)
-        for mode, hold_key in IMAGE_CASES:
-            expected = f"hold ({hold_key}) within 2 ticks, resume" if hold_key else \
-                "converted (4:3 frame: centre crop + area resize), streams"
-            _run_case(reliability, robot, log, "images", mode, expected,
-                      lambda m=mode: setattr(robot, "image_mode", m), hold_key)
-        _check_setpoints(robot.setpoints)
-    finally:
-        code = launcher.stop(policy)
-        robot.close()
-        rclpy.try_shutdown()
-    assert code == 0 and "Traceback" not in log.read_text()
+    _input_matrix(tmp_path, reliability, "images", IMAGE_CASES, "image_mode",
+                  "converted (4:3 frame: centre crop + area resize), streams",
+                  {"checkpoint": str(image_checkpoint)}, image_shape=(16, 16))
 
 
 def _call(node, client, request, timeout=10.0):
