@@ -87,3 +87,29 @@ def test_the_prepared_chunk_gives_the_eager_network_s_actions(substeps, batch):
     b = torch.stack(list(prepared.stream(start, cond)))
     assert a.shape == (8, batch, 8)
     assert torch.allclose(a, b, atol=1e-5, rtol=0), (a - b).abs().max()
+
+
+def test_the_numpy_state_path_equals_the_shipped_network_and_follows_weight_updates():
+    """The CPU fast path (sfp_ros.core.state_path) on the shipped 256-wide network, with
+    states far outside the training range (mish's overflow guard), equals the eager forward
+    to 1e-5; after an in-place weight update (an optimiser step) it re-exports the weights."""
+    from importlib.resources import files
+
+    from sfp_ros.policy.io import load_policy
+    net = load_policy(files("sfp_ros") / "checkpoints" / "reach_sfp.safetensors", "cpu"
+                      ).policy.net
+    gen = torch.Generator().manual_seed(3)
+    times = torch.arange(80) / 160.0
+    cond = torch.randn(1, net.config.cond_dim, generator=gen)
+    with torch.no_grad():
+        for scale in (1.0, 30.0):
+            step = net.prepare_chunk(times, cond, torch.float32)
+            for k in (0, 41, 79):
+                x = scale * torch.randn(1, net.config.state_dim, generator=gen)
+                eager = net(x, times[k:k + 1], cond)
+                assert torch.allclose(step(x, k), eager, atol=1e-5, rtol=1e-5), \
+                    (step(x, k) - eager).abs().max()
+        net.output[2].bias.add_(1.0)
+        x = torch.randn(1, net.config.state_dim, generator=gen)
+        step = net.prepare_chunk(times, cond, torch.float32)
+        assert torch.allclose(step(x, 5), net(x, times[5:6], cond), atol=1e-5, rtol=1e-5)

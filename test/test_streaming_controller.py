@@ -207,3 +207,77 @@ def _check_limits(setpoints, rate):
     assert np.all(np.abs(v) <= limits.dq_max * limits.velocity_scale * (1 + 1e-6))
     a = np.diff(v, axis=0) * rate
     assert np.all(np.abs(a) <= limits.ddq_max * limits.acceleration_scale * (1 + 1e-6))
+
+
+def _still_arm_stream(loaded, mode, ticks=16):
+    """Setpoints (no filter) while the readings stay at the start pose: the command drifts
+    away from the measured state, the lag a slow arm would show."""
+    meta = loaded.metadata
+    rule = FR3ObservationRule(meta["robot"]["features_dim"], None)
+    controller = StreamingController(loaded.policy, meta["dataset"], rule,
+                                     ControlConfig(control_rate=RATE, chunk_start=mode), None)
+    controller.reset(0)
+    joints, out = np.concatenate([START_POSE, [FINGER_MAX]]), []
+    for i in range(ticks):
+        controller.update("joint_states", joints, 100.0 + i / RATE, 100.0 + i / RATE)
+        controller.update("features", FEATURES, 100.0 + i / RATE, 100.0 + i / RATE)
+        out.append(controller.tick(100.0 + i / RATE).setpoint[:7])
+    return np.array(out)
+
+
+def test_a_blended_chunk_start_has_no_lag_step_and_ends_on_the_measured_state_flow(loaded):
+    """State imitation restarts each chunk at the measured state; with chunk_start 'blend'
+    the offset from the last command is faded out over the chunk instead of stepped: the
+    first setpoint of chunk 2 moves on from the last one by about one in-chunk step, and
+    the chunk's last setpoint is the measured-state flow's (the pull is kept)."""
+    paper = _still_arm_stream(loaded, "measured")
+    blend = _still_arm_stream(loaded, "blend")
+    np.testing.assert_array_equal(paper[:8], blend[:8])  # chunk 1: command = measured
+    lag = np.abs(paper[7] - START_POSE).max()
+    assert lag > 0.02  # the setup makes a lag worth removing
+    in_chunk = np.abs(np.diff(paper[:8], axis=0)).max()
+    paper_step = np.abs(paper[8] - paper[7]).max()
+    blend_step = np.abs(blend[8] - blend[7]).max()
+    assert paper_step > 0.5 * lag
+    assert blend_step < 0.25 * paper_step and blend_step <= 2.0 * in_chunk, \
+        (blend_step, paper_step, in_chunk)
+    np.testing.assert_allclose(blend[15], paper[15], atol=1e-9)
+    assert np.abs(blend[8:15] - paper[8:15]).max() > 0.5 * lag  # it really did blend
+
+
+def test_planning_ahead_encodes_on_a_worker_and_changes_nothing_for_steady_inputs(loaded):
+    """At 100 Hz the next chunk's observation is encoded plan_ahead before the boundary on
+    the planner thread; with steady inputs the stream equals encoding at the boundary."""
+    import threading
+    streams, threads = {}, []
+    encode = loaded.policy.encode
+
+    def spy(*args):
+        threads.append(threading.current_thread().name)
+        return encode(*args)
+
+    loaded.policy.encode = spy
+    try:
+        for plan_ahead in (0.0, 0.005):
+            meta = loaded.metadata  # no filter: the still arm never counts as lagging
+            controller = StreamingController(
+                loaded.policy, meta["dataset"], FR3ObservationRule(3, None),
+                ControlConfig(control_rate=100.0, substeps=10, plan_ahead=plan_ahead), None)
+            assert controller.config.lead_ticks == (1 if plan_ahead else 0)
+            controller.reset(0)
+            joints, out = np.concatenate([START_POSE, [FINGER_MAX]]), []
+            for i in range(250):  # 3 chunk boundaries after the first chunk
+                now = 100.0 + i / 100.0
+                controller.update("joint_states", joints, now, now)
+                controller.update("features", FEATURES, now, now)
+                out.append(controller.tick(now).setpoint)
+            streams[plan_ahead] = np.array(out)
+            threads.append("|")
+    finally:
+        del loaded.policy.encode
+    marks = [i for i, name in enumerate(threads) if name == "|"]
+    inline, ahead = threads[:marks[0]], threads[marks[0] + 1:marks[1]]
+    assert len(inline) == 4 and all(not n.startswith("sfp-plan") for n in inline)
+    assert len(ahead) == 4 and not ahead[0].startswith("sfp-plan")  # the first: inline
+    assert all(n.startswith("sfp-plan") for n in ahead[1:]), ahead
+    np.testing.assert_allclose(streams[0.005], streams[0.0], atol=1e-9)

@@ -6,9 +6,12 @@ Per tick:
                                   forget the chunk and the observation history
   holding?                 yes -> re-arm after `rearm_ticks` valid ticks at rest, from the last
                                   command if the arm is there, else from the measured state
-  demo-step boundary           -> push the newest observation into the history
-  chunk boundary               -> encode the history, start the chunk from the measured state
-                                  (state imitation) or the last command (action imitation)
+  demo-step boundary           -> push the newest observation into the history (sampled
+                                  plan_ahead early when sub-stepping, where the next chunk's
+                                  observation is encoded on a worker thread)
+  chunk boundary               -> start the chunk from the measured state (state imitation;
+                                  its offset from the last command fades out over the chunk,
+                                  chunk_start) or the last command (action imitation)
   one next_action (one Euler sub-step for SFP) -> safety filter -> the setpoint to publish
 
 A reading that jumps faster than the arm can move, or an arm far from its last command, means
@@ -17,8 +20,10 @@ the robot was reset or moved by someone else: the controller then forgets where 
 """
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -52,6 +57,16 @@ class ControlConfig:
         max_tracking_error: arm further than this (rad) from the last command -> re-arm.
         rearm_ticks: after a fault, streaming resumes on the rearm_ticks-th valid tick in a
             row (and once braking has stopped).
+        chunk_start: how a state-imitation chunk joins the stream: "blend" (the flow starts
+            at the measured state, as trained; the offset from the last command is added to
+            its output and faded out over the chunk with a half cosine, so the stream has no
+            step at the boundary and ends the chunk on the measured-state flow) or
+            "measured" (the paper's execution: a step of the tracking lag every chunk).
+            Action imitation starts from the last command either way.
+        plan_ahead: when sub-stepping, observations are sampled and the next chunk's
+            observation encoded this long (s, rounded up to whole ticks, less than one demo
+            step) before the chunk boundary, on a worker thread, so the boundary tick costs
+            no more than any other; 0 encodes at the boundary.
     """
 
     control_rate: float = 10.0
@@ -60,6 +75,8 @@ class ControlConfig:
     max_stamp_offset: float = 0.5
     max_tracking_error: float = 0.3
     rearm_ticks: int = 3
+    chunk_start: str = "blend"
+    plan_ahead: float = 0.005
 
     def __post_init__(self) -> None:
         for name in ("control_rate", "stale_timeout", "max_stamp_offset",
@@ -69,6 +86,18 @@ class ControlConfig:
                 raise ValueError(f"{name} must be > 0, got {value}")
         if self.substeps < 1 or self.rearm_ticks < 1:
             raise ValueError("substeps and rearm_ticks must be >= 1")
+        if self.chunk_start not in ("blend", "measured"):
+            raise ValueError(f"chunk_start must be 'blend' or 'measured', got "
+                             f"{self.chunk_start!r}")
+        if not (np.isfinite(self.plan_ahead) and self.plan_ahead >= 0):
+            raise ValueError(f"plan_ahead must be >= 0, got {self.plan_ahead}")
+
+    @property
+    def lead_ticks(self) -> int:
+        """Ticks between sampling an observation and its demo step (see plan_ahead)."""
+        if self.substeps == 1:
+            return 0
+        return min(self.substeps - 1, math.ceil(self.plan_ahead * self.control_rate - 1e-9))
 
 
 def euler_substeps(control_rate: float, demo_hz: float, method: str) -> int:
@@ -165,8 +194,11 @@ class StreamingController:
         self.rule = rule
         self.config = config
         self.filter = None if limits is None else SafetyFilter(limits, 1.0 / config.control_rate)
-        if config.substeps > 1:
-            policy.set_substeps(config.substeps)
+        policy.set_substeps(config.substeps)  # also back to 1 after a faster controller
+        self._lead = config.lead_ticks
+        self._steps_per_chunk = policy.config.t_chunk * config.substeps
+        self._planner = ThreadPoolExecutor(1, "sfp-plan") if self._lead else None
+        self._plan: Future | None = None
         self.stats = ControlStats()
         self.reset(0)
 
@@ -181,6 +213,7 @@ class StreamingController:
         self._valid_ticks, self._first_start = 0, True
         self._last_now = -np.inf
         self._tick_index = 0
+        self._plan = None
         if self.filter is not None:
             self.filter.forget()  # unknown pose until the first reading
 
@@ -274,8 +307,12 @@ class StreamingController:
                 return tick
             self._rearm(measured)
             obs_state, state, _ = self.rule.compose(values, self.command)  # the new command
-        if self._tick_index % self.config.substeps == 0:
+        i, lead = self._tick_index, self._lead
+        if i == 0 or (i + lead) % self.config.substeps == 0:  # a demo step's observation
             self.history.push(obs_state, values.get("image"))
+            if lead and i > 0 and (i + lead) % self._steps_per_chunk == 0:
+                self._plan = self._planner.submit(self._encode,
+                                                  *self.history.tensors(self.policy.device))
         self._tick_index += 1
         action = self._next_action(state)
         if self.filter is None:
@@ -293,11 +330,27 @@ class StreamingController:
     def _next_action(self, state: np.ndarray) -> np.ndarray:
         policy = self.policy
         if policy.chunk_done:
-            start = state if self.dataset["target"] == "state" else self.command
-            obs_state, image = self.history.tensors(policy.device)
-            policy.begin_chunk(obs_state, image, torch.as_tensor(
-                start, dtype=torch.float32, device=policy.device).unsqueeze(0))
-        return policy.next_action()[0].double().cpu().numpy()
+            state_start = self.dataset["target"] == "state"
+            start = torch.as_tensor(state if state_start else self.command,
+                                    dtype=torch.float32, device=policy.device).unsqueeze(0)
+            self._offset = self.command - state if state_start and \
+                self.config.chunk_start == "blend" else None
+            self._chunk_tick = 0
+            if self._plan is not None:  # encoded ahead of the boundary
+                cond, self._plan = self._plan.result(), None
+                policy.begin_encoded(cond, start)
+            else:
+                policy.begin_chunk(*self.history.tensors(policy.device), start)
+        action = policy.next_action()[0].double().cpu().numpy()
+        if self._offset is not None:
+            self._chunk_tick += 1
+            fade = 0.5 * (1.0 + math.cos(math.pi * self._chunk_tick / self._steps_per_chunk))
+            action = action + fade * self._offset
+        return action
+
+    def _encode(self, obs_state: torch.Tensor, image: torch.Tensor | None) -> torch.Tensor:
+        with torch.inference_mode():  # thread-local: the worker enters it itself
+            return self.policy.encode(obs_state, image)
 
     def _hold(self, reason: str, lost_pose: bool) -> Tick:
         """Stop streaming; brake unless the arm's pose is no longer known."""
@@ -305,7 +358,7 @@ class StreamingController:
             self.stats.holds += 1
         self.holding, self.reason, self._valid_ticks = True, reason, 0
         self.policy.clear_chunk()
-        self.history = None
+        self.history, self._plan = None, None
         if lost_pose:
             self.command = None
             if self.filter is not None:
@@ -332,7 +385,7 @@ class StreamingController:
         self.command = start
         self.history = ObservationHistory(self.dataset["obs_horizon"], self.dataset["image"])
         self.policy.clear_chunk()
-        self._tick_index = 0
+        self._tick_index, self._plan = 0, None
         self.holding, self.reason = False, ""
         self.stats.rearms += not self._first_start
         self._first_start = False

@@ -65,6 +65,7 @@ class StreamingIntegrator:
         self.config = config
         self.prepare = prepare
         self._chunk_step: ChunkStep | None = None
+        self._times: Tensor | None = None  # the chunk's flow times, the same every chunk
         self._x: Tensor | None = None
         self._cond: Tensor | None = None
         self._step = 0
@@ -98,9 +99,12 @@ class StreamingIntegrator:
         self._step = 0
         if self.prepare is not None:
             c = self.config
-            times = torch.tensor([k / (c.t_pred * c.substeps) for k in range(c.steps_per_chunk)],
-                                 dtype=x0.dtype, device=x0.device)  # as self.t, exactly
-            self._chunk_step = self.prepare(times, cond, x0.dtype)
+            if self._times is None or self._times.dtype != x0.dtype \
+                    or self._times.device != x0.device:
+                self._times = torch.tensor([k / (c.t_pred * c.substeps)  # as self.t, exactly
+                                            for k in range(c.steps_per_chunk)],
+                                           dtype=x0.dtype, device=x0.device)
+            self._chunk_step = self.prepare(self._times, cond, x0.dtype)
 
     @torch.no_grad()
     def step(self) -> Tensor:

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor, nn
 
+from sfp_ros.core.state_path import NumpyStatePath
+
 
 @dataclass(frozen=True)
 class VelocityNetConfig:
@@ -94,6 +96,8 @@ class VelocityMLP(nn.Module):
             nn.LayerNorm(config.hidden_dim), nn.Mish(),
             nn.Linear(config.hidden_dim, config.state_dim),
         )
+        self._exported: tuple[tuple, NumpyStatePath] | None = None
+        self._parameters_list: list[nn.Parameter] | None = None
 
     def _film_input(self, t: Tensor, cond: Tensor | None, dtype: torch.dtype) -> Tensor:
         c = self.time_embedding(t.to(dtype))
@@ -116,7 +120,10 @@ class VelocityMLP(nn.Module):
         """Streaming inference: a chunk visits known flow times (K,) with fixed cond (B, C),
         so the time embedding and every FiLM modulation are computed here once, in one
         batched pass; the returned step(x (B, S), k) -> velocity (B, S) then runs only the
-        state path (the same arithmetic as forward at t = times[k])."""
+        state path (the same arithmetic as forward at t = times[k]), in numpy on a CPU
+        (sfp_ros.core.state_path: a third of torch's per-op cost at batch 1)."""
+        if dtype == torch.float32 and self.input.weight.device.type == "cpu":
+            return self._numpy_state_path().chunk(times, cond)
         batch = 1 if cond is None else cond.shape[0]
         t = times.to(dtype).repeat_interleave(batch)  # (K * B,)
         c = self._film_input(t, None if cond is None else cond.repeat(len(times), 1), dtype)
@@ -129,3 +136,13 @@ class VelocityMLP(nn.Module):
                 h = block.modulated(h, scale[k], shift[k])
             return self.output(h)
         return step
+
+    def _numpy_state_path(self) -> NumpyStatePath:
+        """The exported weights, re-exported whenever a parameter changed (training, loading:
+        every in-place update bumps a tensor's version)."""
+        if self._parameters_list is None:
+            self._parameters_list = list(self.parameters())
+        key = tuple((p.data_ptr(), p._version) for p in self._parameters_list)
+        if self._exported is None or self._exported[0] != key:
+            self._exported = (key, NumpyStatePath(self))
+        return self._exported[1]

@@ -31,6 +31,7 @@ class MinMaxNormalizer:
             raise ValueError("normaliser max must be >= min in every dimension")
         self.minimum = minimum.detach().clone()
         self.maximum = maximum.detach().clone()
+        self._cache: dict[tuple, tuple[Tensor, Tensor]] = {}  # per (device, dtype)
 
     @classmethod
     def fit(cls, data: Tensor) -> "MinMaxNormalizer":
@@ -43,6 +44,14 @@ class MinMaxNormalizer:
         return self.minimum.shape[0]
 
     def _scale_offset(self, like: Tensor) -> tuple[Tensor, Tensor]:
+        """Computed once per device and dtype: 8 ops a call cost a streamed step ~30 us."""
+        key = (like.device, like.dtype)
+        if key not in self._cache:
+            with torch.no_grad():
+                self._cache[key] = self._compute_scale_offset(like)
+        return self._cache[key]
+
+    def _compute_scale_offset(self, like: Tensor) -> tuple[Tensor, Tensor]:
         lo = self.minimum.to(device=like.device, dtype=like.dtype)
         hi = self.maximum.to(device=like.device, dtype=like.dtype)
         span = hi - lo

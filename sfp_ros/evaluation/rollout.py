@@ -23,6 +23,7 @@ class EpisodeResult:
         action_s: compute time per action (chunk methods pay whole chunks at boundaries).
         info: the task's own facts (e.g. collided, side, coverage, clipped actions).
         frames: colour frames when recording video.
+        setpoints: (steps, D) the setpoint stream the controller produced.
     """
 
     seed: int
@@ -32,6 +33,7 @@ class EpisodeResult:
     action_s: list[float]
     info: dict[str, object]
     frames: list[np.ndarray] = field(default_factory=list, repr=False)
+    setpoints: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
 
 
 def run_policy_episode(env: TaskEnv, policy: Policy, metadata: dict, seed: int,
@@ -44,7 +46,7 @@ def run_policy_episode(env: TaskEnv, policy: Policy, metadata: dict, seed: int,
                                      control, env.limits)
     result = env.reset(seed)
     controller.reset(seed)
-    action_s, frames = [], []
+    action_s, frames, setpoints = [], [], []
     for step in range(env.max_steps):
         if record_video and result.frame is not None:
             frames.append(result.frame)
@@ -54,10 +56,11 @@ def run_policy_episode(env: TaskEnv, policy: Policy, metadata: dict, seed: int,
         if tick.setpoint is None:  # a simulator never goes stale: this is a bug, not a hold
             raise RuntimeError(f"controller held in simulation: {tick.reason}")
         action_s.append(tick.compute_s)
+        setpoints.append(tick.setpoint)
         result = env.step(tick.setpoint)
         if result.success:
             break
     info = {**env.info(), "clipped": controller.stats.clipped}
     return EpisodeResult(seed=seed, success=result.success, steps=step + 1,
                          first_action_s=action_s[0], action_s=action_s, info=info,
-                         frames=frames)
+                         frames=frames, setpoints=np.array(setpoints))

@@ -33,6 +33,10 @@ class PolicyNodeConfig:
         max_tracking_error: the arm this far (rad) from the last setpoint was moved by
             someone else (or the sim was reset): hold and re-arm from the measured state.
         rearm_ticks: valid ticks in a row before streaming resumes after a fault.
+        chunk_start, plan_ahead: chunk restarts (see ControlConfig).
+        timing: "thread" (a dedicated thread ticks at absolute steady-clock deadlines; the
+            executor only handles messages) or "timer" (an rclpy timer; forced on sim time,
+            where /clock drives the ticks).
         position_margin, velocity_scale, acceleration_scale, jerk_scale: safety filter
             (see SafetyLimits).
         arm_joints, gripper_joint: names matched in /joint_states (never positions).
@@ -58,6 +62,9 @@ class PolicyNodeConfig:
     max_stamp_offset: float = 0.5
     max_tracking_error: float = 0.3
     rearm_ticks: int = 3
+    chunk_start: str = "command"
+    plan_ahead: float = 0.005
+    timing: str = "thread"
     position_margin: float = 0.05
     velocity_scale: float = 0.8
     acceleration_scale: float = 0.8
@@ -76,6 +83,8 @@ class PolicyNodeConfig:
                              f"{self.trajectory_stamp!r}")
         if len(self.arm_joints) != 7 or len(set(self.arm_joints)) != 7:
             raise ValueError(f"arm_joints must be 7 distinct names, got {self.arm_joints}")
+        if self.timing not in ("thread", "timer"):
+            raise ValueError(f"timing must be 'thread' or 'timer', got {self.timing!r}")
         if self.num_threads < 1:
             raise ValueError(f"num_threads must be >= 1, got {self.num_threads}")
         self.limits()  # the filter and controller configs validate their own fields
@@ -88,7 +97,8 @@ class PolicyNodeConfig:
 
     def control(self, substeps: int) -> ControlConfig:
         return ControlConfig(self.control_rate, substeps, self.stale_timeout,
-                             self.max_stamp_offset, self.max_tracking_error, self.rearm_ticks)
+                             self.max_stamp_offset, self.max_tracking_error, self.rearm_ticks,
+                             self.chunk_start, self.plan_ahead)
 
     @property
     def checkpoint_path(self) -> Path:

@@ -110,7 +110,12 @@ class Policy(nn.Module):
     @torch.no_grad()
     def begin_chunk(self, obs_state: Tensor, image: Tensor | None, start: Tensor) -> None:
         """obs_state (B, H, S), image (B, H, 3, h, w) or None, start (B, D) raw."""
-        cond = self.encode(obs_state, image)
+        self.begin_encoded(self.encode(obs_state, image), start)
+
+    @torch.no_grad()
+    def begin_encoded(self, cond: Tensor, start: Tensor) -> None:
+        """begin_chunk with the observation already encoded (cond (B, C) from encode, e.g.
+        computed ahead of the chunk boundary off the control path)."""
         self.start(cond, self.action_normalizer.normalize(start))
 
     def start(self, cond: Tensor, start: Tensor) -> None:
@@ -131,6 +136,12 @@ class Policy(nn.Module):
     def forwards_per_chunk(self) -> int:
         """Head forwards spent per chunk (for latency reports)."""
         raise NotImplementedError
+
+    def set_substeps(self, substeps: int) -> None:
+        """Integration sub-steps per demo action (a control loop faster than the demo rate);
+        only SFP integrates, so only 1 is possible here."""
+        if substeps != 1:
+            raise ValueError(f"{self.config.method} cannot sub-step (asked for {substeps})")
 
 
 class ChunkPolicy(Policy):
