@@ -45,6 +45,9 @@ policy_node:
     max_stamp_offset: 0.5     # s; needs the robot PC and this PC on one clock (chrony / PTP)
     max_tracking_error: 0.2   # rad from the last setpoint: moved by hand -> re-arm
     rearm_ticks: 3
+    chunk_start: blend
+    plan_ahead: 0.005
+    timing: thread
     position_margin: 0.1      # more room on the real robot
     velocity_scale: 0.5
     acceleration_scale: 0.5

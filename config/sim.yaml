@@ -44,6 +44,9 @@ policy_node:
     max_stamp_offset: 0.5     # s; a message stamped further from the node's clock is invalid
     max_tracking_error: 0.3   # rad from the last setpoint: moved externally -> re-arm
     rearm_ticks: 3            # valid ticks in a row before streaming resumes after a fault
+    chunk_start: blend        # blend: no step at chunk boundaries | measured: the paper's
+    plan_ahead: 0.005         # s; sub-stepping encodes the next chunk's observation early
+    timing: thread            # thread: absolute deadlines on the steady clock | timer (rclpy)
     position_margin: 0.05     # rad kept from every joint limit
     velocity_scale: 0.8       # fraction of the FR3 velocity limits
     acceleration_scale: 0.8   # fraction of the FR3 acceleration limits

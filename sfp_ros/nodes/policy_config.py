@@ -62,7 +62,7 @@ class PolicyNodeConfig:
     max_stamp_offset: float = 0.5
     max_tracking_error: float = 0.3
     rearm_ticks: int = 3
-    chunk_start: str = "command"
+    chunk_start: str = "blend"
     plan_ahead: float = 0.005
     timing: str = "thread"
     position_margin: float = 0.05

@@ -4,15 +4,20 @@ Thin wiring around the ROS-free StreamingController (sfp_ros.control.streaming),
 input freshness, the observation history, chunk restarts, sub-steps, the safety filter and
 hold / re-arm:
 configure  load the checkpoint, check it against the robot, create topics and the controller
-activate   start the control timer (the controller starts afresh)
+activate   start the control loop (the controller starts afresh): a thread ticking at
+           absolute steady-clock deadlines (timing: thread), or an rclpy timer on sim time
 deactivate stop streaming; the robot's controller holds the last setpoint
 cleanup    drop topics, timer and policy (configure may follow again)
-Messages are converted and handed to the controller; each tick publishes what it returns.
-Diagnostics run on the steady clock, so they keep coming when /clock stops.
+Messages are converted on the executor thread and handed to the controller under a lock;
+each tick publishes what it returns from pre-built messages. Diagnostics run on the steady
+clock, so they keep coming when /clock stops.
 """
 from __future__ import annotations
 
+import gc
 import signal
+import sys
+import threading
 import time
 from collections import deque
 
@@ -30,6 +35,7 @@ from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
+from sfp_ros.control.deadline import DeadlineLoop
 from sfp_ros.control.streaming import StreamingController, reason_key
 from sfp_ros.core.checkpoint import CheckpointError
 from sfp_ros.nodes.conversions import (image_to_array, positions_by_name, stamp_seconds,
@@ -40,6 +46,7 @@ from sfp_ros.robot.camera import fit_image
 from sfp_ros.robot.fr3 import FR3ObservationRule
 
 ERROR_PERIOD = 1.0  # s between repeats of the same error
+SWITCH_INTERVAL = 2e-4  # s; the GIL hand-over wait of a waking control thread (default 5 ms)
 
 
 class PolicyNode(LifecycleNode):
@@ -50,7 +57,9 @@ class PolicyNode(LifecycleNode):
         self.config: PolicyNodeConfig | None = None
         self.loaded: LoadedPolicy | None = None
         self.controller: StreamingController | None = None
-        self.timer = None
+        self.timer = None  # rclpy timer (sim time) ...
+        self.loop: DeadlineLoop | None = None  # ... or the deadline thread
+        self._lock = threading.Lock()  # the controller: executor thread vs control thread
         self._subs, self._pubs = [], []
         self._tick_ms: deque[float] = deque(maxlen=1000)
         self._published = 0
@@ -112,6 +121,10 @@ class PolicyNode(LifecycleNode):
         self.pub_arm = self.create_lifecycle_publisher(arm_type, arm_topic, 10)
         self.pub_gripper = self.create_lifecycle_publisher(Float64, c.gripper_topic, 10)
         self._pubs = [self.pub_arm, self.pub_gripper]
+        self._arm_msg = trajectory_message(c.arm_joints, np.zeros(7), 1.0 / c.control_rate) \
+            if c.output == "joint_trajectory" else Float64MultiArray(data=[0.0] * 7)
+        self._gripper_msg = Float64()
+        self._gripper_every = substeps  # the gripper is commanded at the demo rate
         self.get_logger().info(
             f"loaded {c.checkpoint_path.name}: {meta.get('variant')} trained on "
             f"{meta.get('task')}, {dataset['target']} imitation, inputs {list(rule.names)}; "
@@ -145,11 +158,22 @@ class PolicyNode(LifecycleNode):
         return (time.perf_counter() - start) * 1e3
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.controller.reset(self.config.seed)
+        with self._lock:
+            self.controller.reset(self.config.seed)
         self._first_setpoint_ms = np.nan
         self._last_tick = time.monotonic()
-        self.timer = self.create_timer(1.0 / self.config.control_rate, self._tick)
-        self.get_logger().info("active: streaming setpoints")
+        self._gripper_countdown = 0
+        gc.collect()
+        gc.freeze()  # the loaded policy and node stay out of every later collection
+        period = 1.0 / self.config.control_rate
+        sim_time = self.get_parameter("use_sim_time").value
+        if self.config.timing == "thread" and not sim_time:
+            self.loop = DeadlineLoop(period, self._tick)
+            self.loop.start()
+        else:  # on sim time /clock drives the ticks
+            self.timer = self.create_timer(period, self._tick)
+        self.get_logger().info(
+            f"active: streaming setpoints ({'deadline thread' if self.loop else 'rclpy timer'})")
         return super().on_activate(state)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -165,7 +189,14 @@ class PolicyNode(LifecycleNode):
         self._release()
         return TransitionCallbackReturn.SUCCESS
 
+    @property
+    def active(self) -> bool:
+        return self.timer is not None or self.loop is not None
+
     def _stop_timer(self) -> None:
+        if self.loop is not None:
+            self.loop.stop()  # returns after the tick in progress
+            self.loop = None
         if self.timer is not None:
             self.destroy_timer(self.timer)
             self.timer = None
@@ -190,9 +221,11 @@ class PolicyNode(LifecycleNode):
         try:
             value = parse(msg)
         except ValueError as error:
-            self.controller.reject(name, str(error))
+            with self._lock:
+                self.controller.reject(name, str(error))
             return
-        self.controller.update(name, value, now if stamp is None else stamp, now)
+        with self._lock:
+            self.controller.update(name, value, now if stamp is None else stamp, now)
 
     def _on_joints(self, msg: JointState) -> None:
         c = self.config
@@ -213,16 +246,16 @@ class PolicyNode(LifecycleNode):
     def _tick(self) -> None:
         start = time.perf_counter()
         self._last_tick = time.monotonic()
-        tick = self.controller.tick(self._now())
+        with self._lock:
+            tick = self.controller.tick(self._now())
+            first_complete = self.controller.first_complete_arrival
+        if tick.setpoint is not None:
+            self._publish(tick.setpoint)
+            self._tick_ms.append((time.perf_counter() - start) * 1e3)
         if tick.reason:
             self._report(tick.reason)
-        if tick.setpoint is None:
-            return
-        self._publish(tick.setpoint)
-        self._tick_ms.append((time.perf_counter() - start) * 1e3)
         if tick.streaming and np.isnan(self._first_setpoint_ms):
-            complete = self.controller.first_complete_arrival
-            self._first_setpoint_ms = (self._now() - complete) * 1e3
+            self._first_setpoint_ms = (self._now() - first_complete) * 1e3
 
     def _report(self, reason: str) -> None:
         """One error per distinct reason and at most one a second (waiting is only info)."""
@@ -238,20 +271,26 @@ class PolicyNode(LifecycleNode):
             self.get_logger().error(f"holding: {reason}")
 
     def _publish(self, setpoint: np.ndarray) -> None:
-        c = self.config
+        """Into the pre-built messages (publish serialises them before returning)."""
+        c, msg = self.config, self._arm_msg
         if c.output == "joint_trajectory":
-            msg = trajectory_message(c.arm_joints, setpoint[:7], 1.0 / c.control_rate)
+            msg.points[0].positions = setpoint[:7].tolist()
             if c.trajectory_stamp == "now":  # start time on this clock: needs synced clocks
                 msg.header.stamp = self.get_clock().now().to_msg()
         else:
-            msg = Float64MultiArray(data=setpoint[:7].tolist())
+            msg.data = setpoint[:7].tolist()
         self.pub_arm.publish(msg)
-        self.pub_gripper.publish(Float64(data=float(setpoint[7])))
+        gripper = float(setpoint[7])
+        self._gripper_countdown -= 1
+        if self._gripper_countdown <= 0 or abs(gripper - self._gripper_msg.data) > 1e-3:
+            self._gripper_msg.data = gripper
+            self.pub_gripper.publish(self._gripper_msg)
+            self._gripper_countdown = self._gripper_every
         self._published += 1
 
     def _publish_diagnostics(self) -> None:
         controller = self.controller
-        active = self.timer is not None
+        active = self.active
         holding = controller is not None and controller.holding
         status = DiagnosticStatus(name="policy_node", hardware_id="sfp_policy")
         status.level = DiagnosticStatus.WARN if active and holding else DiagnosticStatus.OK
@@ -262,7 +301,8 @@ class PolicyNode(LifecycleNode):
         if stalled:  # on sim time the timer waits for /clock
             status.level = DiagnosticStatus.WARN
             status.message = "control timer stalled (is /clock running?)"
-        ticks = np.array(self._tick_ms) if self._tick_ms else np.zeros(1)
+        # list(deque) is one C call: atomic against the control thread's appends
+        ticks = np.array(list(self._tick_ms) or [0.0])
         values = {"state": "active" if active else ("inactive" if controller else
                                                     "unconfigured"),
                   "stalled": str(stalled),
@@ -272,6 +312,13 @@ class PolicyNode(LifecycleNode):
                   "tick_ms_p50": f"{np.percentile(ticks, 50):.3f}",
                   "tick_ms_p99": f"{np.percentile(ticks, 99):.3f}",
                   "tick_ms_max": f"{ticks.max():.3f}"}
+        if self.loop is not None:  # lateness of tick starts against their deadlines
+            late = np.array(list(self.loop.stats.lateness) or [0.0]) * 1e3
+            values.update({"timing": "deadline thread",
+                           "missed_ticks": str(self.loop.stats.missed),
+                           "tick_late_ms_p50": f"{np.percentile(late, 50):.3f}",
+                           "tick_late_ms_p99": f"{np.percentile(late, 99):.3f}",
+                           "tick_late_ms_max": f"{late.max():.3f}"})
         if controller is not None:
             s = controller.stats
             values.update({"hold_ticks": str(s.hold_ticks), "holds": str(s.holds),
@@ -290,6 +337,7 @@ def main(argv: list[str] | None = None) -> int:
     # our own SIGINT / SIGTERM handling: the executor finishes the callback it is in, then
     # the node shuts down (rclpy's handler invalidates the context under a running callback)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    sys.setswitchinterval(SWITCH_INTERVAL)
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.append(True))
@@ -306,6 +354,7 @@ def main(argv: list[str] | None = None) -> int:
         while code == 0 and not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.05)
     finally:
+        node._stop_timer()  # the control thread ends before the node's handles do
         node.destroy_node()
         rclpy.try_shutdown()
     return code

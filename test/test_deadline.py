@@ -1,0 +1,55 @@
+"""The deadline loop's time grid on a simulated clock (no wall-clock timing here)."""
+import pytest
+
+from sfp_ros.control.deadline import DeadlineLoop
+
+
+class FakeTime:
+    def __init__(self):
+        self.t = 10.0
+
+    def clock(self):
+        return self.t
+
+    def sleep(self, s):
+        self.t += s
+
+
+def _run(costs, period=0.01):
+    """Ticks whose bodies take costs[i] seconds; returns the start times and the loop."""
+    fake, starts = FakeTime(), []
+
+    def tick():
+        starts.append(fake.t)
+        fake.t += costs[len(starts) - 1]
+        if len(starts) == len(costs):
+            loop._stop.set()
+    loop = DeadlineLoop(period, tick, clock=fake.clock, sleep=fake.sleep)
+    loop.run()
+    return starts, loop
+
+
+def test_ticks_start_on_the_absolute_grid_whatever_each_tick_costs():
+    """Cheap and expensive (but in-budget) ticks alike: tick n starts at t0 + n * period,
+    no drift accumulates (an rclpy timer re-arming from its callback would drift)."""
+    starts, loop = _run([0.001, 0.009, 0.0005, 0.0099] * 25)
+    for n, start in enumerate(starts, 1):
+        assert start == pytest.approx(10.0 + n * 0.01, abs=1e-9)
+    assert loop.stats.missed == 0 and loop.stats.ticks == 100
+    assert max(loop.stats.lateness) < 1e-9
+
+
+def test_an_overrun_skips_the_deadlines_it_covered_and_counts_them():
+    """A 25 ms tick at 100 Hz ending at 10.045: the deadline 10.03 is skipped (missed), the
+    tick due at 10.04 runs at once, 5 ms late, and the grid is kept after it."""
+    starts, loop = _run([0.001, 0.025, 0.001, 0.001])
+    assert starts[:2] == pytest.approx([10.01, 10.02])
+    assert starts[2] == pytest.approx(10.045, abs=1e-9)
+    assert starts[3] == pytest.approx(10.05, abs=1e-9)
+    assert loop.stats.missed == 1 and loop.stats.ticks == 4
+    assert list(loop.stats.lateness)[2] == pytest.approx(0.005, abs=1e-9)
+
+
+def test_a_bad_period_is_refused():
+    with pytest.raises(ValueError, match="period"):
+        DeadlineLoop(0.0, lambda: None)
