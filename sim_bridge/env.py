@@ -28,6 +28,8 @@ class EnvConfig:
         physics_hz: MuJoCo step rate.
         camera: colour/depth camera, or None for state-only (no rendering at all).
         camera_hz: rendering rate (<= control_hz); frames are rendered only at this rate.
+        render: render due frames inside observe() (False: the caller renders them, as
+            the ROS bridge does on its own thread; observe() then never has a frame).
     """
 
     task: str = "reach"
@@ -35,6 +37,7 @@ class EnvConfig:
     physics_hz: float = 1000.0
     camera: CameraConfig | None = None
     camera_hz: float = 10.0
+    render: bool = True
 
     def __post_init__(self) -> None:
         if self.control_hz <= 0 or self.physics_hz < self.control_hz:
@@ -77,7 +80,8 @@ class FR3Env:
         self.model.opt.timestep = 1.0 / config.physics_hz
         self.data = mujoco.MjData(self.model)
         self.substeps = int(round(config.physics_hz / config.control_hz))
-        self.camera = RealSenseCamera(self.model, config.camera) if config.camera else None
+        self.camera = RealSenseCamera(self.model, config.camera) \
+            if config.camera and config.render else None
         self._arm_qpos = [self.model.jnt_qposadr[self.model.joint(n).id] for n in ARM_JOINTS]
         self._finger_qpos = [self.model.jnt_qposadr[self.model.joint(n).id]
                              for n in FINGER_JOINTS]

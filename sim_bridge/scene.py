@@ -7,6 +7,10 @@ from sim_bridge.kinematics import FR3_MJCF
 
 SCENE_CAMERA_POS = np.array([1.45, 0.0, 0.95])
 SCENE_CAMERA_TARGET = np.array([0.47, 0.0, 0.2])
+# software (Mesa) rendering: MuJoCo's default 4096 shadow map and 4x multisampling cost
+# ~90 ms a 640x480 frame here, 1024 without multisampling ~30 ms (shadows kept: they show a
+# floating object's height)
+SHADOW_SIZE = 1024
 
 
 def look_at_xyaxes(position: np.ndarray, target: np.ndarray) -> str:
@@ -25,6 +29,7 @@ def scene_xml(task_xml: str, offscreen: tuple[int, int] = (640, 480)) -> str:
   <include file="fr3.xml"/>
   <visual>
     <global offwidth="{max(offscreen[0], 640)}" offheight="{max(offscreen[1], 480)}"/>
+    <quality shadowsize="{SHADOW_SIZE}" offsamples="0"/>
   </visual>
   <worldbody>
     <light pos="0.5 0 2.5" dir="0 0 -1" directional="true"/>

@@ -31,6 +31,7 @@ class Probe:
         self.setpoints: list[tuple[float, np.ndarray]] = []
         self.stamps: list[float] = []  # setpoint header stamps (the node's clock)
         self.joint_stamps: list[float] = []
+        self.joint_exact_stamps: set[tuple[int, int]] = set()
         self.joints: list[tuple[float, np.ndarray]] = []
         self.success = False
         self.images: dict[str, object] = {}
@@ -40,8 +41,8 @@ class Probe:
                               self._on_setpoint, 50)
         n.create_subscription(JointState, "/joint_states", self._on_joints, 50)
         n.create_subscription(Bool, "/sim/task_success", self._on_success, 10)
-        n.create_subscription(Image, "/camera/camera/color/image_raw",
-                              lambda m: self.images.__setitem__("color", m), 5)
+        self.color_stamps: list[tuple[int, int]] = []
+        n.create_subscription(Image, "/camera/camera/color/image_raw", self._on_color, 5)
         n.create_subscription(Image, "/camera/camera/aligned_depth_to_color/image_raw",
                               lambda m: self.images.__setitem__("depth", m), 5)
         n.create_subscription(CameraInfo, "/camera/camera/color/camera_info",
@@ -50,7 +51,12 @@ class Probe:
                               lambda m: self.images.__setitem__("depth_info", m), 5)
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
 
+    def _on_color(self, msg: Image) -> None:
+        self.images["color"] = msg
+        self.color_stamps.append((msg.header.stamp.sec, msg.header.stamp.nanosec))
+
     def _on_joints(self, msg: JointState) -> None:
+        self.joint_exact_stamps.add((msg.header.stamp.sec, msg.header.stamp.nanosec))
         self.joints.append((time.monotonic(), np.array(msg.position)))
         self.joint_stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
@@ -217,6 +223,13 @@ def test_bridge_rejects_bad_commands_counts_reflexes_and_publishes_the_camera(pr
         depth_info = probe.images.get("depth_info")  # realsense-ros publishes it with align
         assert depth_info is not None and list(depth_info.k) == list(info.k)
         assert depth_info.header.frame_id == "camera_color_optical_frame"
+        # rendered off the physics thread, a frame still carries the stamp of the physics
+        # state it shows: that of the joint states published with it
+        frames = probe.color_stamps[1:-1]
+        matched = sum(stamp in probe.joint_exact_stamps for stamp in frames)
+        assert len(frames) > 50 and matched >= 0.95 * len(frames), (matched, len(frames))
+        span = (frames[-1][0] + frames[-1][1] * 1e-9) - (frames[0][0] + frames[0][1] * 1e-9)
+        assert len(frames) / span == pytest.approx(10.0, rel=0.1)  # camera_rate
     finally:
         code = launcher.stop(bridge)
     assert code == 0

@@ -2,9 +2,10 @@
 
 The simulation runs in one thread, paced to the wall clock (real_time_factor 1) or faster on
 /clock; subscriptions and the reset service are served between physics ticks, while the
-loop waits for the wall clock. Every command is validated (names, length, finite, limits)
-before it can move the arm, and every accepted one goes through libfranka-style reflex
-checks that are counted, not obeyed.
+loop waits for the wall clock. Camera frames render on their own thread from snapshots of
+the physics state (sim_bridge.render_worker), stamped with the snapshot's time. Every
+command is validated (names, length, finite, limits) before it can move the arm, and every
+accepted one goes through libfranka-style reflex checks that are counted, not obeyed.
 """
 from __future__ import annotations
 
@@ -28,7 +29,8 @@ from trajectory_msgs.msg import JointTrajectory
 from sfp_ros.nodes.conversions import array_to_image, duration_to_seconds, stamp_seconds
 from sfp_ros.recording import episode as topics
 from sfp_ros.robot.fr3 import FINGER_MAX
-from sim_bridge.camera import CameraConfig
+from sim_bridge.camera import CameraConfig, CameraFrame
+from sim_bridge.render_worker import RenderWorker
 from sim_bridge.env import EnvConfig, FR3Env
 from sim_bridge.controllers import ArmReference, validate_trajectory
 from sim_bridge.reflex import INTERFACE_KINDS, ReflexMonitor
@@ -104,7 +106,11 @@ class SimBridge(Node):
                   if c.camera_enabled else None)
         self.env = FR3Env(EnvConfig(task=c.task, control_hz=c.joint_state_rate,
                                     physics_hz=c.physics_hz, camera=camera,
-                                    camera_hz=c.camera_rate if camera else 10.0))
+                                    camera_hz=c.camera_rate if camera else 10.0, render=False))
+        self.camera = camera
+        self.render = RenderWorker(self.env.model, camera, self._publish_frame) \
+            if camera else None
+        self._next_frame = 0.0  # bridge time the next frame is due
         self.rejected: Counter[str] = Counter()
         self.reflexes = ReflexMonitor()
         self.accepted = 0
@@ -235,6 +241,7 @@ class SimBridge(Node):
             self._last_command_time, self._holding = -np.inf, False
             # commands in flight were computed for the old pose: not a motion to follow
             self._settled_at = t + self.config.reset_settle_time
+            self._next_frame = t  # the new scene's first frame at once
             self.get_logger().info(f"reset: episode {self.episode}")
             return
         for kind, command in pending:
@@ -331,7 +338,13 @@ class SimBridge(Node):
             self.observation = self.env.observe()
             self._update_gripper_goal(self._time())
             now = self._time()
-            self._publish(now)
+            stamp = self._stamp(now).to_msg()  # the joint states' and the frame's, if due
+            self._publish(stamp)
+            if self.render is not None and now + 1e-9 >= self._next_frame:
+                self.render.submit(self.env.data, stamp)
+                self._next_frame += 1.0 / c.camera_rate
+                if self._next_frame <= now:  # fell behind (a stall): back on the rate
+                    self._next_frame = now + 1.0 / c.camera_rate
             if now >= next_diag:
                 self._publish_diagnostics(now, wall0, sim0)
                 next_diag = now + 1.0
@@ -341,8 +354,7 @@ class SimBridge(Node):
                 while rclpy.ok() and (lag := due - time.monotonic()) > 0:
                     executor.spin_once(timeout_sec=lag)
 
-    def _publish(self, t: float) -> None:
-        stamp = self._stamp(t).to_msg()
+    def _publish(self, stamp) -> None:
         if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=stamp))
         o = self.observation
@@ -355,25 +367,28 @@ class SimBridge(Node):
         self.pub_joints.publish(msg)
         self.pub_features.publish(Float64MultiArray(data=o.features.tolist()))
         self.pub_success.publish(Bool(data=bool(o.success)))
-        if o.frame is not None:
-            color = array_to_image(o.frame.color, "rgb8")
-            color.header.stamp, color.header.frame_id = stamp, topics.OPTICAL_FRAME
-            self.pub_color.publish(color)
-            info = CameraInfo()
-            info.header = color.header
-            info.height, info.width = color.height, color.width
-            info.distortion_model = "plumb_bob"
-            info.d = [0.0] * 5
-            k = self.env.config.camera.intrinsics()
-            info.k = k.reshape(-1).tolist()
-            info.r = np.eye(3).reshape(-1).tolist()
-            info.p = np.column_stack([k, np.zeros(3)]).reshape(-1).tolist()
-            self.pub_info.publish(info)
-            if o.frame.depth_mm is not None:  # aligned to colour: same intrinsics and frame
-                depth = array_to_image(o.frame.depth_mm, "16UC1")
-                depth.header = color.header
-                self.pub_depth.publish(depth)
-                self.pub_depth_info.publish(info)
+
+    def _publish_frame(self, frame: CameraFrame, stamp) -> None:
+        """Render thread: colour, aligned depth and their camera_info, stamped with the time
+        of the physics state they show."""
+        color = array_to_image(frame.color, "rgb8")
+        color.header.stamp, color.header.frame_id = stamp, topics.OPTICAL_FRAME
+        self.pub_color.publish(color)
+        info = CameraInfo()
+        info.header = color.header
+        info.height, info.width = color.height, color.width
+        info.distortion_model = "plumb_bob"
+        info.d = [0.0] * 5
+        k = self.camera.intrinsics()
+        info.k = k.reshape(-1).tolist()
+        info.r = np.eye(3).reshape(-1).tolist()
+        info.p = np.column_stack([k, np.zeros(3)]).reshape(-1).tolist()
+        self.pub_info.publish(info)
+        if frame.depth_mm is not None:  # aligned to colour: same intrinsics and frame
+            depth = array_to_image(frame.depth_mm, "16UC1")
+            depth.header = color.header
+            self.pub_depth.publish(depth)
+            self.pub_depth_info.publish(info)
 
     def _publish_diagnostics(self, t: float, wall0: float, sim0: float) -> None:
         status = DiagnosticStatus(name="sim_bridge", hardware_id="fr3_sim")
@@ -389,6 +404,11 @@ class SimBridge(Node):
                   "ignored_after_reset": str(self.ignored_after_reset),
                   "reflexes": str(self.reflexes.total)}
         values["gripper_actions"] = str(self.gripper_actions)
+        if self.render is not None:
+            render_ms = np.array(self.render.render_s[-100:] or [0.0]) * 1e3
+            values.update({"frames_rendered": str(self.render.rendered),
+                           "frames_dropped": str(self.render.dropped),
+                           "render_ms_p50": f"{np.median(render_ms):.1f}"})
         values.update({f"gripper.{k}": str(v) for k, v in self.gripper_results.items()})
         values.update({f"rejected.{k}": str(v) for k, v in self.rejected.items()})
         values.update({f"reflex.{k}": str(v) for k, v in self.reflexes.counts.items()})
@@ -413,6 +433,8 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if node.render is not None:
+            node.render.close()
         node.env.close()
         node.destroy_node()
         rclpy.try_shutdown()
