@@ -35,6 +35,7 @@ setup(
             "train = sfp_ros.policy.train:main",
             "evaluate = sfp_ros.evaluation.evaluate:main",
             "report = sfp_ros.evaluation.report:main",
+            "performance = sfp_ros.evaluation.performance:main",
         ],
     },
 )

@@ -132,10 +132,14 @@ def test_every_method_trains_and_executes_through_one_interface(name, tmp_path):
     assert loaded.metadata["robot"]["arm_joints"] == list(ARM_JOINTS)
 
 
-def test_sfp_streams_one_forward_per_action_and_starts_at_the_given_state():
+def test_sfp_streams_one_forward_per_action_and_starts_at_the_given_state(monkeypatch):
+    from sfp_ros.core.state_path import NumpyStatePath
     policy, data = _policy("sfp_state")
-    calls = []  # the state path (input layer) runs once per network evaluation
-    policy.net.input.register_forward_hook(lambda *args: calls.append(1))
+    calls = []  # the state path runs once per network evaluation (numpy on a CPU)
+    step = NumpyStatePath._step
+    monkeypatch.setattr(NumpyStatePath, "_step",
+                        lambda self, *args: calls.append(1) or step(self, *args))
+    policy.net.input.register_forward_hook(lambda *args: calls.append(1))  # torch paths
     policy.eval().reset(0)
     start = data.trajectory[:1, 0]
     policy.begin_chunk(data.obs_state[:1], None, start)

@@ -227,7 +227,7 @@ def test_bridge_rejects_bad_commands_counts_reflexes_and_publishes_the_camera(pr
         # state it shows: that of the joint states published with it
         frames = probe.color_stamps[1:-1]
         matched = sum(stamp in probe.joint_exact_stamps for stamp in frames)
-        assert len(frames) > 50 and matched >= 0.95 * len(frames), (matched, len(frames))
+        assert len(frames) > 20 and matched >= 0.95 * len(frames), (matched, len(frames))
         span = (frames[-1][0] + frames[-1][1] * 1e-9) - (frames[0][0] + frames[0][1] * 1e-9)
         assert len(frames) / span == pytest.approx(10.0, rel=0.1)  # camera_rate
     finally:

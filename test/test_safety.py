@@ -135,6 +135,24 @@ def test_infeasible_targets_are_reported_and_approached_without_overshoot():
     assert first(np.concatenate([target, [1.0]])).clipped == "dynamics"
 
 
+@pytest.mark.parametrize("rate", [100.0, 1000.0])
+def test_a_moving_stream_the_joint_fell_behind_is_rejoined_and_then_passed_exactly(rate):
+    """The stream is already moving (0.6 rad/s) when the filter starts at rest, as after a
+    re-arm or at a chunk's velocity step: the joint catches up within the limits and then
+    follows exactly. Judged against a static target it was chased with full braking every
+    tick at 1 kHz and never rejoined (1998 of 1998 ticks clipped, 0.02 rad behind)."""
+    dt = 1.0 / rate
+    t = np.arange(0.0, 3.0, dt)
+    stream = np.tile(np.r_[START_POSE, 1.0], (len(t), 1))
+    stream[:, 0] += 0.3 * np.sin(2.0 * t)
+    f = SafetyFilter(_limits(1), dt)
+    f.reset(stream[0])
+    clipped = np.array([bool(f(x).clipped) for x in stream[1:]])
+    rejoined = np.flatnonzero(clipped).max() * dt
+    assert rejoined < 0.5, rejoined
+    np.testing.assert_array_equal(f.setpoint, stream[-1])
+
+
 def test_brake_stops_a_moving_arm_within_the_limits():
     limits = _limits(1)
     rate = 500.0

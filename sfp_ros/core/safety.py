@@ -18,6 +18,13 @@ constraint is a certificate: if it holds now, the braking action keeps it holdin
 from any start at rest, for any target sequence and rate. Targets are clamped to the band
 `position_margin` inside the hard limits; a joint that starts inside that band has its wall
 at its start position, shrinking as it glides back in, so it never jumps.
+
+A target the joint cannot meet exactly is approached as fast as the limits allow without
+overshooting it, judged relative to the target's own motion (its velocity from the last two
+targets): a static target is approached and held, a moving stream the joint fell behind
+(a start from rest into motion, a step) is caught up with and then passed through exactly
+again; judged against a static target, a moving one would be chased with full braking at
+every tick and never rejoined.
 """
 from __future__ import annotations
 
@@ -125,6 +132,7 @@ class SafetyFilter:
         self._a = np.zeros(n)
         self._gripper = float(np.clip(setpoint[n], 0.0, 1.0))
         self._stop: np.ndarray | None = None
+        self._last_target: np.ndarray | None = None  # for the target stream's velocity
         # a start inside the margin band (or beyond a hard limit) walls the joint at its start
         self._wall_hi = np.maximum(self._hi, self._q)
         self._wall_lo = np.minimum(self._lo, self._q)
@@ -172,7 +180,9 @@ class SafetyFilter:
         if np.any(target != setpoint[:n]):
             clipped.append("position")
         self._stop = None
-        if self._step(target):
+        previous, self._last_target = self._last_target, target
+        target_velocity = np.zeros(n) if previous is None else (target - previous) / self.dt
+        if self._step(target, target_velocity):
             clipped.append("dynamics")
         gripper = float(np.clip(setpoint[n], 0.0, 1.0))
         if abs(gripper - setpoint[n]) > GRIPPER_TOLERANCE:
@@ -188,11 +198,13 @@ class SafetyFilter:
             A, J, q, v, a = self._A, self._J, self._q, self._v, self._a
             stop = np.where(v >= 0, reach_high(q, v, a, A, J), reach_low(q, v, a, A, J))
             self._stop = np.clip(stop, self._wall_lo, self._wall_hi)
-        self._step(self._stop)
+            self._last_target = None
+        self._step(self._stop, np.zeros(self.limits.dof))
         return FilterResult(setpoint=self.setpoint, clipped="")
 
-    def _step(self, target: np.ndarray) -> bool:
-        """Advance (q, v, a) towards target; True if the target could not be met exactly."""
+    def _step(self, target: np.ndarray, target_velocity: np.ndarray) -> bool:
+        """Advance (q, v, a) towards target (moving at target_velocity); True if the target
+        could not be met exactly."""
         q, v, a, dt, A, J, V = self._q, self._v, self._a, self.dt, self._A, self._J, self._V
         # walls shrink to where the joint can stop, never below the band
         self._wall_hi = np.maximum(self._hi, np.minimum(self._wall_hi, reach_high(q, v, a, A, J)))
@@ -221,8 +233,17 @@ class SafetyFilter:
         a1 = exact
         if not feasible.all():
             # otherwise approach the target as fast as the limits allow, without overshoot
-            up = _largest_below(high, target, a_min, a_max)
-            down = -_largest_below(lambda x: -low(-x), -target, -a_max, -a_min)
+            # relative to its motion: where the error would stop, braking from a1 at once
+            def error_high(a1):
+                v1 = v + a1 * dt
+                return reach_high(q + v1 * dt - target, v1 - target_velocity, a1, A, J)
+
+            def error_low(a1):
+                v1 = v + a1 * dt
+                return reach_low(q + v1 * dt - target, v1 - target_velocity, a1, A, J)
+            zero = np.zeros_like(target)
+            up = _largest_below(error_high, zero, a_min, a_max)
+            down = -_largest_below(lambda x: -error_low(-x), zero, -a_max, -a_min)
             a1 = np.where(feasible, exact, np.where(target >= q, up, down))
         v1 = v + a1 * dt
         self._q, self._v, self._a = q + v1 * dt, v1, a1

@@ -1,0 +1,94 @@
+"""Figures of a setpoint stream: timing (missed ticks, jitter), smoothness, chunk boundaries.
+
+Plain functions of arrays, shared by the performance benchmark and its tests.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from sfp_ros.robot.fr3 import DDDQ_MAX, DDQ_MAX, DQ_MAX
+from sim_bridge.reflex import INTERFACE_KINDS, ReflexMonitor
+
+
+def timing(stamps: np.ndarray, period: float, expected: int | None = None) -> dict[str, float]:
+    """Publish stamps (s) of consecutive setpoints at a nominal period: a missed tick is an
+    interval over 1.5 periods (counted once per period it covers); jitter is
+    |interval - period|."""
+    stamps = np.sort(np.asarray(stamps, dtype=np.float64))
+    intervals = np.diff(stamps)
+    if intervals.size == 0:
+        raise ValueError("need at least two stamps")
+    long = intervals > 1.5 * period
+    missed = int(np.sum(np.round(intervals[long] / period) - 1))
+    jitter = np.abs(intervals - period) * 1e3
+    out = {"setpoints": int(stamps.size), "missed": missed,
+           "missed_fraction": missed / max(1, stamps.size + missed),
+           "jitter_ms_p50": float(np.percentile(jitter, 50)),
+           "jitter_ms_p99": float(np.percentile(jitter, 99)),
+           "interval_ms_max": float(intervals.max() * 1e3)}
+    if expected is not None:
+        out["published_fraction"] = stamps.size / expected
+    return out
+
+
+def derivatives(q: np.ndarray, dt: float) -> dict[str, np.ndarray]:
+    """Per-tick velocity, acceleration and jerk (finite differences), max over joints."""
+    q = np.asarray(q, dtype=np.float64)
+    v = np.diff(q, axis=0) / dt
+    a = np.diff(v, axis=0) / dt
+    j = np.diff(a, axis=0) / dt
+    return {"velocity": np.abs(v).max(axis=1), "acceleration": np.abs(a).max(axis=1),
+            "jerk": np.abs(j).max(axis=1)}
+
+
+def smoothness(q: np.ndarray, dt: float) -> dict[str, float]:
+    """p50 / p99 / max of |velocity|, |acceleration|, |jerk| (rad/s^n), and the maxima as
+    fractions of the FR3's limits."""
+    d = derivatives(q, dt)
+    out: dict[str, float] = {}
+    for name, limit in (("velocity", DQ_MAX.min()), ("acceleration", DDQ_MAX.min()),
+                        ("jerk", float(np.min(DDDQ_MAX)))):
+        values = d[name]
+        out[f"{name}_p50"] = float(np.percentile(values, 50))
+        out[f"{name}_p99"] = float(np.percentile(values, 99))
+        out[f"{name}_max"] = float(values.max())
+        out[f"{name}_max_of_limit"] = float(values.max() / limit)
+    return out
+
+
+def servo_stream(q: np.ndarray, rate: float, servo_hz: float = 1000.0) -> np.ndarray:
+    """A setpoint stream at ``rate`` as a position controller executes it at the servo rate:
+    linearly interpolated between setpoints (each reached one period after the previous)."""
+    q = np.asarray(q, dtype=np.float64)
+    per = servo_hz / rate
+    if abs(per - round(per)) > 1e-9 or per < 1:
+        raise ValueError(f"servo rate {servo_hz} must be an integer multiple of {rate}")
+    t = np.arange(len(q))
+    fine = np.arange(0, len(q) - 1 + 1e-9, 1.0 / round(per))
+    return np.stack([np.interp(fine, t, q[:, i]) for i in range(q.shape[1])], axis=1)
+
+
+def reflexes(q_servo: np.ndarray, servo_hz: float = 1000.0) -> dict[str, int]:
+    """Would-be reflexes of a servo-rate position reference (the bridge's position-interface
+    checks: position, velocity, acceleration and jerk of the commanded stream)."""
+    monitor = ReflexMonitor()
+    monitor.reset(q_servo[0])
+    for q in q_servo[1:]:
+        monitor.check(q, 1.0 / servo_hz, INTERFACE_KINDS["position"])
+    return {"total": monitor.total, **dict(monitor.counts)}
+
+
+def boundary_steps(q: np.ndarray, steps_per_chunk: int, first: int = 0) -> dict[str, float]:
+    """Setpoint steps (max over joints, rad) into the first tick of each chunk vs inside a
+    chunk; tick i (from ``first``, the first tick of a chunk) starts a chunk when
+    i % steps_per_chunk == 0."""
+    step = np.abs(np.diff(np.asarray(q, dtype=np.float64), axis=0)).max(axis=1)
+    index = np.arange(1, len(q)) - first  # the tick each step leads into
+    at_boundary = (index > 0) & (index % steps_per_chunk == 0)
+    inside = (index > 0) & ~at_boundary
+    b, c = step[at_boundary], step[inside]
+    if b.size == 0 or c.size == 0:
+        raise ValueError("stream too short for a chunk boundary")
+    return {"boundary_median": float(np.median(b)), "boundary_p90": float(np.percentile(b, 90)),
+            "in_chunk_median": float(np.median(c)), "ratio": float(np.median(b) / np.median(c)),
+            "boundaries": int(b.size)}

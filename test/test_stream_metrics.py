@@ -1,0 +1,45 @@
+"""The benchmark's stream figures on streams whose answers are known."""
+import numpy as np
+import pytest
+
+from sfp_ros.evaluation.stream_metrics import (boundary_steps, reflexes, servo_stream,
+                                               smoothness, timing)
+from sfp_ros.robot.fr3 import START_POSE
+
+
+def test_timing_counts_each_period_a_gap_covers_and_the_jitter():
+    stamps = list(np.arange(100) * 0.01)
+    del stamps[50:52]  # two ticks lost: one 30 ms interval
+    stamps[10] += 0.0004  # one late tick: jitter 0.4 ms on two intervals
+    t = timing(np.array(stamps), 0.01, expected=100)
+    assert t["missed"] == 2 and t["setpoints"] == 98
+    assert t["published_fraction"] == pytest.approx(0.98)
+    assert t["interval_ms_max"] == pytest.approx(30.0)
+    assert t["jitter_ms_p50"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_stream_linear_between_10_hz_points_reflexes_where_a_substepped_one_does_not():
+    """The same smooth motion (a 0.5 rad cosine over 1 s on joint 1), once sampled at
+    1 kHz, once at 10 Hz and linearly interpolated: the interpolated one has a velocity
+    kink at every 10 Hz point, i.e. acceleration / jerk spikes at the servo rate."""
+    t = np.arange(0, 1.0 + 1e-9, 0.001)
+    q = np.tile(START_POSE, (len(t), 1))
+    q[:, 0] += 0.25 * (1 - np.cos(np.pi * t))
+    coarse = servo_stream(q[::100], 10.0)
+    np.testing.assert_allclose(coarse[::100], q[::100])
+    assert reflexes(q)["total"] == 0
+    kinked = reflexes(coarse)
+    assert kinked.get("jerk_discontinuity", 0) >= 5
+    assert smoothness(coarse, 0.001)["jerk_max"] > 100 * smoothness(q, 0.001)["jerk_max"]
+
+
+def test_boundary_steps_find_the_step_at_every_chunk_start():
+    q = np.tile(START_POSE, (41, 1))
+    steps = np.full(40, 0.001)
+    steps[7::8] = 0.006  # into ticks 8, 16, 24, 32, 40
+    q[1:, 0] += np.cumsum(steps)
+    b = boundary_steps(q, 8)
+    assert b["boundaries"] == 5
+    assert b["boundary_median"] == pytest.approx(0.006)
+    assert b["in_chunk_median"] == pytest.approx(0.001)
+    assert b["ratio"] == pytest.approx(6.0)
