@@ -47,7 +47,9 @@ policy_node:
     rearm_ticks: 3
     chunk_start: blend
     plan_ahead: 0.005
-    timing: thread
+    timing: deadline
+    spin_wait: 0.0005
+    realtime_priority: 20     # below franka_ros2's control loop; needs rtprio rights
     position_margin: 0.1      # more room on the real robot
     velocity_scale: 0.5
     acceleration_scale: 0.5

@@ -46,7 +46,9 @@ policy_node:
     rearm_ticks: 3            # valid ticks in a row before streaming resumes after a fault
     chunk_start: blend        # blend: no step at chunk boundaries | measured: the paper's
     plan_ahead: 0.005         # s; sub-stepping encodes the next chunk's observation early
-    timing: thread            # thread: absolute deadlines on the steady clock | timer (rclpy)
+    timing: deadline          # deadline: absolute steady-clock deadlines | timer (rclpy)
+    spin_wait: 0.0005         # s busy-waited before each deadline (sleeps wake late)
+    realtime_priority: 20     # SCHED_FIFO while active (refused without rtprio: a warning)
     position_margin: 0.05     # rad kept from every joint limit
     velocity_scale: 0.8       # fraction of the FR3 velocity limits
     acceleration_scale: 0.8   # fraction of the FR3 acceleration limits

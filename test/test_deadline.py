@@ -23,9 +23,9 @@ def _run(costs, period=0.01):
         starts.append(fake.t)
         fake.t += costs[len(starts) - 1]
         if len(starts) == len(costs):
-            loop._stop.set()
-    loop = DeadlineLoop(period, tick, clock=fake.clock, sleep=fake.sleep)
-    loop.run()
+            loop.stop()
+    loop = DeadlineLoop(period, tick, clock=fake.clock)
+    loop.run(fake.sleep)
     return starts, loop
 
 
@@ -53,3 +53,51 @@ def test_an_overrun_skips_the_deadlines_it_covered_and_counts_them():
 def test_a_bad_period_is_refused():
     with pytest.raises(ValueError, match="period"):
         DeadlineLoop(0.0, lambda: None)
+
+
+def test_spinning_wakes_on_time_where_the_sleep_would_not():
+    """A sleep that overshoots by 0.3 ms (as on a loaded VM): without spin every tick
+    starts 0.3 ms late; with a 0.5 ms spin window the loop sleeps only until the window
+    and busy-waits the rest, on time."""
+    for spin, lateness in ((0.0, 0.0003), (0.0005, 0.0)):
+        fake, starts = FakeTime(), []
+
+        def late_sleep(s):
+            fake.t += s + 0.0003
+
+        def clock():
+            fake.t += 1e-6  # reading the clock takes a moment (the busy-wait advances)
+            return fake.t
+
+        def tick():
+            starts.append(fake.t)
+            if len(starts) == 20:
+                loop.stop()
+        loop = DeadlineLoop(0.001, tick, spin=spin, clock=clock)
+        loop.run(late_sleep)
+        late = list(loop.stats.lateness)
+        assert max(late) == pytest.approx(lateness, abs=2e-6), (spin, max(late))
+        assert loop.stats.missed == 0
+
+
+def test_messages_are_handled_between_ticks_even_when_the_gap_is_all_spin_window():
+    """A 0.8 ms tick at 1 kHz with a 0.5 ms spin window: the 0.2 ms left between ticks is
+    inside the window, yet idle(0) runs once per tick (policy_node's messages would
+    otherwise never be read: its joint states went stale at 1 kHz)."""
+    fake, idles = FakeTime(), []
+
+    def clock():
+        fake.t += 1e-6
+        return fake.t
+
+    def idle(timeout):
+        idles.append(timeout)
+        fake.t += timeout
+
+    def tick():
+        fake.t += 0.0008
+        if loop.stats.ticks == 50:
+            loop.stop()
+    loop = DeadlineLoop(0.001, tick, spin=0.0005, clock=clock)
+    loop.run(idle)
+    assert len(idles) >= 49 and loop.stats.missed == 0

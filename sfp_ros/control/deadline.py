@@ -1,18 +1,25 @@
 """A periodic loop on absolute deadlines, for the control tick (ROS-free).
 
-An rclpy timer re-arms from when its callback ran and shares one executor thread with every
-subscription, so a burst of messages or a slow callback delays the tick and the delay
-accumulates. Here tick n is due at start + n * period on the steady clock, whatever happened
-before; a tick that cannot start before its successor is due is skipped and counted as
-missed (never run late twice), so the stream keeps its time grid.
+An rclpy timer re-arms from when its callback ran and waits behind every other callback of
+its executor, so delays accumulate. Here tick n is due at start + n * period on the steady
+clock, whatever happened before; a tick that cannot start before its successor is due is
+skipped and counted as missed (never run late twice), so the stream keeps its time grid.
+
+The loop runs in the caller's thread and hands its idle time to `idle(timeout)` (policy_node
+passes its executor's spin_once, so messages are handled between ticks in the same thread:
+no second Python thread competes for the GIL with the tick). A sleep or wait wakes 0.1-0.8
+ms late on a loaded or virtual machine, so the last `spin` seconds before a deadline are
+busy-waited (a small share of a core at 100 Hz, most of one at 1 kHz). idle(0) is still
+called once between two ticks whose gap is all spin window, so messages are never starved.
 """
 from __future__ import annotations
 
-import threading
 import time
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable
+
+IDLE_CHUNK = 0.05  # s: idle() is never asked to wait longer, so stop() is seen promptly
 
 
 @dataclass
@@ -25,48 +32,51 @@ class DeadlineStats:
 
 
 class DeadlineLoop:
-    """Calls tick() at start + n * period (n = 1, 2, ...) on its own thread until stop()."""
+    """Calls tick() at start + n * period (n = 1, 2, ...) until stop()."""
 
-    def __init__(self, period: float, tick: Callable[[], None], name: str = "sfp-control",
-                 clock: Callable[[], float] = time.monotonic,
-                 sleep: Callable[[float], None] = time.sleep) -> None:
+    def __init__(self, period: float, tick: Callable[[], None], spin: float = 0.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         if not period > 0:
             raise ValueError(f"period must be > 0, got {period}")
+        if not 0.0 <= spin:
+            raise ValueError(f"spin must be >= 0, got {spin}")
         self.period = period
+        self.spin = spin
         self._tick = tick
-        self._clock, self._sleep = clock, sleep
-        self._name = name
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._clock = clock
+        self._due = clock() + period
+        self._stopped = False
+        self._idled = False  # idle() called since the last tick
         self.stats = DeadlineStats()
 
-    def start(self) -> None:
-        self._stop.clear()
-        self._thread = threading.Thread(target=self.run, name=self._name, daemon=True)
-        self._thread.start()
-
     def stop(self) -> None:
-        """Returns once the tick in progress (if any) has finished."""
-        self._stop.set()
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join()
-        self._thread = None
+        """End run() after the current turn (from a tick or an idle callback)."""
+        self._stopped = True
 
-    def run(self) -> None:
-        """The loop itself (start() runs it on a thread)."""
-        due = self._clock() + self.period
-        while not self._stop.is_set():
-            wait = due - self._clock()
-            if wait > 0:
-                self._sleep(min(wait, 0.05))  # wake at least every 50 ms to see stop()
-                continue
-            late = -wait
-            if late >= self.period:  # its successor is due already: skip to the grid
-                skipped = int(late // self.period)
-                self.stats.missed += skipped
-                due += skipped * self.period
-                late -= skipped * self.period
-            self.stats.lateness.append(late)
-            self.stats.ticks += 1
-            self._tick()
-            due += self.period
+    def turn(self, idle: Callable[[float], None]) -> bool:
+        """One step: idle until the spin window, busy-wait in it, or tick when due.
+        Returns whether it ticked."""
+        wait = self._due - self._clock()
+        if wait > self.spin or (wait > 0 and not self._idled):
+            idle(min(max(wait - self.spin, 0.0), IDLE_CHUNK))
+            self._idled = True
+            return False
+        if wait > 0:
+            return False  # busy-wait the last `spin` seconds
+        late = -wait
+        if late >= self.period:  # its successor is due already: skip to the grid
+            skipped = int(late // self.period)
+            self.stats.missed += skipped
+            self._due += skipped * self.period
+            late -= skipped * self.period
+        self.stats.lateness.append(late)
+        self.stats.ticks += 1
+        self._due += self.period
+        self._idled = False
+        self._tick()
+        return True
+
+    def run(self, idle: Callable[[float], None] = time.sleep) -> None:
+        """turn() until stop()."""
+        while not self._stopped:
+            self.turn(idle)

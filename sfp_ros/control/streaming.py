@@ -7,8 +7,8 @@ Per tick:
   holding?                 yes -> re-arm after `rearm_ticks` valid ticks at rest, from the last
                                   command if the arm is there, else from the measured state
   demo-step boundary           -> push the newest observation into the history (sampled
-                                  plan_ahead early when sub-stepping, where the next chunk's
-                                  observation is encoded on a worker thread)
+                                  plan_ahead early when sub-stepping, where the next chunk is
+                                  planned on a worker thread)
   chunk boundary               -> start the chunk from the measured state (state imitation;
                                   its offset from the last command fades out over the chunk,
                                   chunk_start) or the last command (action imitation)
@@ -63,10 +63,11 @@ class ControlConfig:
             step at the boundary and ends the chunk on the measured-state flow) or
             "measured" (the paper's execution: a step of the tracking lag every chunk).
             Action imitation starts from the last command either way.
-        plan_ahead: when sub-stepping, observations are sampled and the next chunk's
-            observation encoded this long (s, rounded up to whole ticks, less than one demo
-            step) before the chunk boundary, on a worker thread, so the boundary tick costs
-            no more than any other; 0 encodes at the boundary.
+        plan_ahead: when sub-stepping, observations are sampled and the next chunk planned
+            (the observation encoded, SFP's FiLM conditioning computed) this long (s, rounded
+            up to whole ticks, less than one demo step) before the chunk boundary, on a
+            worker thread, so the boundary tick costs little more than any other; 0 plans at
+            the boundary.
     """
 
     control_rate: float = 10.0
@@ -311,7 +312,7 @@ class StreamingController:
         if i == 0 or (i + lead) % self.config.substeps == 0:  # a demo step's observation
             self.history.push(obs_state, values.get("image"))
             if lead and i > 0 and (i + lead) % self._steps_per_chunk == 0:
-                self._plan = self._planner.submit(self._encode,
+                self._plan = self._planner.submit(self._plan_chunk,
                                                   *self.history.tensors(self.policy.device))
         self._tick_index += 1
         action = self._next_action(state)
@@ -336,9 +337,9 @@ class StreamingController:
             self._offset = self.command - state if state_start and \
                 self.config.chunk_start == "blend" else None
             self._chunk_tick = 0
-            if self._plan is not None:  # encoded ahead of the boundary
-                cond, self._plan = self._plan.result(), None
-                policy.begin_encoded(cond, start)
+            if self._plan is not None:  # planned ahead of the boundary
+                plan, self._plan = self._plan.result(), None
+                policy.begin_planned(plan, start)
             else:
                 policy.begin_chunk(*self.history.tensors(policy.device), start)
         action = policy.next_action()[0].double().cpu().numpy()
@@ -348,9 +349,9 @@ class StreamingController:
             action = action + fade * self._offset
         return action
 
-    def _encode(self, obs_state: torch.Tensor, image: torch.Tensor | None) -> torch.Tensor:
+    def _plan_chunk(self, obs_state: torch.Tensor, image: torch.Tensor | None):
         with torch.inference_mode():  # thread-local: the worker enters it itself
-            return self.policy.encode(obs_state, image)
+            return self.policy.plan(obs_state, image)
 
     def _hold(self, reason: str, lost_pose: bool) -> Tick:
         """Stop streaming; brake unless the arm's pose is no longer known."""

@@ -84,27 +84,38 @@ class StreamingIntegrator:
         self._x, self._cond, self._step, self._chunk_step = None, None, 0, None
 
     def start_chunk(
-        self, a_start: Tensor, cond: Tensor, generator: torch.Generator | None = None
+        self, a_start: Tensor, cond: Tensor, generator: torch.Generator | None = None,
+        planned: ChunkStep | None = None
     ) -> None:
-        """Begin a chunk from the measured state or last command (B, D), conditioning (B, C)."""
+        """Begin a chunk from the measured state or last command (B, D), conditioning (B, C)
+        (planned: plan(cond), computed ahead)."""
         if not torch.isfinite(a_start).all():
             raise ValueError("start action contains non-finite values")
         x0 = self.flow.initial_state(a_start, self.config.sigma0, generator)
-        self.start_from_state(x0, cond)
+        self.start_from_state(x0, cond, planned)
 
-    def start_from_state(self, x0: Tensor, cond: Tensor) -> None:
+    def start_from_state(self, x0: Tensor, cond: Tensor, planned: ChunkStep | None = None
+                         ) -> None:
         """Begin a chunk from a full flow state (B, S), e.g. a sampled [a_0, z_0]."""
         self._x = x0.clone()
         self._cond = cond
         self._step = 0
-        if self.prepare is not None:
-            c = self.config
-            if self._times is None or self._times.dtype != x0.dtype \
-                    or self._times.device != x0.device:
-                self._times = torch.tensor([k / (c.t_pred * c.substeps)  # as self.t, exactly
-                                            for k in range(c.steps_per_chunk)],
-                                           dtype=x0.dtype, device=x0.device)
-            self._chunk_step = self.prepare(self._times, cond, x0.dtype)
+        self._chunk_step = planned if planned is not None else self.plan(cond)
+
+    def plan(self, cond: Tensor) -> ChunkStep | None:
+        """The chunk's prepared step for conditioning cond (None without prepare); touches
+        no integrator state but a cache, so it can run ahead of the chunk on another
+        thread."""
+        if self.prepare is None:
+            return None
+        c = self.config
+        times = self._times
+        if times is None or times.dtype != cond.dtype or times.device != cond.device:
+            times = torch.tensor([k / (c.t_pred * c.substeps)  # as self.t, exactly
+                                  for k in range(c.steps_per_chunk)],
+                                 dtype=cond.dtype, device=cond.device)
+            self._times = times
+        return self.prepare(times, cond, cond.dtype)
 
     @torch.no_grad()
     def step(self) -> Tensor:

@@ -233,18 +233,17 @@ class SafetyFilter:
         a1 = exact
         if not feasible.all():
             # otherwise approach the target as fast as the limits allow, without overshoot
-            # relative to its motion: where the error would stop, braking from a1 at once
-            def error_high(a1):
-                v1 = v + a1 * dt
-                return reach_high(q + v1 * dt - target, v1 - target_velocity, a1, A, J)
+            # relative to its motion: where the error would stop, braking from a1 at once.
+            # Downward joints are mirrored, so one bisection serves both directions.
+            sign = np.where(target >= q, 1.0, -1.0)
+            qs, vs, ts, vts = sign * q, sign * v, sign * target, sign * target_velocity
 
-            def error_low(a1):
-                v1 = v + a1 * dt
-                return reach_low(q + v1 * dt - target, v1 - target_velocity, a1, A, J)
-            zero = np.zeros_like(target)
-            up = _largest_below(error_high, zero, a_min, a_max)
-            down = -_largest_below(lambda x: -error_low(-x), zero, -a_max, -a_min)
-            a1 = np.where(feasible, exact, np.where(target >= q, up, down))
+            def error_reach(a1):
+                v1 = vs + a1 * dt
+                return reach_high(qs + v1 * dt - ts, v1 - vts, a1, A, J)
+            lo, hi = np.where(sign > 0, a_min, -a_max), np.where(sign > 0, a_max, -a_min)
+            approach = sign * _largest_below(error_reach, np.zeros_like(q), lo, hi)
+            a1 = np.where(feasible, exact, approach)
         v1 = v + a1 * dt
         self._q, self._v, self._a = q + v1 * dt, v1, a1
         self._q = np.where(feasible, target, self._q)  # exact where feasible (no rounding)

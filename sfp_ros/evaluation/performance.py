@@ -147,8 +147,12 @@ def method_latency(image: bool, repeats: int) -> dict[str, Any]:
 
 # ---- controller ticks -------------------------------------------------------------------------
 def controller_ticks(rate: float, seconds: float) -> dict[str, Any]:
-    """The node's per-tick work without DDS, on an arm that follows every setpoint."""
+    """The node's per-tick work without DDS, paced by the node's deadline loop (so the
+    planner thread and the sleeps between ticks are as in policy_node), on an arm that
+    follows every setpoint."""
+    from sfp_ros.control.deadline import DeadlineLoop
     from sfp_ros.control.streaming import ControlConfig, StreamingController
+    from sfp_ros.nodes.policy_config import PolicyNodeConfig
     from sfp_ros.robot.fr3 import FINGER_MAX, FR3ObservationRule, START_POSE, default_limits
     loaded = _shipped()
     meta = loaded.metadata
@@ -156,24 +160,36 @@ def controller_ticks(rate: float, seconds: float) -> dict[str, Any]:
     controller = StreamingController(loaded.policy, meta["dataset"],
                                      FR3ObservationRule(3, None), config, default_limits())
     controller.reset(0)
-    q = np.concatenate([START_POSE, [FINGER_MAX]])
-    ticks, boundary = [], []
     controller.filter = timed = _TimedFilter(controller.filter)
     per_chunk = loaded.policy.config.t_chunk * config.substeps
-    with torch.inference_mode():
-        for i in range(int(seconds * rate)):
-            now = 100.0 + i / rate
-            controller.update("joint_states", q.copy(), now, now)
-            controller.update("features", FEATURES, now, now)
-            tick = controller.tick(now)
-            if tick.setpoint is None:
-                raise RuntimeError(f"controller held: {tick.reason}")
-            q = np.concatenate([tick.setpoint[:7], [tick.setpoint[7] * FINGER_MAX]])
-            (boundary if i % per_chunk == 0 else ticks).append(tick.compute_s)
+    state = {"q": np.concatenate([START_POSE, [FINGER_MAX]]), "i": 0}
+    ticks, boundary, errors = [], [], []
+
+    def tick() -> None:
+        i = state["i"]
+        now = 100.0 + i / rate
+        controller.update("joint_states", state["q"].copy(), now, now)
+        controller.update("features", FEATURES, now, now)
+        with torch.inference_mode():
+            result = controller.tick(now)
+        if result.setpoint is None:
+            errors.append(result.reason)
+            loop.stop()
+            return
+        state["q"] = np.concatenate([result.setpoint[:7], [result.setpoint[7] * FINGER_MAX]])
+        (boundary if i % per_chunk == 0 else ticks).append(result.compute_s)
+        state["i"] = i + 1
+        if state["i"] >= seconds * rate:
+            loop.stop()
+    loop = DeadlineLoop(1.0 / rate, tick, spin=PolicyNodeConfig.spin_wait)
+    loop.run(time.sleep)
+    if errors:
+        raise RuntimeError(f"controller held: {errors[0]}")
     skip = len(ticks) // 10  # warm-up
     return {"rate_hz": rate, "tick": _ms(ticks[skip:]), "boundary_tick": _ms(boundary[1:]),
             "filter": _ms(timed.seconds[skip:]), "clipped": controller.stats.clipped,
-            "lead_ticks": config.lead_ticks}
+            "lead_ticks": config.lead_ticks, "missed": loop.stats.missed,
+            "late": _ms(list(loop.stats.lateness))}
 
 
 class _TimedFilter:
@@ -308,6 +324,7 @@ def node_run(listener: Listener, logs: Path, rate: float, seconds: float,
     stamps = np.array([s for s, _ in stream])
     out = {"rate_hz": rate, **_stream_timing(stamps, rate, seconds),
            "node": {k: diag.get(k) for k in ("tick_ms_p50", "tick_ms_p99", "tick_ms_max",
+                                             "compute_ms_p50", "compute_ms_p99",
                                              "missed_ticks", "tick_late_ms_p99",
                                              "tick_late_ms_max", "timing", "streamed")},
            "bridge_reflexes": bridge.get("reflexes"), "exit_codes": codes,
@@ -537,7 +554,9 @@ def _jsonable(value):
 
 
 def run(sections: tuple[str, ...], quick: bool, logs: Path) -> dict[str, Any]:
+    from sfp_ros.nodes.policy_node import SWITCH_INTERVAL
     torch.set_num_threads(1)
+    sys.setswitchinterval(SWITCH_INTERVAL)  # as in policy_node: the planner thread gets in
     scale = 0.1 if quick else 1.0
     results: dict[str, Any] = {"machine": machine(), "quick": quick}
     if "latency" in sections:
@@ -546,8 +565,8 @@ def run(sections: tuple[str, ...], quick: bool, logs: Path) -> dict[str, Any]:
                               "state": method_latency(False, repeats // 10),
                               "image": method_latency(True, repeats // 10)}
     if "ticks" in sections:
-        results["ticks"] = [controller_ticks(rate, max(2.0, 20.0 * scale) if rate > 10 else 30)
-                            for rate in (10.0, 100.0, 500.0, 1000.0)]
+        results["ticks"] = [controller_ticks(rate, seconds * max(scale, 0.2)) for rate, seconds
+                            in ((10.0, 20.0), (100.0, 20.0), (500.0, 10.0), (1000.0, 10.0))]
     if "smoothness" in sections:
         results["smoothness"] = [smoothness_run(rate, 5.0) for rate in (100.0, 1000.0)]
     ros = [s for s in ("nodes", "boundaries", "bridge") if s in sections]

@@ -1,6 +1,7 @@
 """policy_node parameters: declared, read and validated in this one place (no rclpy here)."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -34,9 +35,15 @@ class PolicyNodeConfig:
             someone else (or the sim was reset): hold and re-arm from the measured state.
         rearm_ticks: valid ticks in a row before streaming resumes after a fault.
         chunk_start, plan_ahead: chunk restarts (see ControlConfig).
-        timing: "thread" (a dedicated thread ticks at absolute steady-clock deadlines; the
-            executor only handles messages) or "timer" (an rclpy timer; forced on sim time,
+        timing: "deadline" (ticks at absolute steady-clock deadlines, messages handled in
+            between in the same thread) or "timer" (an rclpy timer; always on sim time,
             where /clock drives the ticks).
+        spin_wait: s before each deadline the loop busy-waits instead of waiting for
+            messages (timing: deadline): a wait can wake up to ~1 ms late; 0 never spins.
+        realtime_priority: SCHED_FIFO priority (1-98) for the node's thread once active, so
+            waking a subscriber or another process cannot preempt a tick (needs rtprio
+            rights, e.g. the realtime group franka's set-up creates; refused -> a warning,
+            normal scheduling); 0 keeps normal scheduling.
         position_margin, velocity_scale, acceleration_scale, jerk_scale: safety filter
             (see SafetyLimits).
         arm_joints, gripper_joint: names matched in /joint_states (never positions).
@@ -64,7 +71,9 @@ class PolicyNodeConfig:
     rearm_ticks: int = 3
     chunk_start: str = "blend"
     plan_ahead: float = 0.005
-    timing: str = "thread"
+    timing: str = "deadline"
+    spin_wait: float = 0.0005
+    realtime_priority: int = 0
     position_margin: float = 0.05
     velocity_scale: float = 0.8
     acceleration_scale: float = 0.8
@@ -83,8 +92,14 @@ class PolicyNodeConfig:
                              f"{self.trajectory_stamp!r}")
         if len(self.arm_joints) != 7 or len(set(self.arm_joints)) != 7:
             raise ValueError(f"arm_joints must be 7 distinct names, got {self.arm_joints}")
-        if self.timing not in ("thread", "timer"):
-            raise ValueError(f"timing must be 'thread' or 'timer', got {self.timing!r}")
+        if not (math.isfinite(self.spin_wait) and 0.0 <= self.spin_wait < 1.0 / self.control_rate):
+            raise ValueError(f"spin_wait must be in [0, one control period), got "
+                             f"{self.spin_wait}")
+        if not 0 <= self.realtime_priority <= 98:
+            raise ValueError(f"realtime_priority must be in [0, 98], got "
+                             f"{self.realtime_priority}")
+        if self.timing not in ("deadline", "timer"):
+            raise ValueError(f"timing must be 'deadline' or 'timer', got {self.timing!r}")
         if self.num_threads < 1:
             raise ValueError(f"num_threads must be >= 1, got {self.num_threads}")
         self.limits()  # the filter and controller configs validate their own fields

@@ -4,20 +4,22 @@ Thin wiring around the ROS-free StreamingController (sfp_ros.control.streaming),
 input freshness, the observation history, chunk restarts, sub-steps, the safety filter and
 hold / re-arm:
 configure  load the checkpoint, check it against the robot, create topics and the controller
-activate   start the control loop (the controller starts afresh): a thread ticking at
-           absolute steady-clock deadlines (timing: thread), or an rclpy timer on sim time
+activate   start the control loop (the controller starts afresh): ticks at absolute
+           steady-clock deadlines, messages handled in between in the same thread (timing:
+           deadline), or an rclpy timer (timing: timer; always on sim time)
 deactivate stop streaming; the robot's controller holds the last setpoint
 cleanup    drop topics, timer and policy (configure may follow again)
-Messages are converted on the executor thread and handed to the controller under a lock;
-each tick publishes what it returns from pre-built messages. Diagnostics run on the steady
+Messages are converted and handed to the controller; each tick publishes what it returns
+from pre-built messages. Diagnostics run on the steady
 clock, so they keep coming when /clock stops.
 """
 from __future__ import annotations
 
 import gc
+import os
 import signal
 import sys
-import threading
+from functools import partial
 import time
 from collections import deque
 
@@ -46,7 +48,7 @@ from sfp_ros.robot.camera import fit_image
 from sfp_ros.robot.fr3 import FR3ObservationRule
 
 ERROR_PERIOD = 1.0  # s between repeats of the same error
-SWITCH_INTERVAL = 2e-4  # s; the GIL hand-over wait of a waking control thread (default 5 ms)
+SWITCH_INTERVAL = 2e-4  # s; how long the planner thread can hold up a tick (default 5 ms)
 
 
 class PolicyNode(LifecycleNode):
@@ -58,10 +60,10 @@ class PolicyNode(LifecycleNode):
         self.loaded: LoadedPolicy | None = None
         self.controller: StreamingController | None = None
         self.timer = None  # rclpy timer (sim time) ...
-        self.loop: DeadlineLoop | None = None  # ... or the deadline thread
-        self._lock = threading.Lock()  # the controller: executor thread vs control thread
+        self.loop: DeadlineLoop | None = None  # ... or the deadline loop main() drives
         self._subs, self._pubs = [], []
-        self._tick_ms: deque[float] = deque(maxlen=1000)
+        self._tick_ms: deque[float] = deque(maxlen=1000)  # tick start -> published
+        self._compute_ms: deque[float] = deque(maxlen=1000)  # the controller's share
         self._published = 0
         self._first_setpoint_ms = np.nan
         self._last_error = ("", -np.inf)
@@ -158,25 +160,36 @@ class PolicyNode(LifecycleNode):
         return (time.perf_counter() - start) * 1e3
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        with self._lock:
-            self.controller.reset(self.config.seed)
+        self.controller.reset(self.config.seed)
         self._first_setpoint_ms = np.nan
         self._last_tick = time.monotonic()
         self._gripper_countdown = 0
         gc.collect()
         gc.freeze()  # the loaded policy and node stay out of every later collection
+        self._set_priority(self.config.realtime_priority)
         period = 1.0 / self.config.control_rate
         sim_time = self.get_parameter("use_sim_time").value
-        if self.config.timing == "thread" and not sim_time:
-            self.loop = DeadlineLoop(period, self._tick)
-            self.loop.start()
+        if self.config.timing == "deadline" and not sim_time:
+            self.loop = DeadlineLoop(period, self._tick, spin=self.config.spin_wait)
         else:  # on sim time /clock drives the ticks
             self.timer = self.create_timer(period, self._tick)
         self.get_logger().info(
-            f"active: streaming setpoints ({'deadline thread' if self.loop else 'rclpy timer'})")
+            f"active: streaming setpoints ({'deadline loop' if self.loop else 'rclpy timer'})")
         return super().on_activate(state)
 
+    def _set_priority(self, priority: int) -> None:
+        """SCHED_FIFO at ``priority`` for this thread (0: back to normal scheduling)."""
+        if priority == 0 and os.sched_getscheduler(0) == os.SCHED_OTHER:
+            return
+        policy = os.SCHED_FIFO if priority else os.SCHED_OTHER
+        try:
+            os.sched_setscheduler(0, policy, os.sched_param(priority))
+        except (PermissionError, OSError) as error:
+            self.get_logger().warn(f"realtime_priority {priority} refused ({error}); "
+                                   "normal scheduling (grant rtprio, e.g. the realtime group)")
+
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._set_priority(0)
         self._stop_timer()
         self.get_logger().info("inactive: holding")
         return super().on_deactivate(state)
@@ -195,7 +208,7 @@ class PolicyNode(LifecycleNode):
 
     def _stop_timer(self) -> None:
         if self.loop is not None:
-            self.loop.stop()  # returns after the tick in progress
+            self.loop.stop()
             self.loop = None
         if self.timer is not None:
             self.destroy_timer(self.timer)
@@ -221,11 +234,9 @@ class PolicyNode(LifecycleNode):
         try:
             value = parse(msg)
         except ValueError as error:
-            with self._lock:
-                self.controller.reject(name, str(error))
+            self.controller.reject(name, str(error))
             return
-        with self._lock:
-            self.controller.update(name, value, now if stamp is None else stamp, now)
+        self.controller.update(name, value, now if stamp is None else stamp, now)
 
     def _on_joints(self, msg: JointState) -> None:
         c = self.config
@@ -246,12 +257,12 @@ class PolicyNode(LifecycleNode):
     def _tick(self) -> None:
         start = time.perf_counter()
         self._last_tick = time.monotonic()
-        with self._lock:
-            tick = self.controller.tick(self._now())
-            first_complete = self.controller.first_complete_arrival
+        tick = self.controller.tick(self._now())
+        first_complete = self.controller.first_complete_arrival
         if tick.setpoint is not None:
             self._publish(tick.setpoint)
             self._tick_ms.append((time.perf_counter() - start) * 1e3)
+            self._compute_ms.append(tick.compute_s * 1e3)
         if tick.reason:
             self._report(tick.reason)
         if tick.streaming and np.isnan(self._first_setpoint_ms):
@@ -301,8 +312,8 @@ class PolicyNode(LifecycleNode):
         if stalled:  # on sim time the timer waits for /clock
             status.level = DiagnosticStatus.WARN
             status.message = "control timer stalled (is /clock running?)"
-        # list(deque) is one C call: atomic against the control thread's appends
         ticks = np.array(list(self._tick_ms) or [0.0])
+        compute = np.array(list(self._compute_ms) or [0.0])
         values = {"state": "active" if active else ("inactive" if controller else
                                                     "unconfigured"),
                   "stalled": str(stalled),
@@ -311,10 +322,12 @@ class PolicyNode(LifecycleNode):
                   "first_setpoint_ms": f"{self._first_setpoint_ms:.1f}",
                   "tick_ms_p50": f"{np.percentile(ticks, 50):.3f}",
                   "tick_ms_p99": f"{np.percentile(ticks, 99):.3f}",
-                  "tick_ms_max": f"{ticks.max():.3f}"}
+                  "tick_ms_max": f"{ticks.max():.3f}",
+                  "compute_ms_p50": f"{np.percentile(compute, 50):.3f}",
+                  "compute_ms_p99": f"{np.percentile(compute, 99):.3f}"}
         if self.loop is not None:  # lateness of tick starts against their deadlines
             late = np.array(list(self.loop.stats.lateness) or [0.0]) * 1e3
-            values.update({"timing": "deadline thread",
+            values.update({"timing": "deadline loop",
                            "missed_ticks": str(self.loop.stats.missed),
                            "tick_late_ms_p50": f"{np.percentile(late, 50):.3f}",
                            "tick_late_ms_p99": f"{np.percentile(late, 99):.3f}",
@@ -331,6 +344,10 @@ class PolicyNode(LifecycleNode):
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(msg)
+
+
+def _spin_once(executor, timeout: float) -> None:
+    executor.spin_once(timeout_sec=timeout)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -351,10 +368,14 @@ def main(argv: list[str] | None = None) -> int:
                 code = 1
             elif node.trigger_activate() != TransitionCallbackReturn.SUCCESS:
                 code = 1
+        idle = partial(_spin_once, executor)
         while code == 0 and not stop and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
+            if node.loop is not None:  # active on the deadline loop: ticks between messages
+                node.loop.turn(idle)
+            else:
+                executor.spin_once(timeout_sec=0.05)
     finally:
-        node._stop_timer()  # the control thread ends before the node's handles do
+        node._stop_timer()
         node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -110,13 +110,18 @@ class Policy(nn.Module):
     @torch.no_grad()
     def begin_chunk(self, obs_state: Tensor, image: Tensor | None, start: Tensor) -> None:
         """obs_state (B, H, S), image (B, H, 3, h, w) or None, start (B, D) raw."""
-        self.begin_encoded(self.encode(obs_state, image), start)
+        self.begin_planned(self.plan(obs_state, image), start)
 
     @torch.no_grad()
-    def begin_encoded(self, cond: Tensor, start: Tensor) -> None:
-        """begin_chunk with the observation already encoded (cond (B, C) from encode, e.g.
-        computed ahead of the chunk boundary off the control path)."""
-        self.start(cond, self.action_normalizer.normalize(start))
+    def plan(self, obs_state: Tensor, image: Tensor | None) -> Any:
+        """Everything a chunk start needs from the observation (here its encoding); changes
+        no execution state, so it can run ahead of the chunk boundary on another thread."""
+        return self.encode(obs_state, image)
+
+    @torch.no_grad()
+    def begin_planned(self, plan: Any, start: Tensor) -> None:
+        """begin_chunk with plan(obs_state, image) computed beforehand."""
+        self.start(plan, self.action_normalizer.normalize(start))
 
     def start(self, cond: Tensor, start: Tensor) -> None:
         raise NotImplementedError

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import torch
 from torch import Tensor
 
 from sfp_ros.core.conditional_flow import StabilizingConditionalFlow, StabilizingFlowConfig
@@ -56,6 +57,18 @@ class StreamingFlowPolicy(Policy):
 
     def start(self, cond: Tensor, start: Tensor) -> None:
         self.integrator.start_chunk(start, cond, self.generator)
+
+    @torch.no_grad()
+    def plan(self, obs_state: Tensor, image: Tensor | None) -> tuple[Tensor, Any]:
+        """The encoding and the chunk's prepared step (FiLM of the conditioning)."""
+        cond = self.encode(obs_state, image)
+        return cond, self.integrator.plan(cond)
+
+    @torch.no_grad()
+    def begin_planned(self, plan: tuple[Tensor, Any], start: Tensor) -> None:
+        cond, step = plan
+        self.integrator.start_chunk(self.action_normalizer.normalize(start), cond,
+                                    self.generator, planned=step)
 
     def step(self) -> Tensor:
         return self.integrator.step()
