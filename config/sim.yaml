@@ -9,7 +9,8 @@ sim_bridge:
     joint_state_rate: 100.0   # franka_bringup publishes 30 Hz by default; 100 is stricter
     camera_enabled: true
     camera_rate: 15.0
-    camera_width: 96          # the policies' input size; 640x480 renders below real time here
+    camera_width: 96          # the policies' input size (640x480 stays real time too:
+                              # frames render on their own thread, docs/performance.md)
     camera_height: 96
     camera_depth: true
     real_time_factor: 1.0     # != 1 needs publish_clock and use_sim_time on every node

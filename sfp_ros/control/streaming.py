@@ -21,6 +21,7 @@ the robot was reset or moved by someone else: the controller then forgets where 
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -149,6 +150,21 @@ class ControlStats:
     rearms: int = 0
     reasons: dict[str, int] = field(default_factory=dict)  # hold ticks by reason
     rejected: dict[str, int] = field(default_factory=dict)  # unusable readings by input
+
+
+def _scheduling() -> tuple[int, int]:
+    """This thread's (scheduling policy, priority)."""
+    return os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
+
+
+def _set_scheduling(scheduling: tuple[int, int]) -> None:
+    """Run the planner as the control thread runs: a planner at normal priority preempted
+    while it holds the GIL would stall a realtime control thread (priority inversion)."""
+    if _scheduling() != scheduling:
+        try:
+            os.sched_setscheduler(0, scheduling[0], os.sched_param(scheduling[1]))
+        except OSError:
+            pass  # the control thread got it, so this is not expected; planning goes on
 
 
 def reason_key(reason: str) -> str:
@@ -312,7 +328,7 @@ class StreamingController:
         if i == 0 or (i + lead) % self.config.substeps == 0:  # a demo step's observation
             self.history.push(obs_state, values.get("image"))
             if lead and i > 0 and (i + lead) % self._steps_per_chunk == 0:
-                self._plan = self._planner.submit(self._plan_chunk,
+                self._plan = self._planner.submit(self._plan_chunk, _scheduling(),
                                                   *self.history.tensors(self.policy.device))
         self._tick_index += 1
         action = self._next_action(state)
@@ -349,7 +365,9 @@ class StreamingController:
             action = action + fade * self._offset
         return action
 
-    def _plan_chunk(self, obs_state: torch.Tensor, image: torch.Tensor | None):
+    def _plan_chunk(self, scheduling: tuple[int, int], obs_state: torch.Tensor,
+                    image: torch.Tensor | None):
+        _set_scheduling(scheduling)
         with torch.inference_mode():  # thread-local: the worker enters it itself
             return self.policy.plan(obs_state, image)
 

@@ -298,14 +298,15 @@ def _stop_nodes(procs) -> list[int]:
 
 
 def node_run(listener: Listener, logs: Path, rate: float, seconds: float,
-             extra: dict | None = None, warmup: float = 2.0) -> dict[str, Any]:
+             extra: dict | None = None, warmup: float = 2.0,
+             bridge: dict | None = None) -> dict[str, Any]:
     """Bridge + policy_node (defaults of config/sim.yaml, setpoints stamped at publish) for
     ``seconds`` after ``warmup``; the stream as the listener received it."""
     params = {"control_rate": rate, "trajectory_stamp": "now", **(extra or {})}
     tag = f"{rate:g}hz" + "".join(f"_{v}" for v in (extra or {}).values())
     with listener.lock:
         listener.setpoints, listener.diag, listener.success = [], {}, False
-    procs = _start_nodes(listener, logs, tag, {}, params)
+    procs = _start_nodes(listener, logs, tag, {"seed": SEEDS[0], **(bridge or {})}, params)
     try:
         listener.recording = True
         if not listener.wait(lambda: len(listener.setpoints) > 0, 90.0):
@@ -339,16 +340,39 @@ def _stream_timing(stamps: np.ndarray, rate: float, seconds: float) -> dict[str,
 
 
 def boundary_runs(listener: Listener, logs: Path, seconds: float) -> dict[str, Any]:
-    """10 Hz reach: chunk-boundary vs in-chunk setpoint steps in the second half (near the
-    goal), for the paper's chunk start and the blended one."""
+    """10 Hz reach over DDS (bridge: JTC on the effort interface): chunk-boundary vs in-chunk
+    setpoint steps over the whole run, for the paper's chunk start and the blended one."""
     from sfp_ros.evaluation.stream_metrics import boundary_steps
     out = {}
     for mode in ("measured", "blend"):
         run = node_run(listener, logs, 10.0, seconds, {"chunk_start": mode}, warmup=0.0)
-        q = run.pop("positions")
-        half = (len(q) // 2) // 8 * 8  # a chunk start: the first setpoint starts chunk 0
-        out[mode] = {**boundary_steps(q[half:], 8), "success": run["success"],
+        out[mode] = {**boundary_steps(run.pop("positions"), 8), "success": run["success"],
                      "missed": run["missed"]}
+    return out
+
+
+def lagging_arm_boundaries() -> dict[str, Any]:
+    """The same without DDS on an arm that lags its command (readings stay at the start
+    pose while the command moves on, no filter): the lag step at each chunk start."""
+    from sfp_ros.control.streaming import ControlConfig, StreamingController
+    from sfp_ros.evaluation.stream_metrics import boundary_steps
+    from sfp_ros.robot.fr3 import FINGER_MAX, FR3ObservationRule, START_POSE
+    loaded = _shipped()
+    out = {}
+    joints = np.concatenate([START_POSE, [FINGER_MAX]])
+    for mode in ("measured", "blend"):
+        controller = StreamingController(loaded.policy, loaded.metadata["dataset"],
+                                         FR3ObservationRule(3, None),
+                                         ControlConfig(chunk_start=mode), None)
+        controller.reset(0)
+        stream = []
+        with torch.inference_mode():
+            for i in range(24):
+                now = 100.0 + i / 10.0
+                controller.update("joint_states", joints, now, now)
+                controller.update("features", FEATURES, now, now)
+                stream.append(controller.tick(now).setpoint[:7])
+        out[mode] = boundary_steps(np.array(stream), 8)
     return out
 
 
@@ -424,10 +448,14 @@ def smoothness_run(rate: float, seconds: float) -> dict[str, Any]:
     rows = {}
     for kind, episodes in streams.items():
         figures = [smoothness(q, 1.0 / rate) for q in episodes]
-        counts = [reflexes(servo_stream(q, rate)) for q in episodes]
+        servo = [servo_stream(q, rate) for q in episodes]
+        counts = [reflexes(q) for q in servo]
         rows[kind] = {key: float(np.max([f[key] for f in figures])) if key.endswith("max")
                       or key.endswith("of_limit") else float(np.median([f[key] for f in figures]))
                       for key in figures[0]}
+        at_servo = [smoothness(q, 1e-3) for q in servo]
+        rows[kind]["servo_acceleration_max"] = max(f["acceleration_max"] for f in at_servo)
+        rows[kind]["servo_jerk_p99"] = float(np.median([f["jerk_p99"] for f in at_servo]))
         rows[kind]["reflexes"] = int(sum(c["total"] for c in counts))
         kinds = {k for c in counts for k in c if k != "total"}
         rows[kind]["reflex_kinds"] = {k: int(sum(c.get(k, 0) for c in counts)) for k in kinds}
@@ -503,28 +531,42 @@ def markdown(results: dict[str, Any]) -> str:
                 f"{n.get('tick_late_ms_p99')} | {row['bridge_reflexes']} |")
         lines.append("")
     if "boundaries" in results:
-        lines += ["## Chunk boundaries (10 Hz reach, second half of the run: near the goal)",
-                  "", "| chunk_start | boundary step median (rad) | p90 | in-chunk median | "
-                  "ratio | boundaries | reached goal |", "|---|---|---|---|---|---|---|"]
-        for mode, row in results["boundaries"].items():
-            lines.append(f"| {mode} | {row['boundary_median']:.4f} | {row['boundary_p90']:.4f}"
-                         f" | {row['in_chunk_median']:.4f} | {row['ratio']:.2f} | "
-                         f"{row['boundaries']} | {row['success']} |")
+        lines += ["## Chunk boundaries (10 Hz, 8 actions a chunk)", "",
+                  "Setpoint step (max over joints, rad) into the first tick of a chunk vs "
+                  "inside one. `dds`: bridge + policy_node, one reach episode (6 s); "
+                  "`lagging arm`: the controller without DDS on an arm whose readings stay "
+                  "at the start pose (a lag that grows along the chunk).", "",
+                  "| setting | chunk_start | boundary step median | p90 | in-chunk median | "
+                  "boundary / in-chunk | boundaries |", "|---|---|---|---|---|---|---|"]
+        for setting, rows in results["boundaries"].items():
+            for mode, row in rows.items():
+                lines.append(f"| {setting.replace('_', ' ')} | {mode} | "
+                             f"{row['boundary_median']:.4f} | {row['boundary_p90']:.4f} | "
+                             f"{row['in_chunk_median']:.4f} | {row['ratio']:.2f} | "
+                             f"{row['boundaries']} |")
         lines.append("")
     if "smoothness" in results:
         lines += ["## Smoothness: sub-stepped SFP vs its 10 Hz actions interpolated", "",
+                  "Closed loop in the MuJoCo FR3 (reach, 3 seeds x 5 s). Left: the setpoint "
+                  "stream's finite differences at its own rate. Right: that stream as a "
+                  "position-interface controller at the 1 kHz servo executes it (linear "
+                  "between setpoints, as the JTC does with position-only points) and the "
+                  "bridge's libfranka-style checks on it.", "",
                   "| rate | stream | velocity p99 (rad/s) | acceleration p99 (rad/s^2) | max | "
-                  "jerk p99 (rad/s^3) | max | max jerk / limit | would-be reflexes (1 kHz, "
-                  "position interface) | reached goal |", "|---|---|---|---|---|---|---|---|---|"
-                  "---|"]
+                  "jerk p99 (rad/s^3) | max | servo acceleration max | servo jerk p99 | "
+                  "would-be reflexes at the servo | reached goal |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
         for row in results["smoothness"]:
             for kind in ("substepped", "interpolated"):
                 r = row[kind]
+                kinds = ", ".join(f"{k.split('_')[0]} {v}" for k, v in
+                                  sorted(r["reflex_kinds"].items()))
                 lines.append(
                     f"| {row['rate_hz']:g} Hz | {kind} | {r['velocity_p99']:.3f} | "
                     f"{r['acceleration_p99']:.2f} | {r['acceleration_max']:.2f} | "
-                    f"{r['jerk_p99']:.1f} | {r['jerk_max']:.1f} | {r['jerk_max_of_limit']:.2f} |"
-                    f" {r['reflexes']} {r['reflex_kinds'] or ''} | "
+                    f"{r['jerk_p99']:.1f} | {r['jerk_max']:.1f} | "
+                    f"{r['servo_acceleration_max']:.1f} | {r['servo_jerk_p99']:.1f} | "
+                    f"{r['reflexes']}{f' ({kinds})' if kinds else ''} | "
                     f"{r['episodes_reaching_goal']}/{row['episodes']} |")
         lines.append("")
     if "bridge" in results:
@@ -568,7 +610,8 @@ def run(sections: tuple[str, ...], quick: bool, logs: Path) -> dict[str, Any]:
         results["ticks"] = [controller_ticks(rate, seconds * max(scale, 0.2)) for rate, seconds
                             in ((10.0, 20.0), (100.0, 20.0), (500.0, 10.0), (1000.0, 10.0))]
     if "smoothness" in sections:
-        results["smoothness"] = [smoothness_run(rate, 5.0) for rate in (100.0, 1000.0)]
+        results["smoothness"] = [smoothness_run(rate, 2.0 if quick else 5.0)
+                                 for rate in (100.0, 1000.0)]
     ros = [s for s in ("nodes", "boundaries", "bridge") if s in sections]
     if ros:
         import rclpy
@@ -582,7 +625,8 @@ def run(sections: tuple[str, ...], quick: bool, logs: Path) -> dict[str, Any]:
                     r.pop("positions")
                 results["nodes"] = runs
             if "boundaries" in sections:
-                results["boundaries"] = boundary_runs(listener, logs, 12.0)
+                results["boundaries"] = {"dds": boundary_runs(listener, logs, 6.0),
+                                         "lagging_arm": lagging_arm_boundaries()}
             if "bridge" in sections:
                 results["bridge"] = [bridge_run(listener, logs, w, h, 15.0 * max(scale, 0.4))
                                      for w, h in ((96, 96), (640, 480))]

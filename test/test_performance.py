@@ -1,0 +1,25 @@
+"""The benchmark command runs and reports; behaviour it measures that does not depend on
+timing is checked here (figures themselves live in docs/performance.md, never in tests)."""
+import json
+
+from sfp_ros.evaluation.performance import main
+
+
+def test_the_benchmark_writes_markdown_and_json_and_substepping_is_smoother(tmp_path):
+    out = tmp_path / "performance"
+    assert main(["--sections", "latency,smoothness", "--quick", "--out", str(out)]) == 0
+    results = json.loads(out.with_suffix(".json").read_text())
+    text = out.with_suffix(".md").read_text()
+    assert "## The forward (the floor)" in text and "## Smoothness" in text
+    methods = results["latency"]["image"]["methods"]
+    assert [methods[m]["forwards_per_chunk"] for m in
+            ("sfp", "dp_ddpm100", "dp_ddim10", "flow_chunk10", "regression")] == [8, 100, 10,
+                                                                                  10, 1]
+    assert results["latency"]["floor"]["streaming_step_vs_eager_max_abs_error"] < 1e-5
+    at_servo = {row["rate_hz"]: row for row in results["smoothness"]}[1000.0]
+    # the 1 kHz sub-stepped stream is what the servo executes: no kinks every 100 ms
+    assert at_servo["substepped"]["reflexes"] < at_servo["interpolated"]["reflexes"]
+    assert at_servo["substepped"]["servo_acceleration_max"] < \
+        at_servo["interpolated"]["servo_acceleration_max"]
+    assert at_servo["substepped"]["jerk_max"] <= 0.8 * 5000 + 1e-6  # the filter's jerk cap
+    assert at_servo["substepped"]["episodes_reaching_goal"] == 3
