@@ -4,7 +4,7 @@
 sim_bridge:
   ros__parameters:
     task: reach               # reach | pick_lift | bimodal
-    seed: 0                   # episode k uses seed + k
+    seed: 20000               # episode k uses seed + k (demonstrations: 0-99, evaluation: 10000+)
     physics_hz: 1000.0
     joint_state_rate: 100.0   # franka_bringup publishes 30 Hz by default; 100 is stricter
     camera_enabled: true

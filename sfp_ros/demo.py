@@ -22,10 +22,15 @@ from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
+from sfp_ros.core.checkpoint import load_checkpoint
+from sfp_ros.evaluation.evaluate import check_unseen
 from sfp_ros.nodes import launcher
 from sfp_ros.nodes.conversions import image_to_array
+from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT
 from sfp_ros.robot.fr3 import Q_MAX, Q_MIN
 from sim_bridge.tasks import make_task
+
+DEMO_SEED = 20_000  # demos: 20000+, evaluation 10000+, demonstrations 0-99
 
 
 
@@ -85,11 +90,14 @@ class DemoClient(Node):
             rclpy.spin_once(self, timeout_sec=0.02)
 
 
-def run_demo(episodes: int, video: Path | None, logs: Path) -> dict:
+def run_demo(episodes: int, video: Path | None, logs: Path, seed: int = DEMO_SEED) -> dict:
     task = make_task("reach")
     config = launcher.config_file("sim.yaml")
+    check_unseen(load_checkpoint(SHIPPED_CHECKPOINT).config, range(seed, seed + episodes),
+                 SHIPPED_CHECKPOINT)  # a demo on training scenes would show nothing
     bridge = launcher.start("sim_bridge", config, {"camera_width": 160, "camera_height": 120,
-                                                   "camera_rate": 10.0, "camera_depth": False},
+                                                   "camera_rate": 10.0, "camera_depth": False,
+                                                   "seed": seed},
                             log=logs / "sim_bridge.log")
     policy = launcher.start("policy_node", config, {"autostart": False},
                             log=logs / "policy_node.log")
@@ -156,12 +164,14 @@ def summarize(results: list[dict], diagnostics: dict, codes: dict) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=1)
+    parser.add_argument("--seed", type=int, default=DEMO_SEED,
+                        help="first episode seed (unseen by the shipped checkpoint)")
     parser.add_argument("--video", type=Path, default=Path("out/sim_demo.mp4"))
     parser.add_argument("--logs", type=Path, default=None, help="folder for node logs")
     args = parser.parse_args(argv)
     logs = args.logs or Path(tempfile.mkdtemp(prefix="sfp_demo_"))
     logs.mkdir(parents=True, exist_ok=True)
-    summary = run_demo(args.episodes, args.video, logs)
+    summary = run_demo(args.episodes, args.video, logs, args.seed)
     print(f"\nsuccess {summary['successes']}/{summary['episodes']}")
     for key, value in summary.items():
         if key not in ("successes", "episodes"):

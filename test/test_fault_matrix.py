@@ -513,7 +513,7 @@ def test_process_faults_reset_clock_stop_and_time_going_back(tmp_path, reliabili
     # stamp 0 (the default): a trajectory stamped on sim time can arrive after its end on a
     # loaded machine, and the JTC semantics then reject it (as a real JTC would)
     policy = _start_policy({"use_sim_time": True, "trajectory_stamp": "zero"}, policy_log)
-    bridge = _start_bridge(bridge_log, 11)
+    bridge = _start_bridge(bridge_log, 20_011)
     bridge2 = None
     try:
         assert listen.wait(lambda: listen.streamed() > 10, 60), policy_log.read_text()
@@ -558,7 +558,7 @@ def test_process_faults_reset_clock_stop_and_time_going_back(tmp_path, reliabili
         # --- restart: sim time starts again at 0 (jumps back) ----------------------------------
         before = listen.streamed()
         t_restart = time.monotonic()
-        bridge2 = _start_bridge(tmp_path / "bridge2.log", 12)
+        bridge2 = _start_bridge(tmp_path / "bridge2.log", 20_012)
         assert listen.wait(lambda: listen.streamed() > before + 10, 60), policy_log.read_text()
         time.sleep(2.0)
         after = [q for t, _, q in listen.setpoints if t > t_restart]

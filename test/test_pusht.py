@@ -23,6 +23,13 @@ def test_pusht_episodes_train_and_evaluate_through_the_same_methods(tmp_path):
         train(TrainConfig(data=str(tmp_path / "demos"), out=str(tmp_path / "runs" / name),
                           variant=name, steps=60, batch_size=64, hidden_dim=64,
                           val_episodes=2))
+    # the checkpoint records the seeds it saw; evaluating on them is refused unless asked
+    seen = load_policy(tmp_path / "runs" / "sfp_state" / "policy.safetensors").metadata
+    assert seen["training"]["episode_seeds"] == list(range(8))
+    with pytest.raises(ValueError, match=r"trained on episode seeds \[6, 7\]"):
+        evaluate_variant("pusht", tmp_path / "runs", "sfp_state", episodes=3, seed=6)
+    assert evaluate_variant("pusht", tmp_path / "runs", "sfp_state", episodes=1, seed=7,
+                            allow_seed_overlap=True)["episodes"] == 1
     summary = evaluate_variant("pusht", tmp_path / "runs", "sfp_state", episodes=2, seed=100)
     assert summary["episodes"] == 2 and summary["forwards_per_chunk"] == 8
     assert np.isfinite(summary["block_progress_mean"])

@@ -102,7 +102,7 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
         probe.spin(40.0, until=lambda: probe.diagnostics.get("policy_node", {}).get("state")
                    == "active")
         assert "policy_node" in probe.diagnostics, (tmp_path / "policy.log").read_text()
-        bridge = launcher.start("sim_bridge", config, {"camera_enabled": False, "seed": 7},
+        bridge = launcher.start("sim_bridge", config, {"camera_enabled": False, "seed": 20_007},
                                 log=tmp_path / "bridge.log")
         probe.spin(40.0, until=lambda: probe.joints)
         assert probe.joints, (tmp_path / "bridge.log").read_text()
@@ -138,7 +138,7 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
         assert "stale joint_states" in probe.diagnostics["policy_node"]["hold_reason"]
         # a new bridge (new episode at the start pose): resume from where the arm is now
         before = len(probe.setpoints)
-        bridge = launcher.start("sim_bridge", config, {"camera_enabled": False, "seed": 8},
+        bridge = launcher.start("sim_bridge", config, {"camera_enabled": False, "seed": 20_008},
                                 log=tmp_path / "bridge2.log")
         probe.spin(40.0, until=lambda: len(probe.setpoints) > before + 10)
         resumed = [q for _, q in probe.setpoints[before:]]
@@ -272,7 +272,7 @@ def test_faster_than_real_time_on_sim_clock(probe, tmp_path):
     try:
         # on sim time its diagnostics timer waits for /clock: wait for its subscription instead
         probe.spin(40.0, until=lambda: probe.node.count_subscribers("/joint_states") > 1)
-        bridge = launcher.start("sim_bridge", config, {"camera_enabled": False, "seed": 3,
+        bridge = launcher.start("sim_bridge", config, {"camera_enabled": False, "seed": 20_003,
                                                        "real_time_factor": 3.0,
                                                        "publish_clock": True},
                                 log=tmp_path / "bridge.log")

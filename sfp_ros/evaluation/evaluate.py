@@ -70,15 +70,29 @@ def save_video(frames: list[np.ndarray], path: Path, fps: float) -> None:
     imageio.mimwrite(path, frames, fps=fps, macro_block_size=1)
 
 
+def check_unseen(metadata: dict, seeds: range, path: Path) -> None:
+    """ValueError if an episode seed was trained or validated on (checkpoint metadata)."""
+    trained = set(metadata.get("training", {}).get("episode_seeds") or [])
+    overlap = sorted(trained & set(seeds))
+    if overlap:
+        raise ValueError(f"{path} was trained on episode seeds {overlap[:5]}"
+                         f"{'...' if len(overlap) > 5 else ''} ({len(overlap)} of the "
+                         f"{len(seeds)} asked for); pick unseen seeds (--seed) or pass "
+                         "--allow-seed-overlap")
+
+
 def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
                      video: int = 0, video_dir: Path | None = None,
-                     video_size: int = 0, control_rate: float | None = None) -> dict:
+                     video_size: int = 0, control_rate: float | None = None,
+                     allow_seed_overlap: bool = False) -> dict:
     spec = variant(name)
     path = runs / (spec.checkpoint_of or name) / "policy.safetensors"
     loaded = load_policy(path, params=spec.exec_params)
     meta = loaded.metadata
     if meta.get("task") not in (task, "unknown"):
         raise ValueError(f"{path} was trained on {meta.get('task')!r}, not {task!r}")
+    if not allow_seed_overlap:
+        check_unseen(meta, range(seed, seed + episodes), path)
     robot = meta["robot"]
     image_shape = robot["image_shape"]
     demo_hz = robot["control_hz"]
@@ -126,6 +140,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, help="JSON summary (default <runs>/eval.json)")
     parser.add_argument("--threads", type=int, default=1,
                         help="torch CPU threads (1, as policy_node runs; more only adds jitter)")
+    parser.add_argument("--allow-seed-overlap", action="store_true",
+                        help="evaluate on seeds the checkpoint was trained on (not a result)")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
@@ -134,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
         start = time.perf_counter()
         summary = evaluate_variant(args.task, args.runs, name, args.episodes, args.seed,
                                    args.video, args.runs / "videos", args.video_size,
-                                   args.control_rate)
+                                   args.control_rate, args.allow_seed_overlap)
         summary["eval_seconds"] = time.perf_counter() - start
         summaries.append(summary)
         print(f"{args.task:10s} {name:11s} success {summary['successes']:3d}/{args.episodes} "

@@ -197,7 +197,8 @@ def train(config: TrainConfig) -> Path:
             "training": {**asdict(config), "world_size": world, "seconds": seconds,
                          "rank_weight_spread": rank_spread,
                          "final_loss": float(np.mean(losses[-50:])), "val_loss": val_loss,
-                         "train_windows": len(data), "train_episodes": len(train_eps)},
+                         "train_windows": len(data), "train_episodes": len(train_eps),
+                         "episode_seeds": episode_seeds(episodes)},
         }
         save_policy(path, ema_policy, metadata)
         _plot(losses, out / "loss.png", f"{config.variant} on {metadata['task']}")
@@ -207,6 +208,12 @@ def train(config: TrainConfig) -> Path:
               f"final loss {metadata['training']['final_loss']:.4f}, val loss "
               f"{val_loss if val_loss is None else round(val_loss, 4)} -> {path}")
     return path
+
+
+def episode_seeds(episodes: list[EpisodeArrays]) -> list[int]:
+    """The simulator seeds of the episodes trained or validated on (recordings from a robot
+    have none): evaluation and demos refuse to reuse them."""
+    return sorted({int(e.metadata["seed"]) for e in episodes if "seed" in e.metadata})
 
 
 def load_episodes(folder: str, config: DatasetConfig) -> tuple[list[EpisodeArrays], bool]:
