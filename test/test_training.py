@@ -55,8 +55,14 @@ def test_torchrun_two_processes_train_the_same_model_as_one(demos, tmp_path):
 
 
 def test_shipped_checkpoint_reaches_unseen_goals_in_closed_loop():
+    from sfp_ros.demo import DEMO_SEED
+    from sfp_ros.evaluation.evaluate import check_unseen
     loaded = load_policy(SHIPPED_CHECKPOINT)
     assert loaded.metadata["training"]["train_episodes"] >= 90  # trained by this pipeline
+    assert loaded.metadata["training"]["episode_seeds"] == list(range(100))
+    check_unseen(loaded.metadata, range(DEMO_SEED, DEMO_SEED + 100), SHIPPED_CHECKPOINT)
+    with pytest.raises(ValueError, match="trained on episode seeds"):
+        check_unseen(loaded.metadata, range(0, 10), SHIPPED_CHECKPOINT)  # the old demo
     env = make_task_env("reach", control_hz=10.0,
                         features_dim=loaded.metadata["robot"]["features_dim"])
     results = [run_policy_episode(env, loaded.policy, loaded.metadata, 50_000 + i)
