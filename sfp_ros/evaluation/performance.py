@@ -93,9 +93,23 @@ def forward_floor(repeats: int) -> dict[str, Any]:
         eager = _timed(lambda: net(x, t, cond), repeats)
         fast = _timed(lambda: step(x, 40), repeats)
         mlp = _timed(lambda: plain(x), repeats)
+        spaced = []
+        for _ in range(max(50, repeats // 10)):
+            _busy(0.01)  # as between two 100 Hz ticks
+            start = time.perf_counter()
+            step(x, 40)
+            spaced.append(time.perf_counter() - start)
         error = float((step(x, 40) - net(x, times[40:41], cond)).abs().max())
     return {"eager_forward": _ms(eager), "streaming_step": _ms(fast), "plain_mlp_3x512": _ms(mlp),
+            "streaming_step_10ms_apart": _ms(spaced),
             "streaming_step_vs_eager_max_abs_error": error}
+
+
+def _busy(seconds: float) -> None:
+    """Busy-wait (the CPU stays on this thread; caches age as they would between ticks)."""
+    end = time.perf_counter() + seconds
+    while time.perf_counter() < end:
+        pass
 
 
 METHODS = (("sfp", "sfp", {}), ("dp_ddpm100", "diffusion", {"sampler": "ddpm"}),
@@ -484,7 +498,11 @@ def markdown(results: dict[str, Any]) -> str:
         for key, label in (("eager_forward", "shipped network, eager torch forward"),
                            ("streaming_step", "shipped network, streaming step (FiLM per "
                                               "chunk, numpy state path)"),
+                           ("streaming_step_10ms_apart", "the same step, 10 ms apart (busy "
+                                                         "in between, as between ticks)"),
                            ("plain_mlp_3x512", "plain 3x512 MLP, eager torch")):
+            if key not in f:
+                continue
             lines.append(f"| {label} | {_f(f[key]['p50'])} | {_f(f[key]['p99'])} |")
         lines += ["", f"Streaming step vs eager forward, max abs difference: "
                   f"{f['streaming_step_vs_eager_max_abs_error']:.1e}.", ""]
@@ -544,7 +562,11 @@ def markdown(results: dict[str, Any]) -> str:
                              f"{row['boundary_median']:.4f} | {row['boundary_p90']:.4f} | "
                              f"{row['in_chunk_median']:.4f} | {row['ratio']:.2f} | "
                              f"{row['boundaries']} |")
-        lines.append("")
+        lines += ["", "Over DDS the bridge's trajectory controller tracks closely (a few mrad "
+                  "of lag), so a chunk boundary is no larger a step than the motion inside a "
+                  "chunk with either start; where the arm lags its command, the paper's "
+                  "restart from the measured state steps back by the lag at every boundary "
+                  "and the blended start does not.", ""]
     if "smoothness" in results:
         lines += ["## Smoothness: sub-stepped SFP vs its 10 Hz actions interpolated", "",
                   "Closed loop in the MuJoCo FR3 (reach, 3 seeds x 5 s). Left: the setpoint "
@@ -568,7 +590,14 @@ def markdown(results: dict[str, Any]) -> str:
                     f"{r['servo_acceleration_max']:.1f} | {r['servo_jerk_p99']:.1f} | "
                     f"{r['reflexes']}{f' ({kinds})' if kinds else ''} | "
                     f"{r['episodes_reaching_goal']}/{row['episodes']} |")
-        lines.append("")
+        lines += ["", "A position-interface servo that interpolates linearly turns every "
+                  "setpoint into a velocity corner. At 100 Hz the sub-stepped stream has ten "
+                  "times as many corners as the interpolated 10 Hz one, each about ten times "
+                  "smaller, so it counts more would-be reflexes at a lower peak acceleration; "
+                  "sent at the servo rate (1 kHz) SFP's own stream has no corners left. The "
+                  "sub-stepped acceleration and jerk maxima are the safety filter's caps "
+                  "(0.8 x the FR3's). On the effort interface (the shipped "
+                  "config/fr3_controllers.yaml) libfranka checks none of this.", ""]
     if "bridge" in results:
         lines += ["## sim_bridge with colour + aligned depth at 15 Hz", "",
                   "| camera | real-time factor | frames/s delivered | rendered | dropped | "
