@@ -41,3 +41,24 @@ def test_known_points_project_to_their_rendered_pixels(env, point):
     depth_m = frame.depth_mm[int(round(v)), int(round(u))] / 1000.0
     assert depth_m == pytest.approx(p_cam[2] - 0.02, abs=0.006)  # front of a 2 cm sphere
     assert frame.depth_mm.dtype == np.uint16 and frame.color.dtype == np.uint8
+
+
+def test_fitted_intrinsics_say_a_640x480_d435_sees_what_the_96x96_sim_camera_renders():
+    """The policy centre-crops and resizes the camera's frame; the matrix of the result is
+    what the checkpoint records (its input's). A 640x480 and a 128x96 camera with the sim's
+    field of view give the 96x96 camera's matrix; another lens or an off-centre principal
+    point is refused, naming the figure."""
+    from sfp_ros.robot.camera import check_intrinsics, fitted_intrinsics
+    trained = CameraConfig(width=96, height=96).intrinsics()
+    for width, height in ((640, 480), (128, 96), (96, 96)):
+        k = CameraConfig(width=width, height=height).intrinsics()
+        np.testing.assert_allclose(fitted_intrinsics(k, height, width, (96, 96)), trained,
+                                   atol=1e-9)
+        check_intrinsics(k, height, width, trained, (96, 96))
+    wide = CameraConfig(width=640, height=480, fovy_deg=60.0).intrinsics()
+    with pytest.raises(ValueError, match="fx"):
+        check_intrinsics(wide, 480, 640, trained, (96, 96))
+    shifted = CameraConfig().intrinsics()
+    shifted[1, 2] += 30.0  # 30 px at 640x480 = 6 px at the input
+    with pytest.raises(ValueError, match="cy"):
+        check_intrinsics(shifted, 480, 640, trained, (96, 96))

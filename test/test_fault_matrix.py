@@ -15,7 +15,7 @@ rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from lifecycle_msgs.srv import ChangeState, GetState  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from sensor_msgs.msg import Image, JointState  # noqa: E402
+from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
@@ -26,6 +26,7 @@ from sfp_ros.nodes.conversions import array_to_image  # noqa: E402
 from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT  # noqa: E402
 from sfp_ros.robot.fr3 import (ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, START_POSE,  # noqa: E402
                                default_limits)
+from sim_bridge.camera import CameraConfig  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -91,6 +92,7 @@ class FakeFR3(SpunNode):
         self.pub_joints = n.create_publisher(JointState, "/joint_states", 50)
         self.pub_features = n.create_publisher(Float64MultiArray, "/sfp/task_features", 10)
         self.pub_image = n.create_publisher(Image, "/camera/camera/color/image_raw", 5)
+        self.pub_info = n.create_publisher(CameraInfo, "/camera/camera/color/camera_info", 5)
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
         n.create_timer(0.01, self._publish_joints)
         n.create_timer(0.1, lambda: self.pub_features.publish(Float64MultiArray(data=FEATURES)))
@@ -174,6 +176,13 @@ class FakeFR3(SpunNode):
             msg.data = msg.data[: len(msg.data) // 2]
         msg.header.stamp = self.node.get_clock().now().to_msg()
         self.pub_image.publish(msg)
+        # realsense-ros' camera_info for the frame sent; a wrong lens in one case
+        fovy = 60.0 if mode == "camera_info_mismatch" else CameraConfig.fovy_deg
+        info = CameraInfo(header=msg.header, height=msg.height, width=msg.width)
+        if msg.height >= 8 and msg.width >= 8:
+            k = CameraConfig(width=msg.width, height=msg.height, fovy_deg=fovy).intrinsics()
+            info.k = k.reshape(-1).tolist()
+            self.pub_info.publish(info)
 
     def fresh_diag(self, timeout: float = 4.0) -> dict[str, str]:
         """The first policy_node diagnostics record that arrives after now."""
@@ -311,6 +320,7 @@ def image_checkpoint(tmp_path_factory):
 IMAGE_CASES = [
     ("mono8", "invalid image"), ("too_small", "invalid image"), ("empty", "invalid image"),
     ("short_data", "invalid image"), ("silence", "stale image"),
+    ("camera_info_mismatch", "invalid image"),
     ("bgr8", ""), ("rgba8", ""), ("padded_step", ""), ("native_4_3", ""),
 ]
 

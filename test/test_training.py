@@ -4,6 +4,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from sfp_ros.control.streaming import ControlConfig
@@ -81,3 +82,27 @@ def test_evaluation_runs_the_node_controller_with_euler_substeps():
                for i in range(5)]
     assert sum(r.success for r in results) >= 4
     assert loaded.policy.forwards_per_chunk() == 80  # 8 actions x 10 sub-steps
+
+
+def test_camera_frames_are_fitted_as_the_node_fits_them_and_the_matrix_is_kept(tmp_path):
+    """4:3 recordings (32x24) trained at a 16x16 input: frames are fitted exactly as
+    policy_node fits the live stream, and the checkpoint records the input's camera matrix
+    (what policy_node checks camera_info against)."""
+    from sfp_ros.policy.train import TrainConfig, train
+    from sfp_ros.robot.camera import fit_image
+    from sfp_ros.recording.episode import read_folder
+    from sim_bridge.camera import CameraConfig
+    collect(["--task", "reach", "--episodes", "2", "--width", "32", "--height", "24",
+             "--out", str(tmp_path)])
+    path = train(TrainConfig(data=str(tmp_path / "reach"), out=str(tmp_path / "run"),
+                             variant="sfp_state", steps=2, batch_size=4, hidden_dim=16,
+                             image=True, features=False, val_episodes=1, image_size="16x16"))
+    robot = load_checkpoint(path).config["robot"]
+    assert robot["image_shape"] == [3, 16, 16]
+    np.testing.assert_allclose(robot["camera_k"], CameraConfig(width=16, height=16)
+                               .intrinsics(), atol=1e-9)
+    from sfp_ros.policy.dataset import DatasetConfig, fr3_episode_arrays
+    episode = read_folder(tmp_path / "reach", load_images=True)[0]
+    arrays = fr3_episode_arrays(episode, DatasetConfig(image=True, features=False,
+                                                       image_size=(16, 16)))
+    np.testing.assert_array_equal(arrays.images[0], fit_image(episode.color[0], (16, 16)))

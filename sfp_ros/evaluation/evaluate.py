@@ -100,7 +100,9 @@ def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
     substeps = euler_substeps(hz, demo_hz, loaded.policy.config.method)
     features = robot.get("features_dim") if meta["dataset"]["features"] else None
     shape = tuple(image_shape[1:]) if image_shape else None
-    env = make_task_env(task, hz, shape, features, demo_hz=demo_hz)
+    frame = robot.get("camera_frame")  # rendered as recorded, fitted as on the robot
+    env = make_task_env(task, hz, shape, features, demo_hz=demo_hz,
+                        camera_frame=tuple(frame) if frame else None)
     # state policies render only the filmed episodes, in an env of their own
     film_env = env if image_shape or not video else make_task_env(
         task, hz, shape, features, video_size, demo_hz=demo_hz)

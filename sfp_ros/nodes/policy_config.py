@@ -62,6 +62,7 @@ class PolicyNodeConfig:
     forward_topic: str = "/fr3_position_controller/commands"
     gripper_topic: str = topics.GRIPPER
     image_topic: str = topics.COLOR
+    camera_info_topic: str = topics.CAMERA_INFO
     features_topic: str = topics.FEATURES
     arm_joints: list[str] = field(default_factory=lambda: list(ARM_JOINTS))
     gripper_joint: str = FINGER_JOINTS[0]

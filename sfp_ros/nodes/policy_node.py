@@ -33,7 +33,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
-from sensor_msgs.msg import Image, JointState
+from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
@@ -44,7 +44,7 @@ from sfp_ros.nodes.conversions import (image_to_array, positions_by_name, stamp_
                                        trajectory_message)
 from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
 from sfp_ros.policy.io import LoadedPolicy, load_policy
-from sfp_ros.robot.camera import fit_image
+from sfp_ros.robot.camera import check_intrinsics, fit_image
 from sfp_ros.robot.fr3 import FR3ObservationRule
 
 ERROR_PERIOD = 1.0  # s between repeats of the same error
@@ -118,6 +118,12 @@ class PolicyNode(LifecycleNode):
         if "image" in rule.names:
             self._subs.append(self.create_subscription(Image, c.image_topic, self._on_image,
                                                        qos_profile_sensor_data))
+            self._camera_k = robot.get("camera_k")  # of the network's input, if recorded
+            self._camera_error = ""
+            if self._camera_k is not None:
+                self._subs.append(self.create_subscription(
+                    CameraInfo, c.camera_info_topic, self._on_camera_info,
+                    qos_profile_sensor_data))
         arm_type, arm_topic = (JointTrajectory, c.trajectory_topic) \
             if c.output == "joint_trajectory" else (Float64MultiArray, c.forward_topic)
         self.pub_arm = self.create_lifecycle_publisher(arm_type, arm_topic, 10)
@@ -249,9 +255,28 @@ class PolicyNode(LifecycleNode):
         self._hand_over("features", lambda m: np.asarray(m.data, dtype=np.float64), msg, None)
 
     def _on_image(self, msg: Image) -> None:
+        if self.controller is None:
+            return
+        if self._camera_error:  # a frame from another lens / resolution is not an input
+            self.controller.reject("image", self._camera_error)
+            return
         size = self.controller.rule.image_shape  # the camera's own size -> the network's
         self._hand_over("image", lambda m: fit_image(image_to_array(m), size), msg,
                         stamp_seconds(msg.header.stamp))
+
+    def _on_camera_info(self, msg: CameraInfo) -> None:
+        try:
+            check_intrinsics(np.array(msg.k), msg.height, msg.width, self._camera_k,
+                             self.controller.rule.image_shape)
+            error = ""
+        except ValueError as problem:
+            error = str(problem)
+        if error != self._camera_error:
+            if error:
+                self.get_logger().error(f"images refused: {error}")
+            else:
+                self.get_logger().info("camera_info agrees with the checkpoint again")
+        self._camera_error = error
 
     # ---- control loop -----------------------------------------------------------------------
     def _tick(self) -> None:

@@ -20,6 +20,7 @@ from torch import Tensor
 
 from sfp_ros.recording.arrays import EpisodeArrays
 from sfp_ros.recording.episode import Episode, newest_index
+from sfp_ros.robot.camera import fit_image, fitted_intrinsics
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, measured_setpoint, observation_vector
 
 TARGETS = ("state", "action")
@@ -35,6 +36,9 @@ class DatasetConfig:
         features: use the task feature vector as an observation.
         demo_hz: control steps per second the recordings are resampled to, for recordings
             without the project's episode metadata (e.g. `ros2 bag record` on the robot).
+        image_size: (h, w) network input: recorded frames go through the camera pipeline
+            policy_node applies to the live stream (sfp_ros.robot.camera.fit_image: centre
+            crop to the aspect, area resize); None keeps the recorded size.
     """
 
     obs_horizon: int = 2
@@ -43,10 +47,15 @@ class DatasetConfig:
     image: bool = False
     features: bool = True
     demo_hz: float | None = None
+    image_size: tuple[int, int] | None = None
 
     def __post_init__(self) -> None:
         if self.obs_horizon < 1 or self.t_pred < 1:
             raise ValueError("obs_horizon and t_pred must be >= 1")
+        if self.image_size is not None:
+            object.__setattr__(self, "image_size", tuple(int(v) for v in self.image_size))
+            if len(self.image_size) != 2 or min(self.image_size) < 8:
+                raise ValueError(f"image_size must be (h, w) >= 8, got {self.image_size}")
         if self.target not in TARGETS:
             raise ValueError(f"target must be one of {TARGETS}, got {self.target!r}")
 
@@ -108,15 +117,25 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
     start = measured_setpoint(arm[0], finger[0])
     previous_command = np.vstack([start, actions[:-1]])  # command before step i
     state = np.column_stack([arm, previous_command[:, 7]])
-    images = None
+    images, camera = None, {}
     if config.image:
         if episode.color is None:
             raise ValueError(f"{episode.path}: needs colour images")
         images = episode.color[newest_before(episode.image_time, at, "colour image",
                                              episode.path)]
+        height, width = images.shape[1:3]
+        size = config.image_size or (height, width)
+        try:
+            images = np.stack([fit_image(frame, size) for frame in images])
+        except ValueError as error:
+            raise ValueError(f"{episode.path}: {error}") from error
+        camera = {"camera_frame": [int(height), int(width)]}
+        if episode.camera_k is not None:  # what the network's input sees, for policy_node
+            camera["camera_k"] = fitted_intrinsics(episode.camera_k, height, width,
+                                                   size).tolist()
     return EpisodeArrays(obs=obs, state=state, actions=actions, images=images,
                          metadata={**episode.metadata, "control_hz": demo_hz,
-                                   "path": str(episode.path)})
+                                   "path": str(episode.path), **camera})
 
 
 def step_times(episode: Episode, demo_hz: float) -> np.ndarray:

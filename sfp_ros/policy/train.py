@@ -46,6 +46,8 @@ class TrainConfig:
         image / features: observations used besides joints and gripper.
         demo_hz: resample recordings without episode metadata (rosbag2 from the robot)
             to this control rate (Hz).
+        image_size: network input "WxH" (e.g. "96x96"): recorded frames are fitted to it
+            by the pipeline policy_node applies to the camera (None: the recorded size).
         steps, batch_size, lr, weight_decay, warmup_steps, ema_decay: optimisation.
         hidden_dim, num_blocks: head size (same for every method).
         val_episodes: episodes held out (the normaliser never sees them).
@@ -58,6 +60,7 @@ class TrainConfig:
     image: bool = False
     features: bool = True
     demo_hz: float | None = None
+    image_size: str | None = None
     steps: int = 3000
     batch_size: int = 256
     lr: float = 1e-3
@@ -76,10 +79,21 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         variant(self.variant)
+        self.input_size()  # validates
         if self.steps < 1 or self.batch_size < 1 or not self.lr > 0:
             raise ValueError("steps, batch_size and lr must be positive")
         if not 0.0 <= self.ema_decay < 1.0:
             raise ValueError(f"ema_decay must be in [0, 1), got {self.ema_decay}")
+
+    def input_size(self) -> tuple[int, int] | None:
+        """image_size as (h, w)."""
+        if self.image_size is None:
+            return None
+        try:
+            width, height = (int(v) for v in str(self.image_size).lower().split("x"))
+        except ValueError:
+            raise ValueError(f"image_size must be WxH, e.g. 96x96, got {self.image_size!r}")
+        return height, width
 
 
 def _distributed() -> tuple[int, int]:
@@ -122,7 +136,7 @@ def train(config: TrainConfig) -> Path:
     spec = variant(config.variant)
     dcfg = DatasetConfig(obs_horizon=config.obs_horizon, t_pred=config.t_pred,
                          target=spec.target, image=config.image, features=config.features,
-                         demo_hz=config.demo_hz)
+                         demo_hz=config.demo_hz, image_size=config.input_size())
     episodes, fr3 = load_episodes(config.data, dcfg)
     if len(episodes) <= config.val_episodes:
         raise ValueError(f"{config.data}: {len(episodes)} episodes, need > val_episodes")
@@ -189,6 +203,9 @@ def train(config: TrainConfig) -> Path:
         if fr3:  # what policy_node checks against the robot it drives
             robot.update(arm_joints=list(ARM_JOINTS), gripper_joint=FINGER_JOINTS[0],
                          features_dim=data.obs_dim - 8)
+        if config.image:
+            robot.update(camera_k=camera_intrinsics(episodes),
+                         camera_frame=episodes[0].metadata.get("camera_frame"))
         metadata = {
             "robot": robot,
             "dataset": asdict(dcfg),
@@ -208,6 +225,21 @@ def train(config: TrainConfig) -> Path:
               f"final loss {metadata['training']['final_loss']:.4f}, val loss "
               f"{val_loss if val_loss is None else round(val_loss, 4)} -> {path}")
     return path
+
+
+def camera_intrinsics(episodes: list[EpisodeArrays]) -> list[list[float]] | None:
+    """The camera matrix of the network's input (None for recordings without camera_info);
+    ValueError if the recordings disagree (another camera or resolution)."""
+    frames = {tuple(e.metadata.get("camera_frame") or ()) for e in episodes}
+    if len(frames) > 1:
+        raise ValueError(f"the recordings' frames differ in size {sorted(frames)}: one "
+                         "camera, one resolution")
+    ks = [e.metadata.get("camera_k") for e in episodes]
+    if any(k is None for k in ks):
+        return None
+    if any(not np.allclose(k, ks[0], rtol=1e-3, atol=1e-3) for k in ks):
+        raise ValueError("the recordings' camera_info differ: one camera, one resolution")
+    return ks[0]
 
 
 def episode_seeds(episodes: list[EpisodeArrays]) -> list[int]:

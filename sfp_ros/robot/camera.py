@@ -39,3 +39,33 @@ def fit_image(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     counts = np.bincount(rows, minlength=h_out)[:, None, None] * \
         np.bincount(cols, minlength=w_out)[None, :, None]
     return np.clip(np.rint(out / counts), 0, 255).astype(np.uint8)
+
+
+INTRINSICS_TOLERANCE = 0.02  # focal lengths and principal point, as a fraction of the image
+
+
+def fitted_intrinsics(k: np.ndarray, height: int, width: int, size: tuple[int, int]
+                      ) -> np.ndarray:
+    """The camera matrix of fit_image's output: K of a (height, width) frame, centre-cropped
+    to size's aspect and scaled to size (pixel centres at integer coordinates)."""
+    k = np.asarray(k, dtype=np.float64).reshape(3, 3)
+    top, left, h, _ = centre_crop(height, width, size[1] / size[0])
+    s = size[0] / h
+    return np.array([[k[0, 0] * s, 0.0, (k[0, 2] - left + 0.5) * s - 0.5],
+                     [0.0, k[1, 1] * s, (k[1, 2] - top + 0.5) * s - 0.5],
+                     [0.0, 0.0, 1.0]])
+
+
+def check_intrinsics(k: np.ndarray, height: int, width: int, trained: np.ndarray,
+                     size: tuple[int, int]) -> None:
+    """ValueError unless a (height, width) camera with matrix k, fitted to the policy's
+    input size, sees what the policy was trained on (its input's matrix ``trained``)."""
+    got = fitted_intrinsics(k, height, width, size)
+    want = np.asarray(trained, dtype=np.float64).reshape(3, 3)
+    scale = INTRINSICS_TOLERANCE * max(size)
+    for name, (i, j) in (("fx", (0, 0)), ("fy", (1, 1)), ("cx", (0, 2)), ("cy", (1, 2))):
+        if abs(got[i, j] - want[i, j]) > scale:
+            raise ValueError(
+                f"camera_info {width}x{height} gives {name} {got[i, j]:.1f} px at the "
+                f"policy's {size[1]}x{size[0]} input, the checkpoint was trained at "
+                f"{want[i, j]:.1f} (another lens, resolution or crop)")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sfp_ros.robot.camera import fit_image
 from sfp_ros.robot.fr3 import FR3ObservationRule, default_limits
 from sfp_ros.tasks.base import StepResult
 from sim_bridge.camera import CameraConfig
@@ -17,12 +18,16 @@ class FR3TaskEnv:
         control_hz: control ticks per second (a multiple of the demo rate runs sub-steps).
         camera_hz: colour frames per second (the demo rate the policy was trained at).
         features_dim: task features in the observation (None: camera / joints only).
+        camera_frame: (h, w) the camera renders, fitted to image_shape by the pipeline
+            policy_node applies (default: image_shape itself).
     """
 
     def __init__(self, task: str, control_hz: float, image_shape: tuple[int, int] | None,
                  features_dim: int | None, video_size: int = 0,
-                 camera_hz: float | None = None) -> None:
-        size = tuple(image_shape) if image_shape else (
+                 camera_hz: float | None = None,
+                 camera_frame: tuple[int, int] | None = None) -> None:
+        self.image_shape = tuple(image_shape) if image_shape else None
+        size = tuple(camera_frame or image_shape) if image_shape else (
             (video_size, video_size) if video_size else None)
         camera = CameraConfig(width=size[1], height=size[0], depth=False) if size else None
         self.env = FR3Env(EnvConfig(task=task, control_hz=control_hz, camera=camera,
@@ -40,8 +45,9 @@ class FR3TaskEnv:
         inputs = {"joint_states": np.concatenate([q[:7], q[7:8]])}
         if self.features_dim:
             inputs["features"] = observation.features
-        if observation.frame is not None:
-            self._color = observation.frame.color  # the newest frame, as a camera topic keeps
+        if observation.frame is not None:  # the newest frame, as a camera topic keeps
+            self._color = observation.frame.color if self.image_shape is None else \
+                fit_image(observation.frame.color, self.image_shape)
         if self.use_image:
             inputs["image"] = self._color
         return StepResult(inputs=inputs, time=observation.time, success=observation.success,
