@@ -175,3 +175,21 @@ def test_loading_rejects_unknown_parameters_and_shape_mismatches(tmp_path):
         load_policy(path)
     with pytest.raises(ValueError, match="unknown method variant"):
         variant("sfp_magic")
+
+
+def test_random_shift_moves_each_training_image_within_the_pad_and_never_at_execution():
+    from sfp_ros.policy.encoders import EncoderConfig, ImageEncoder, random_shift
+    torch.manual_seed(0)
+    x = torch.rand(6, 3, 12, 10)
+    shifted = random_shift(x, 2)
+    padded = torch.nn.functional.pad(x, (2, 2, 2, 2), mode="replicate")
+    for i in range(6):  # each output is one window of its own padded image
+        assert any(torch.equal(shifted[i], padded[i, :, dy:dy + 12, dx:dx + 10])
+                   for dy in range(5) for dx in range(5))
+    assert not torch.equal(shifted, x)
+    encoder = ImageEncoder(EncoderConfig(obs_dim=8, image_shape=(3, 12, 10), image_shift=2))
+    images = (torch.rand(4, 3, 12, 10) * 255).to(torch.uint8)
+    encoder.eval()
+    assert torch.equal(encoder(images), encoder(images))  # execution: no augmentation
+    encoder.train()
+    assert not torch.allclose(encoder(images), encoder(images))

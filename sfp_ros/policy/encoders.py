@@ -23,6 +23,9 @@ class EncoderConfig:
         image_channels: channels of the two CNN stages.
         num_keypoints: spatial-softmax keypoints per image.
         image_embed_dim: output size per image.
+        image_shift: training augmentation: each image is shifted by up to this many pixels
+            (replicate-padded, randomly re-cropped, as DrQ), so a policy cannot key on exact
+            pixel positions; 0 disables it. Never applied at execution (eval mode).
     """
 
     obs_dim: int
@@ -32,8 +35,11 @@ class EncoderConfig:
     image_channels: tuple[int, int] = (16, 32)
     num_keypoints: int = 16
     image_embed_dim: int = 64
+    image_shift: int = 0
 
     def __post_init__(self) -> None:
+        if self.image_shift < 0:
+            raise ValueError(f"image_shift must be >= 0, got {self.image_shift}")
         if self.obs_dim < 1 or self.obs_horizon < 1:
             raise ValueError("obs_dim and obs_horizon must be >= 1")
         if self.image_shape is not None:
@@ -93,10 +99,22 @@ class ImageEncoder(nn.Module):
         )
         self.pool = SpatialSoftmax(c2, config.num_keypoints)
         self.out = nn.Linear(2 * config.num_keypoints, config.image_embed_dim)
+        self.shift = config.image_shift
 
     def forward(self, image: Tensor) -> Tensor:
         x = image.float() * (2.0 / 255.0) - 1.0
+        if self.training and self.shift:
+            x = random_shift(x, self.shift)
         return self.out(self.pool(self.net(x)))
+
+
+def random_shift(x: Tensor, pad: int) -> Tensor:
+    """(B, C, h, w) -> the same size, each image moved by up to ``pad`` pixels each way."""
+    b, _, h, w = x.shape
+    padded = F.pad(x, (pad, pad, pad, pad), mode="replicate")
+    offsets = torch.randint(0, 2 * pad + 1, (b, 2), device=x.device).tolist()
+    return torch.stack([padded[i, :, dy:dy + h, dx:dx + w]
+                        for i, (dy, dx) in enumerate(offsets)])
 
 
 class ObservationEncoder(nn.Module):

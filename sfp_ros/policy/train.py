@@ -48,6 +48,7 @@ class TrainConfig:
             to this control rate (Hz).
         image_size: network input "WxH" (e.g. "96x96"): recorded frames are fitted to it
             by the pipeline policy_node applies to the camera (None: the recorded size).
+        image_shift: random-shift augmentation of the images, pixels (0: none).
         steps, batch_size, lr, weight_decay, warmup_steps, ema_decay: optimisation.
         hidden_dim, num_blocks: head size (same for every method).
         val_episodes: episodes held out (the normaliser never sees them).
@@ -61,6 +62,7 @@ class TrainConfig:
     features: bool = True
     demo_hz: float | None = None
     image_size: str | None = None
+    image_shift: int = 0
     steps: int = 3000
     batch_size: int = 256
     lr: float = 1e-3
@@ -149,7 +151,8 @@ def train(config: TrainConfig) -> Path:
     pcfg = PolicyConfig(
         method=spec.method, action_dim=data.action_dim,
         encoder=EncoderConfig(obs_dim=data.obs_dim, obs_horizon=config.obs_horizon,
-                              image_shape=data.image_shape),
+                              image_shape=data.image_shape,
+                              image_shift=config.image_shift),
         t_pred=config.t_pred, t_chunk=config.t_chunk, hidden_dim=config.hidden_dim,
         num_blocks=config.num_blocks, params={**spec.params, **config.params})
     torch.manual_seed(config.seed)  # identical initial weights on every rank
