@@ -249,11 +249,11 @@ def test_planning_ahead_encodes_on_a_worker_and_changes_nothing_for_steady_input
     """At 100 Hz the next chunk's observation is encoded plan_ahead before the boundary on
     the planner thread; with steady inputs the stream equals encoding at the boundary."""
     import threading
-    streams, threads = {}, []
+    streams, threads = {}, {0.0: [], 0.005: []}  # encoding threads per plan_ahead
     encode = loaded.policy.encode
 
     def spy(*args):
-        threads.append(threading.current_thread().name)
+        threads[plan_ahead].append(threading.current_thread().name)
         return encode(*args)
 
     loaded.policy.encode = spy
@@ -272,11 +272,9 @@ def test_planning_ahead_encodes_on_a_worker_and_changes_nothing_for_steady_input
                 controller.update("features", FEATURES, now, now)
                 out.append(controller.tick(now).setpoint)
             streams[plan_ahead] = np.array(out)
-            threads.append("|")
     finally:
         del loaded.policy.encode
-    marks = [i for i, name in enumerate(threads) if name == "|"]
-    inline, ahead = threads[:marks[0]], threads[marks[0] + 1:marks[1]]
+    inline, ahead = threads[0.0], threads[0.005]
     assert len(inline) == 4 and all(not n.startswith("sfp-plan") for n in inline)
     assert len(ahead) == 4 and not ahead[0].startswith("sfp-plan")  # the first: inline
     assert all(n.startswith("sfp-plan") for n in ahead[1:]), ahead

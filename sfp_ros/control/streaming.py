@@ -231,6 +231,8 @@ class StreamingController:
         self._last_now = -np.inf
         self._tick_index = 0
         self._plan = None
+        self._offset: np.ndarray | None = None  # blended chunk start: command - measured
+        self._chunk_tick = 0
         if self.filter is not None:
             self.filter.forget()  # unknown pose until the first reading
 

@@ -17,6 +17,7 @@ from sfp_ros.core.loss import ConditionalFlow, VelocityFn
 
 ChunkStep = Callable[[Tensor, int], Tensor]  # (x (B, S), sub-step index k) -> velocity
 
+
 @dataclass(frozen=True)
 class IntegratorConfig:
     """Chunking of the rescaled horizon.

@@ -21,10 +21,14 @@ if TYPE_CHECKING:
 _MISH_CLIP = 20.0  # tanh(softplus(y)) is 1 to float32 precision above this; avoids overflow
 
 
+def _array(tensor: Tensor) -> np.ndarray:
+    """A float32 numpy copy."""
+    return tensor.detach().cpu().numpy().astype(np.float32)
+
+
 def _linear(layer: torch.nn.Linear) -> tuple[np.ndarray, np.ndarray]:
     """(W^T (in, out), b (1, out)) float32 copies: x @ W^T + b is the layer."""
-    return (layer.weight.detach().cpu().numpy().T.astype(np.float32, copy=True),
-            layer.bias.detach().cpu().numpy().astype(np.float32)[None].copy())
+    return _array(layer.weight).T, _array(layer.bias)[None]
 
 
 def _mish(y: np.ndarray) -> np.ndarray:
@@ -58,8 +62,7 @@ class NumpyStatePath:
 
     @staticmethod
     def _norm(norm: torch.nn.LayerNorm) -> tuple[np.ndarray, np.ndarray, float]:
-        return (norm.weight.detach().cpu().numpy().astype(np.float32)[None],
-                norm.bias.detach().cpu().numpy().astype(np.float32)[None], norm.eps)
+        return _array(norm.weight)[None], _array(norm.bias)[None], norm.eps
 
     def _layer_norm(self, h: np.ndarray, norm: tuple[np.ndarray, np.ndarray, float]
                     ) -> np.ndarray:
@@ -84,7 +87,7 @@ class NumpyStatePath:
 
     def chunk(self, times: Tensor, cond: Tensor | None) -> Callable[[Tensor, int], Tensor]:
         """step(x, k) -> velocity at flow time times[k] with conditioning cond (B, C)."""
-        c = None if cond is None else cond.detach().cpu().numpy().astype(np.float32)
+        c = None if cond is None else _array(cond)
         modulations = []
         for (t_scale, t_shift), w in zip(self._time_part(times), self._film_cond):
             if c is None:

@@ -10,8 +10,8 @@ activate   start the control loop (the controller starts afresh): ticks at absol
 deactivate stop streaming; the robot's controller holds the last setpoint
 cleanup    drop topics, timer and policy (configure may follow again)
 Messages are converted and handed to the controller; each tick publishes what it returns
-from pre-built messages. Diagnostics run on the steady
-clock, so they keep coming when /clock stops.
+from pre-built messages. Diagnostics run on the steady clock, so they keep coming when
+/clock stops.
 """
 from __future__ import annotations
 
@@ -19,9 +19,9 @@ import gc
 import os
 import signal
 import sys
-from functools import partial
 import time
 from collections import deque
+from functools import partial
 
 import numpy as np
 import rclpy
@@ -190,7 +190,7 @@ class PolicyNode(LifecycleNode):
         policy = os.SCHED_FIFO if priority else os.SCHED_OTHER
         try:
             os.sched_setscheduler(0, policy, os.sched_param(priority))
-        except (PermissionError, OSError) as error:
+        except OSError as error:  # PermissionError without rtprio rights
             self.get_logger().warn(f"realtime_priority {priority} refused ({error}); "
                                    "normal scheduling (grant rtprio, e.g. the realtime group)")
 
@@ -213,9 +213,7 @@ class PolicyNode(LifecycleNode):
         return self.timer is not None or self.loop is not None
 
     def _stop_timer(self) -> None:
-        if self.loop is not None:
-            self.loop.stop()
-            self.loop = None
+        self.loop = None  # main() drives it: dropping it stops the ticks
         if self.timer is not None:
             self.destroy_timer(self.timer)
             self.timer = None
@@ -283,7 +281,6 @@ class PolicyNode(LifecycleNode):
         start = time.perf_counter()
         self._last_tick = time.monotonic()
         tick = self.controller.tick(self._now())
-        first_complete = self.controller.first_complete_arrival
         if tick.setpoint is not None:
             self._publish(tick.setpoint)
             self._tick_ms.append((time.perf_counter() - start) * 1e3)
@@ -291,7 +288,8 @@ class PolicyNode(LifecycleNode):
         if tick.reason:
             self._report(tick.reason)
         if tick.streaming and np.isnan(self._first_setpoint_ms):
-            self._first_setpoint_ms = (self._now() - first_complete) * 1e3
+            complete = self.controller.first_complete_arrival
+            self._first_setpoint_ms = (self._now() - complete) * 1e3
 
     def _report(self, reason: str) -> None:
         """One error per distinct reason and at most one a second (waiting is only info)."""
