@@ -38,6 +38,7 @@ policy_node:
     gripper_topic: /sfp/gripper_command
     image_topic: /camera/camera/color/image_raw
     camera_info_topic: /camera/camera/color/camera_info  # checked against the checkpoint
+    depth_topic: /camera/camera/aligned_depth_to_color/image_raw  # depth checkpoints only
     features_topic: /sfp/task_features
     arm_joints: [fr3_joint1, fr3_joint2, fr3_joint3, fr3_joint4, fr3_joint5, fr3_joint6,
                  fr3_joint7]

@@ -9,8 +9,9 @@ sim_bridge:
     joint_state_rate: 100.0   # franka_bringup publishes 30 Hz by default; 100 is stricter
     camera_enabled: true
     camera_rate: 15.0
-    camera_width: 96          # the policies' input size (640x480 stays real time too:
-                              # frames render on their own thread, docs/performance.md)
+    camera_width: 128         # the D435's 4:3 framing at the recordings' size; policy_node
+                              # fits it to the network's 96x96 (640x480 stays real time
+                              # too: frames render on their own thread, docs/performance.md)
     camera_height: 96
     camera_depth: true
     real_time_factor: 1.0     # != 1 needs publish_clock and use_sim_time on every node
@@ -27,7 +28,7 @@ sim_bridge:
 
 policy_node:
   ros__parameters:
-    checkpoint: ""            # "" = the shipped reach checkpoint
+    checkpoint: ""            # "" = the shipped camera reach checkpoint
     autostart: true
     control_rate: 10.0        # Hz; a multiple of the demo rate runs Euler sub-steps
     output: joint_trajectory  # joint_trajectory | forward_command
@@ -38,6 +39,7 @@ policy_node:
     gripper_topic: /sfp/gripper_command
     image_topic: /camera/camera/color/image_raw
     camera_info_topic: /camera/camera/color/camera_info  # checked against the checkpoint
+    depth_topic: /camera/camera/aligned_depth_to_color/image_raw  # depth checkpoints only
     features_topic: /sfp/task_features
     arm_joints: [fr3_joint1, fr3_joint2, fr3_joint3, fr3_joint4, fr3_joint5, fr3_joint6,
                  fr3_joint7]

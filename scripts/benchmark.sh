@@ -9,7 +9,9 @@ cd "$ROOT"
 OUT=${OUT:-out/bench}
 EPISODES=${EPISODES:-50}
 STEPS=${STEPS:-3000}
-IMAGE_STEPS=${IMAGE_STEPS:-1500}
+IMAGE_STEPS=${IMAGE_STEPS:-4000}
+IMAGE_DEMOS=${IMAGE_DEMOS:-200}
+IMAGE_TASKS=${IMAGE_TASKS:-reach pick_lift bimodal}
 TRAIN_VARIANTS="sfp_state sfp_action sfp_k0 sfp_latent dp_ddpm flow_chunk regression"
 EVAL_VARIANTS="sfp_state sfp_action sfp_k0 sfp_latent dp_ddpm dp_ddim flow_chunk regression"
 IMAGE_TRAIN="sfp_state sfp_action dp_ddpm regression"
@@ -26,14 +28,19 @@ for task in reach pick_lift bimodal; do
     --runs "$OUT/${task}_state" --variants $EVAL_VARIANTS --episodes "$EPISODES"
 done
 
-[ -d data/image/reach ] || exe collect --task reach --episodes 100 --out data/image
-for v in $IMAGE_TRAIN; do
-  [ -f "$OUT/reach_image/$v/policy.safetensors" ] || exe train --data data/image/reach \
-    --variant "$v" --image true --features false --batch-size 64 --steps "$IMAGE_STEPS" \
-    --out "$OUT/reach_image/$v"
+# camera policies: colour + aligned depth rendered at the D435's 4:3 (128x96), fitted to the
+# network's 96x96 as policy_node fits the live stream; joint states, no task features
+for task in $IMAGE_TASKS; do
+  [ -d "data/camera/$task" ] || exe collect --task "$task" --episodes "$IMAGE_DEMOS" \
+    --width 128 --height 96 --out data/camera
+  for v in $IMAGE_TRAIN; do
+    [ -f "$OUT/${task}_camera/$v/policy.safetensors" ] || exe train --data "data/camera/$task" \
+      --variant "$v" --image true --depth true --features false --image-size 96x96 \
+      --image-shift 4 --batch-size 64 --steps "$IMAGE_STEPS" --out "$OUT/${task}_camera/$v"
+  done
+  [ -f "$OUT/${task}_camera/eval.json" ] || exe evaluate --task "$task" \
+    --runs "$OUT/${task}_camera" --variants $IMAGE_EVAL --episodes "$EPISODES"
 done
-[ -f "$OUT/reach_image/eval.json" ] || exe evaluate --task reach --runs "$OUT/reach_image" \
-  --variants $IMAGE_EVAL --episodes "$EPISODES"
 
-exe report "$OUT"/{reach,pick_lift,bimodal}_state/eval.json "$OUT/reach_image/eval.json" \
+exe report "$OUT"/{reach,pick_lift,bimodal}_{state,camera}/eval.json \
   --out docs/results --header "## Results (bash scripts/benchmark.sh, $EPISODES episodes per cell)"

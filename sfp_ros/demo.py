@@ -95,10 +95,8 @@ def run_demo(episodes: int, video: Path | None, logs: Path, seed: int = DEMO_SEE
     config = launcher.config_file("sim.yaml")
     check_unseen(load_checkpoint(SHIPPED_CHECKPOINT).config, range(seed, seed + episodes),
                  SHIPPED_CHECKPOINT)  # a demo on training scenes would show nothing
-    bridge = launcher.start("sim_bridge", config, {"camera_width": 160, "camera_height": 120,
-                                                   "camera_rate": 10.0, "camera_depth": False,
-                                                   "seed": seed},
-                            log=logs / "sim_bridge.log")
+    # the camera sim.yaml sets up (4:3 colour + aligned depth): what the policy sees
+    bridge = launcher.start("sim_bridge", config, {"seed": seed}, log=logs / "sim_bridge.log")
     policy = launcher.start("policy_node", config, {"autostart": False},
                             log=logs / "policy_node.log")
     rclpy.init()

@@ -49,7 +49,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("data/demos"))
     parser.add_argument("--rate", type=float, default=10.0, help="control rate in Hz")
-    parser.add_argument("--width", type=int, default=96, help="camera width (0: no camera)")
+    parser.add_argument("--width", type=int, default=128,
+                        help="camera width (0: no camera); 4:3 as the D435's colour stream")
     parser.add_argument("--height", type=int, default=96)
     args = parser.parse_args(argv)
     camera = CameraConfig(width=args.width, height=args.height) if args.width else None

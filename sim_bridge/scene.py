@@ -5,8 +5,11 @@ import numpy as np
 
 from sim_bridge.kinematics import FR3_MJCF
 
-SCENE_CAMERA_POS = np.array([1.45, 0.0, 0.95])
-SCENE_CAMERA_TARGET = np.array([0.47, 0.0, 0.2])
+# about 0.7-1.1 m from the workspace, as a D435 on a tripod in front of the table: the reach
+# box, the cube area and the bimodal goal fill the centre 4:3 -> 1:1 crop (a 4 cm sphere is
+# 4-7 px at 96x96)
+SCENE_CAMERA_POS = np.array([1.15, 0.0, 0.85])
+SCENE_CAMERA_TARGET = np.array([0.45, 0.0, 0.2])
 # software (Mesa) rendering: MuJoCo's default 4096 shadow map and 4x multisampling cost
 # ~90 ms a 640x480 frame here, 1024 without multisampling ~30 ms (shadows kept: they show a
 # floating object's height)

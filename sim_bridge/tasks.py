@@ -68,7 +68,7 @@ class ReachTask:
 
     def scene_xml(self) -> str:
         return ('<body name="target" mocap="true" pos="0.5 0 0.3">'
-                '<geom type="sphere" size="0.02" rgba="0.1 0.8 0.1 0.6" contype="0" '
+                '<geom type="sphere" size="0.02" rgba="0.1 0.8 0.1 1" contype="0" '
                 'conaffinity="0"/></body>')
 
     def randomize(self, model, data, rng) -> None:
@@ -170,7 +170,7 @@ class BimodalTask:
         return ('<body name="pillar" pos="0.48 0 0.15"><geom name="pillar" type="cylinder" '
                 'size="0.03 0.15" rgba="0.3 0.3 0.8 1" contype="1" conaffinity="3"/></body>'
                 '<body name="goal" mocap="true" pos="0.68 0 0.2"><geom type="sphere" '
-                'size="0.025" rgba="0.1 0.8 0.1 0.6" contype="0" conaffinity="0"/></body>')
+                'size="0.025" rgba="0.1 0.8 0.1 1" contype="0" conaffinity="0"/></body>')
 
     def randomize(self, model, data, rng) -> None:
         self.collided = False

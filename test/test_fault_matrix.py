@@ -23,7 +23,7 @@ from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 from sfp_ros.core.checkpoint import load_checkpoint, save_checkpoint  # noqa: E402
 from sfp_ros.nodes import launcher  # noqa: E402
 from sfp_ros.nodes.conversions import array_to_image  # noqa: E402
-from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT  # noqa: E402
+from sfp_ros.nodes.policy_config import PRIVILEGED_CHECKPOINT, SHIPPED_CHECKPOINT  # noqa: E402
 from sfp_ros.robot.fr3 import (ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, START_POSE,  # noqa: E402
                                default_limits)
 from sim_bridge.camera import CameraConfig  # noqa: E402
@@ -77,10 +77,10 @@ class SpunNode:
 
 class FakeFR3(SpunNode):
     """franka_ros2 + realsense-ros as seen on the topics: joint states at 100 Hz (and colour
-    at 15 Hz) of an arm that is exactly at its last setpoint; `mode` / `image_mode` inject
-    faults."""
+    at 15 Hz, with aligned depth of the same stamp when `depth`) of an arm that is exactly at
+    its last setpoint; `mode` / `image_mode` inject faults."""
 
-    def __init__(self, image_shape: tuple[int, int] | None = None) -> None:
+    def __init__(self, image_shape: tuple[int, int] | None = None, depth: bool = False) -> None:
         super().__init__("fake_fr3")
         n = self.node
         self.q = np.concatenate([START_POSE, [FINGER_MAX, FINGER_MAX]])
@@ -93,6 +93,8 @@ class FakeFR3(SpunNode):
         self.pub_features = n.create_publisher(Float64MultiArray, "/sfp/task_features", 10)
         self.pub_image = n.create_publisher(Image, "/camera/camera/color/image_raw", 5)
         self.pub_info = n.create_publisher(CameraInfo, "/camera/camera/color/camera_info", 5)
+        self.pub_depth = n.create_publisher(
+            Image, "/camera/camera/aligned_depth_to_color/image_raw", 5) if depth else None
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
         n.create_timer(0.01, self._publish_joints)
         n.create_timer(0.1, lambda: self.pub_features.publish(Float64MultiArray(data=FEATURES)))
@@ -183,6 +185,21 @@ class FakeFR3(SpunNode):
             k = CameraConfig(width=msg.width, height=msg.height, fovy_deg=fovy).intrinsics()
             info.k = k.reshape(-1).tolist()
             self.pub_info.publish(info)
+        if self.pub_depth is not None and mode != "depth_missing":
+            self.pub_depth.publish(self._depth_message(msg))
+
+    def _depth_message(self, color: Image) -> Image:
+        """realsense-ros' aligned depth of the colour frame sent: same size and stamp."""
+        mode = self.image_mode
+        h, w = (color.height // 2, color.width) if mode == "depth_not_aligned" else \
+            (color.height, color.width)
+        msg = array_to_image(self.rng.integers(500, 1500, (h, w), dtype=np.uint16), "16UC1")
+        msg.header.stamp = color.header.stamp
+        if mode == "depth_32FC1":
+            msg.encoding = "32FC1"
+        elif mode == "depth_other_stamp":  # e.g. a depth stream not aligned to colour
+            msg.header.stamp.nanosec = (msg.header.stamp.nanosec + 3_000_000) % 1_000_000_000
+        return msg
 
     def fresh_diag(self, timeout: float = 4.0) -> dict[str, str]:
         """The first policy_node diagnostics record that arrives after now."""
@@ -220,9 +237,11 @@ def _check_setpoints(setpoints, rate=RATE):
 
 
 def _start_policy(params, log: Path):
-    """Trajectories stamped with the node's clock, so tests can read its tick times."""
+    """Trajectories stamped with the node's clock, so tests can read its tick times; the
+    fake robot publishes task features, so the state policy unless a test names another."""
     return launcher.start("policy_node", launcher.config_file("sim.yaml"),
-                          {"trajectory_stamp": "now", **params}, log=log)
+                          {"trajectory_stamp": "now", "checkpoint": str(PRIVILEGED_CHECKPOINT),
+                           **params}, log=log)
 
 
 def _wait_streaming(robot: FakeFR3, timeout: float = 60.0) -> None:
@@ -273,11 +292,11 @@ JOINT_CASES = [
 
 
 def _input_matrix(tmp_path, reliability, group, cases, mode_attribute, streams, params,
-                  image_shape=None):
+                  image_shape=None, depth=False):
     """One policy_node against the fake robot; each case injected, measured, recovered; then
     every setpoint of the run checked; SIGINT exits 0 without a traceback."""
     rclpy.init()
-    robot = FakeFR3(image_shape)
+    robot = FakeFR3(image_shape, depth)
     log = tmp_path / "policy.log"
     policy = _start_policy(params, log)
     try:
@@ -330,6 +349,35 @@ def test_image_faults_convert_what_is_clear_and_hold_on_the_rest(tmp_path, relia
     _input_matrix(tmp_path, reliability, "images", IMAGE_CASES, "image_mode",
                   "converted (4:3 frame: centre crop + area resize), streams",
                   {"checkpoint": str(image_checkpoint)}, image_shape=(16, 16))
+
+
+@pytest.fixture(scope="module")
+def depth_checkpoint(tmp_path_factory):
+    """A tiny colour + depth policy (only its inputs matter here)."""
+    from sfp_ros.policy.train import TrainConfig, train
+    from sim_bridge.collect import main as collect
+    root = tmp_path_factory.mktemp("depth")
+    collect(["--task", "reach", "--episodes", "2", "--width", "16", "--height", "16",
+             "--out", str(root)])
+    return train(TrainConfig(data=str(root / "reach"), out=str(root / "run"),
+                             variant="sfp_state", steps=5, batch_size=8, hidden_dim=32,
+                             image=True, depth=True, features=False, val_episodes=1))
+
+
+DEPTH_CASES = [
+    ("depth_32FC1", "invalid image"), ("depth_not_aligned", "invalid image"),
+    ("depth_missing", "stale image"), ("depth_other_stamp", "stale image"),
+    ("native_4_3", ""),
+]
+
+
+def test_depth_faults_hold_and_colour_is_only_used_with_its_own_depth(tmp_path, reliability,
+                                                                     depth_checkpoint):
+    """A colour + depth policy gets one image input per stamp: colour with the depth frame
+    of the same stamp; depth in metres, of another size or another stamp, or none, holds."""
+    _input_matrix(tmp_path, reliability, "depth", DEPTH_CASES, "image_mode",
+                  "paired by stamp, fitted, streams", {"checkpoint": str(depth_checkpoint)},
+                  image_shape=(16, 16), depth=True)
 
 
 def _call(node, client, request, timeout=10.0):

@@ -96,7 +96,7 @@ def test_the_numpy_state_path_equals_the_shipped_network_and_follows_weight_upda
     from importlib.resources import files
 
     from sfp_ros.policy.io import load_policy
-    net = load_policy(files("sfp_ros") / "checkpoints" / "reach_sfp.safetensors", "cpu"
+    net = load_policy(files("sfp_ros") / "checkpoints" / "reach_state_sfp.safetensors", "cpu"
                       ).policy.net
     gen = torch.Generator().manual_seed(3)
     times = torch.arange(80) / 160.0

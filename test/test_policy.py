@@ -193,3 +193,31 @@ def test_random_shift_moves_each_training_image_within_the_pad_and_never_at_exec
     assert torch.equal(encoder(images), encoder(images))  # execution: no augmentation
     encoder.train()
     assert not torch.allclose(encoder(images), encoder(images))
+
+
+def test_depth_keypoints_report_the_depth_at_their_position():
+    """With a depth channel each spatial-softmax keypoint also gives the depth sampled at
+    its expected position: uniform attention gives the centre's value, a peaked one the
+    value at its peak (not a blend with the background). Colour-only encoders have 3 channels."""
+    from sfp_ros.policy.encoders import EncoderConfig, ImageEncoder, SpatialSoftmax
+    pool = SpatialSoftmax(2, 3)
+    torch.nn.init.zeros_(pool.keypoints.weight)
+    torch.nn.init.zeros_(pool.keypoints.bias)
+    values = torch.rand(2, 1, 5, 7)
+    out = pool(torch.rand(2, 2, 5, 7), values)
+    assert out.shape == (2, 9)
+    torch.testing.assert_close(out[:, 6:], values[:, 0, 2, 3, None].expand(2, 3))
+    features = torch.zeros(1, 2, 5, 7)
+    features[0, 0, 3, 5] = 1.0
+    with torch.no_grad():
+        pool.keypoints.weight[:, 0] = 50.0  # every keypoint attends to channel 0's peak
+    out = pool(features, values[:1])
+    torch.testing.assert_close(out[0, :3], torch.full((3,), 2 / 3), atol=1e-4, rtol=0)
+    torch.testing.assert_close(out[0, 6:], values[0, 0, 3, 5].expand(3), atol=1e-4, rtol=0)
+    encoder = ImageEncoder(EncoderConfig(obs_dim=8, image_shape=(4, 16, 16))).eval()
+    image = (torch.rand(2, 4, 16, 16) * 255).to(torch.uint8)
+    farther = image.clone()
+    farther[:, 3] = 255
+    assert not torch.allclose(encoder(image), encoder(farther))  # depth reaches the output
+    with pytest.raises(ValueError, match="colour"):
+        EncoderConfig(obs_dim=8, image_shape=(5, 16, 16))

@@ -110,3 +110,54 @@ def test_the_camera_stream_is_cropped_and_area_resized_to_the_network_input():
     assert fit_image(native, (48, 64)).shape == (48, 64, 3)  # same aspect: no crop
     with pytest.raises(ValueError, match="no upscaling"):
         fit_image(native[:40, :40], (96, 96))
+
+
+def test_aligned_depth_becomes_a_fourth_channel_through_the_same_crop_and_resize():
+    """16UC1 mm -> uint8 levels over 0.3-2.3 m (no return reads as far), fitted like colour;
+    colour and depth of different sizes (not aligned) are refused."""
+    from sfp_ros.robot.camera import DEPTH_FAR_MM, DEPTH_NEAR_MM, fit_depth, fit_image, fit_rgbd
+    rng = np.random.default_rng(1)
+    color = rng.integers(0, 256, (24, 32, 3), dtype=np.uint8)
+    depth = np.full((24, 32), 1300, np.uint16)
+    depth[:, :17] = 0  # no return: far (crop starts at column 4, 2x2 blocks)
+    levels = fit_depth(depth, (12, 12))
+    assert levels.shape == (12, 12, 1) and levels.dtype == np.uint8
+    level = (1300 - DEPTH_NEAR_MM) / (DEPTH_FAR_MM - DEPTH_NEAR_MM) * 255
+    assert levels[0, -1, 0] == round(level) and levels[0, 0, 0] == 255
+    assert levels[0, 6, 0] == round((255 + level) / 2)  # this block straddles the edge
+    both = fit_rgbd(color, depth, (12, 12))
+    assert both.shape == (12, 12, 4)
+    assert np.array_equal(both[..., :3], fit_image(color, (12, 12)))
+    assert np.array_equal(both[..., 3:], levels)
+    assert fit_depth(np.full((4, 4), 100, np.uint16), (4, 4)).max() == 0  # nearer: clipped
+    with pytest.raises(ValueError, match="aligned"):
+        fit_rgbd(color, depth[:12], (12, 12))
+
+
+def test_depth_images_convert_16uc1_only():
+    _, c = _ros()
+    depth = np.arange(35, dtype=np.uint16).reshape(5, 7) * 100
+    msg = c.array_to_image(depth, "16UC1")
+    assert np.array_equal(c.depth_to_array(msg), depth)
+    msg.is_bigendian, msg.data = 1, depth.astype(">u2").tobytes()
+    assert np.array_equal(c.depth_to_array(msg), depth)
+    msg.encoding = "32FC1"
+    with pytest.raises(ValueError, match="16UC1"):
+        c.depth_to_array(msg)
+    msg.encoding, msg.data = "16UC1", msg.data[:20]
+    with pytest.raises(ValueError, match="bytes"):
+        c.depth_to_array(msg)
+
+
+def test_colour_and_depth_pair_by_stamp_in_either_order_and_older_frames_go():
+    from sfp_ros.robot.camera import FramePairs
+    pairs = FramePairs(keep=2)
+    assert pairs.add("color", 100, "c100") is None
+    assert pairs.add("depth", 200, "d200") is None  # another frame's depth: no pair
+    assert pairs.add("depth", 100, "d100") == ("c100", "d100")
+    assert pairs.add("color", 200, "c200") == ("c200", "d200")  # newer than the pair: kept
+    for stamp in (300, 400, 500):
+        assert pairs.add("color", stamp, f"c{stamp}") is None  # keeps the newest 2
+    assert pairs.add("depth", 300, "d300") is None  # c300 was dropped
+    assert pairs.add("depth", 500, "d500") == ("c500", "d500")
+    assert pairs.add("depth", 400, "d400") is None  # c400 was older than that pair: gone

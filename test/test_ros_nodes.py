@@ -17,7 +17,7 @@ from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 from sfp_ros.core.checkpoint import load_checkpoint, save_checkpoint  # noqa: E402
 from sfp_ros.nodes import launcher  # noqa: E402
 from sfp_ros.nodes.conversions import trajectory_message  # noqa: E402
-from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT  # noqa: E402
+from sfp_ros.nodes.policy_config import PRIVILEGED_CHECKPOINT, SHIPPED_CHECKPOINT  # noqa: E402
 from sfp_ros.robot.fr3 import ARM_JOINTS, Q_MAX, Q_MIN, START_POSE  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -94,6 +94,8 @@ def test_executables_resolve_through_the_ament_index():
 
 
 def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(probe, tmp_path):
+    """The default: the shipped camera policy on the bridge's 4:3 colour + aligned depth and
+    joint states (no task features), an episode seed no training run used."""
     config = launcher.config_file("sim.yaml")
     policy = launcher.start("policy_node", config, {"trajectory_stamp": "now"},
                             log=tmp_path / "policy.log")
@@ -102,7 +104,7 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
         probe.spin(40.0, until=lambda: probe.diagnostics.get("policy_node", {}).get("state")
                    == "active")
         assert "policy_node" in probe.diagnostics, (tmp_path / "policy.log").read_text()
-        bridge = launcher.start("sim_bridge", config, {"camera_enabled": False, "seed": 20_007},
+        bridge = launcher.start("sim_bridge", config, {"seed": 20_007},
                                 log=tmp_path / "bridge.log")
         probe.spin(40.0, until=lambda: probe.joints)
         assert probe.joints, (tmp_path / "bridge.log").read_text()
@@ -135,10 +137,11 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
         last_observation = probe.joint_stamps[-1]
         late = [t for t in probe.stamps if t > last_observation + 0.25 + 0.5]
         assert not late, f"{len(late)} setpoints more than 0.5 s after going stale"
-        assert "stale joint_states" in probe.diagnostics["policy_node"]["hold_reason"]
+        # both inputs stop; the 15 Hz camera's last frame is the older one
+        assert "stale" in probe.diagnostics["policy_node"]["hold_reason"]
         # a new bridge (new episode at the start pose): resume from where the arm is now
         before = len(probe.setpoints)
-        bridge = launcher.start("sim_bridge", config, {"camera_enabled": False, "seed": 20_008},
+        bridge = launcher.start("sim_bridge", config, {"seed": 20_008},
                                 log=tmp_path / "bridge2.log")
         probe.spin(40.0, until=lambda: len(probe.setpoints) > before + 10)
         resumed = [q for _, q in probe.setpoints[before:]]
@@ -266,7 +269,8 @@ def test_faster_than_real_time_on_sim_clock(probe, tmp_path):
     """real_time_factor 3 with /clock: the policy's timer runs on sim time, 10 Hz of it."""
     config = launcher.config_file("sim.yaml")
     policy = launcher.start("policy_node", config, {"use_sim_time": True,
-                                                    "trajectory_stamp": "now"},
+                                                    "trajectory_stamp": "now",
+                                                    "checkpoint": str(PRIVILEGED_CHECKPOINT)},
                             log=tmp_path / "policy.log")
     bridge = None
     try:

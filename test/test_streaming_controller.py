@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from sfp_ros.control.streaming import ControlConfig, StreamingController
-from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT
+from sfp_ros.nodes.policy_config import PRIVILEGED_CHECKPOINT
 from sfp_ros.policy.io import load_policy
 from sfp_ros.robot.fr3 import FINGER_MAX, FR3ObservationRule, START_POSE, default_limits
 
@@ -17,7 +17,7 @@ FEATURES = np.array([0.45, 0.1, 0.35])  # a reach goal in front of the robot
 
 @pytest.fixture(scope="module")
 def loaded():
-    return load_policy(SHIPPED_CHECKPOINT)
+    return load_policy(PRIVILEGED_CHECKPOINT)
 
 
 class Arm:

@@ -9,7 +9,7 @@ import pytest
 
 from sfp_ros.control.streaming import ControlConfig
 from sfp_ros.core.checkpoint import load_checkpoint
-from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT
+from sfp_ros.nodes.policy_config import PRIVILEGED_CHECKPOINT, SHIPPED_CHECKPOINT
 from sfp_ros.policy.io import load_policy
 from sfp_ros.evaluation.rollout import run_policy_episode
 from sim_bridge.collect import main as collect
@@ -55,15 +55,34 @@ def test_torchrun_two_processes_train_the_same_model_as_one(demos, tmp_path):
     assert meta["robot"]["arm_joints"][0] == "fr3_joint1" and meta["task"] == "reach"
 
 
-def test_shipped_checkpoint_reaches_unseen_goals_in_closed_loop():
+def test_shipped_camera_checkpoint_reaches_unseen_goals_from_pixels_and_joints_only():
+    """The default policy sees what a real FR3 + D435 give: rendered 4:3 colour + aligned
+    depth fitted to its input, joint states; no task features."""
     from sfp_ros.demo import DEMO_SEED
     from sfp_ros.evaluation.evaluate import check_unseen
     loaded = load_policy(SHIPPED_CHECKPOINT)
+    meta = loaded.metadata
+    assert meta["dataset"]["features"] is False and meta["dataset"]["depth"] is True
+    assert meta["robot"]["image_shape"] == [4, 96, 96]
+    assert meta["robot"]["camera_frame"] == [96, 128]  # rendered 4:3, as a D435 streams
+    check_unseen(meta, range(DEMO_SEED, DEMO_SEED + 100), SHIPPED_CHECKPOINT)
+    env = make_task_env("reach", control_hz=10.0, image_shape=(96, 96),
+                        camera_frame=(96, 128), depth=True)
+    assert "features" not in env.observation_rule.names
+    results = [run_policy_episode(env, loaded.policy, meta, 50_000 + i) for i in range(20)]
+    env.close()
+    assert sum(r.success for r in results) >= 17
+
+
+def test_privileged_checkpoint_reaches_unseen_goals_in_closed_loop():
+    from sfp_ros.demo import DEMO_SEED
+    from sfp_ros.evaluation.evaluate import check_unseen
+    loaded = load_policy(PRIVILEGED_CHECKPOINT)
     assert loaded.metadata["training"]["train_episodes"] >= 90  # trained by this pipeline
     assert loaded.metadata["training"]["episode_seeds"] == list(range(100))
-    check_unseen(loaded.metadata, range(DEMO_SEED, DEMO_SEED + 100), SHIPPED_CHECKPOINT)
+    check_unseen(loaded.metadata, range(DEMO_SEED, DEMO_SEED + 100), PRIVILEGED_CHECKPOINT)
     with pytest.raises(ValueError, match="trained on episode seeds"):
-        check_unseen(loaded.metadata, range(0, 10), SHIPPED_CHECKPOINT)  # the old demo
+        check_unseen(loaded.metadata, range(0, 10), PRIVILEGED_CHECKPOINT)  # the old demo
     env = make_task_env("reach", control_hz=10.0,
                         features_dim=loaded.metadata["robot"]["features_dim"])
     results = [run_policy_episode(env, loaded.policy, loaded.metadata, 50_000 + i)
@@ -74,7 +93,7 @@ def test_shipped_checkpoint_reaches_unseen_goals_in_closed_loop():
 def test_evaluation_runs_the_node_controller_with_euler_substeps():
     """100 Hz control = 10 Euler sub-steps per demo action, through the same
     StreamingController policy_node steps."""
-    loaded = load_policy(SHIPPED_CHECKPOINT)
+    loaded = load_policy(PRIVILEGED_CHECKPOINT)
     env = make_task_env("reach", control_hz=100.0, demo_hz=10.0,
                         features_dim=loaded.metadata["robot"]["features_dim"])
     control = ControlConfig(control_rate=100.0, substeps=10)

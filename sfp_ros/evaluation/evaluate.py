@@ -84,7 +84,8 @@ def check_unseen(metadata: dict, seeds: range, path: Path) -> None:
 def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
                      video: int = 0, video_dir: Path | None = None,
                      video_size: int = 0, control_rate: float | None = None,
-                     allow_seed_overlap: bool = False) -> dict:
+                     allow_seed_overlap: bool = False,
+                     camera_frame: tuple[int, int] | None = None) -> dict:
     spec = variant(name)
     path = runs / (spec.checkpoint_of or name) / "policy.safetensors"
     loaded = load_policy(path, params=spec.exec_params)
@@ -100,9 +101,12 @@ def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
     substeps = euler_substeps(hz, demo_hz, loaded.policy.config.method)
     features = robot.get("features_dim") if meta["dataset"]["features"] else None
     shape = tuple(image_shape[1:]) if image_shape else None
-    frame = robot.get("camera_frame")  # rendered as recorded, fitted as on the robot
+    # rendered as recorded (or as asked: another resolution of the same lens), fitted as on
+    # the robot
+    frame = camera_frame or robot.get("camera_frame")
     env = make_task_env(task, hz, shape, features, demo_hz=demo_hz,
-                        camera_frame=tuple(frame) if frame else None)
+                        camera_frame=tuple(frame) if frame else None,
+                        depth=bool(image_shape) and image_shape[0] == 4)
     # state policies render only the filmed episodes, in an env of their own
     film_env = env if image_shape or not video else make_task_env(
         task, hz, shape, features, video_size, demo_hz=demo_hz)
@@ -121,9 +125,18 @@ def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
         film_env.close()
     summary = summarize(results, loaded.policy.forwards_per_chunk())
     summary.update(task=task, variant=name, checkpoint=str(path), control_hz=hz,
-                   observation="image" if image_shape else "state",
+                   observation=observation_kind(meta),
                    train_seconds=meta["training"]["seconds"])
     return summary
+
+
+def observation_kind(meta: dict) -> str:
+    """What a policy sees, as the results table names it (task features are privileged:
+    only the simulator has them)."""
+    dataset, shape = meta["dataset"], meta["robot"]["image_shape"]
+    seen = [("camera colour + depth" if shape[0] == 4 else "camera colour")] if shape else []
+    seen.append("privileged state" if dataset["features"] else "joint state")
+    return ", ".join(seen)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -142,9 +155,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, help="JSON summary (default <runs>/eval.json)")
     parser.add_argument("--threads", type=int, default=1,
                         help="torch CPU threads (1, as policy_node runs; more only adds jitter)")
+    parser.add_argument("--camera-size", help="WxH to render the camera at instead of the "
+                        "recorded size (same field of view; fitted to the network's input)")
     parser.add_argument("--allow-seed-overlap", action="store_true",
                         help="evaluate on seeds the checkpoint was trained on (not a result)")
     args = parser.parse_args(argv)
+    camera_frame = None
+    if args.camera_size:
+        width, height = (int(v) for v in args.camera_size.lower().split("x"))
+        camera_frame = (height, width)
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     summaries = []
@@ -152,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
         start = time.perf_counter()
         summary = evaluate_variant(args.task, args.runs, name, args.episodes, args.seed,
                                    args.video, args.runs / "videos", args.video_size,
-                                   args.control_rate, args.allow_seed_overlap)
+                                   args.control_rate, args.allow_seed_overlap, camera_frame)
         summary["eval_seconds"] = time.perf_counter() - start
         summaries.append(summary)
         print(f"{args.task:10s} {name:11s} success {summary['successes']:3d}/{args.episodes} "

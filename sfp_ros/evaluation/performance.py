@@ -72,9 +72,9 @@ def machine() -> dict[str, Any]:
 
 # ---- latency ----------------------------------------------------------------------------------
 def _shipped():
-    from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT
+    from sfp_ros.nodes.policy_config import PRIVILEGED_CHECKPOINT
     from sfp_ros.policy.io import load_policy
-    return load_policy(SHIPPED_CHECKPOINT)
+    return load_policy(PRIVILEGED_CHECKPOINT)  # the state path: comparable across rounds
 
 
 def forward_floor(repeats: int) -> dict[str, Any]:

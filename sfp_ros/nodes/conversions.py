@@ -52,6 +52,23 @@ def image_to_array(msg: Image) -> np.ndarray:
     return np.ascontiguousarray(image[..., ::-1] if reverse else image)
 
 
+def depth_to_array(msg: Image) -> np.ndarray:
+    """An aligned depth Image (16UC1 / mono16, mm, as realsense-ros publishes it) ->
+    (H, W) uint16; ValueError naming anything else (e.g. 32FC1 metres)."""
+    if msg.encoding not in ("16UC1", "mono16"):
+        raise ValueError(f"depth image encoding must be 16UC1 (mm), got {msg.encoding!r}")
+    if msg.width == 0 or msg.height == 0:
+        raise ValueError(f"depth image is empty ({msg.width}x{msg.height})")
+    if msg.step < 2 * msg.width or len(msg.data) < msg.step * msg.height:
+        raise ValueError(f"depth image {msg.width}x{msg.height} with step {msg.step} has "
+                         f"{len(msg.data)} bytes, needs step >= {2 * msg.width} and "
+                         f"step x height bytes")
+    rows = np.frombuffer(bytes(msg.data), np.uint8)[: msg.step * msg.height]
+    pixels = rows.reshape(msg.height, msg.step)[:, : 2 * msg.width]
+    return np.ascontiguousarray(pixels).view(">u2" if msg.is_bigendian else "<u2").astype(
+        np.uint16)
+
+
 def stamp_seconds(stamp) -> float:
     """builtin_interfaces/Time -> seconds."""
     return stamp.sec + stamp.nanosec * 1e-9

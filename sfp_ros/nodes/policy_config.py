@@ -11,8 +11,11 @@ from sfp_ros.core.safety import SafetyLimits
 from sfp_ros.recording import episode as topics
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, default_limits
 
-SHIPPED_CHECKPOINT = (Path(__file__).resolve().parent.parent / "checkpoints"
-                      / "reach_sfp.safetensors")
+CHECKPOINTS = Path(__file__).resolve().parent.parent / "checkpoints"
+# the default: camera (colour + aligned depth) and joint states only, as on a real FR3
+SHIPPED_CHECKPOINT = CHECKPOINTS / "reach_camera_sfp.safetensors"
+# privileged: reads the goal from the simulator's /sfp/task_features (sim studies only)
+PRIVILEGED_CHECKPOINT = CHECKPOINTS / "reach_state_sfp.safetensors"
 OUTPUTS = ("joint_trajectory", "forward_command")
 TRAJECTORY_STAMPS = ("zero", "now")
 
@@ -20,7 +23,9 @@ TRAJECTORY_STAMPS = ("zero", "now")
 @dataclass(frozen=True)
 class PolicyNodeConfig:
     """Attributes:
-        checkpoint: policy file ("" = the shipped reach checkpoint).
+        checkpoint: policy file ("" = the shipped camera reach checkpoint: colour + depth + joint
+            states; sfp_ros/checkpoints/reach_state_sfp.safetensors is the privileged
+            state + task-features one for sim studies).
         autostart: configure and activate on start-up (otherwise wait for lifecycle calls).
         control_rate: timer rate (Hz); an integer multiple of the checkpoint's demo rate, the
             extra ticks being Euler sub-steps (SFP only).
@@ -46,6 +51,10 @@ class PolicyNodeConfig:
             normal scheduling); 0 keeps normal scheduling.
         position_margin, velocity_scale, acceleration_scale, jerk_scale: safety filter
             (see SafetyLimits).
+        image_topic, camera_info_topic, depth_topic: the camera's colour stream, its
+            camera_info (checked against the checkpoint's intrinsics) and the depth aligned
+            to colour (subscribed for checkpoints trained with a depth channel; paired with
+            colour frames by stamp).
         arm_joints, gripper_joint: names matched in /joint_states (never positions).
         device: torch device for the network ("cpu", "cuda", ...). seed: execution noise.
         num_threads: torch CPU threads; 1 is fastest for these small networks and never
@@ -63,6 +72,7 @@ class PolicyNodeConfig:
     gripper_topic: str = topics.GRIPPER
     image_topic: str = topics.COLOR
     camera_info_topic: str = topics.CAMERA_INFO
+    depth_topic: str = topics.DEPTH
     features_topic: str = topics.FEATURES
     arm_joints: list[str] = field(default_factory=lambda: list(ARM_JOINTS))
     gripper_joint: str = FINGER_JOINTS[0]

@@ -40,11 +40,11 @@ from trajectory_msgs.msg import JointTrajectory
 from sfp_ros.control.deadline import DeadlineLoop
 from sfp_ros.control.streaming import StreamingController, reason_key
 from sfp_ros.core.checkpoint import CheckpointError
-from sfp_ros.nodes.conversions import (image_to_array, positions_by_name, stamp_seconds,
-                                       trajectory_message)
+from sfp_ros.nodes.conversions import (depth_to_array, image_to_array, positions_by_name,
+                                       stamp_seconds, trajectory_message)
 from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
 from sfp_ros.policy.io import LoadedPolicy, load_policy
-from sfp_ros.robot.camera import check_intrinsics, fit_image
+from sfp_ros.robot.camera import FramePairs, check_intrinsics, fit_image, fit_rgbd
 from sfp_ros.robot.fr3 import FR3ObservationRule
 
 ERROR_PERIOD = 1.0  # s between repeats of the same error
@@ -102,7 +102,8 @@ class PolicyNode(LifecycleNode):
             robot, dataset = meta["robot"], meta["dataset"]
             rule = FR3ObservationRule(robot["features_dim"] if dataset["features"] else None,
                                       tuple(robot["image_shape"][1:]) if dataset["image"]
-                                      else None)
+                                      else None,
+                                      robot["image_shape"][0] if dataset["image"] else 3)
             self.controller = StreamingController(self.loaded.policy, dataset, rule,
                                                   c.control(substeps), c.limits())
             warmup_ms = self._warm_up()
@@ -119,6 +120,10 @@ class PolicyNode(LifecycleNode):
             self._subs.append(self.create_subscription(Image, c.image_topic, self._on_image,
                                                        qos_profile_sensor_data))
             self._camera_k = robot.get("camera_k")  # of the network's input, if recorded
+            self._pairs = FramePairs() if rule.channels == 4 else None
+            if self._pairs is not None:
+                self._subs.append(self.create_subscription(
+                    Image, c.depth_topic, self._on_depth, qos_profile_sensor_data))
             self._camera_error = ""
             if self._camera_k is not None:
                 self._subs.append(self.create_subscription(
@@ -259,8 +264,29 @@ class PolicyNode(LifecycleNode):
             self.controller.reject("image", self._camera_error)
             return
         size = self.controller.rule.image_shape  # the camera's own size -> the network's
-        self._hand_over("image", lambda m: fit_image(image_to_array(m), size), msg,
-                        stamp_seconds(msg.header.stamp))
+        if self._pairs is None:
+            self._hand_over("image", lambda m: fit_image(image_to_array(m), size), msg,
+                            stamp_seconds(msg.header.stamp))
+        else:
+            self._pair("color", image_to_array, msg)
+
+    def _on_depth(self, msg: Image) -> None:
+        if self.controller is not None:
+            self._pair("depth", depth_to_array, msg)
+
+    def _pair(self, kind: str, parse, msg: Image) -> None:
+        """Colour and depth of one stamp become one image input (never a frame's colour with
+        another frame's depth)."""
+        stamp = msg.header.stamp
+        try:
+            pair = self._pairs.add(kind, stamp.sec * 1_000_000_000 + stamp.nanosec, parse(msg))
+            if pair is None:
+                return
+            image = fit_rgbd(*pair, self.controller.rule.image_shape)
+        except ValueError as error:
+            self.controller.reject("image", str(error))
+            return
+        self.controller.update("image", image, stamp_seconds(stamp), self._now())
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
         try:

@@ -46,7 +46,7 @@ class BridgeConfig:
     joint_state_rate: float = 100.0
     camera_enabled: bool = True
     camera_rate: float = 15.0
-    camera_width: int = 96
+    camera_width: int = 128
     camera_height: int = 96
     camera_depth: bool = True
     real_time_factor: float = 1.0

@@ -20,7 +20,7 @@ from torch import Tensor
 
 from sfp_ros.recording.arrays import EpisodeArrays
 from sfp_ros.recording.episode import Episode, newest_index
-from sfp_ros.robot.camera import fit_image, fitted_intrinsics
+from sfp_ros.robot.camera import fit_image, fit_rgbd, fitted_intrinsics
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, measured_setpoint, observation_vector
 
 TARGETS = ("state", "action")
@@ -33,6 +33,7 @@ class DatasetConfig:
         t_pred: prediction horizon in control steps (16).
         target: "state" or "action" imitation.
         image: use the colour image as an observation.
+        depth: add the aligned depth image as a fourth channel (needs image).
         features: use the task feature vector as an observation.
         demo_hz: control steps per second the recordings are resampled to, for recordings
             without the project's episode metadata (e.g. `ros2 bag record` on the robot).
@@ -48,8 +49,11 @@ class DatasetConfig:
     features: bool = True
     demo_hz: float | None = None
     image_size: tuple[int, int] | None = None
+    depth: bool = False
 
     def __post_init__(self) -> None:
+        if self.depth and not self.image:
+            raise ValueError("depth is a channel of the image: set image too")
         if self.obs_horizon < 1 or self.t_pred < 1:
             raise ValueError("obs_horizon and t_pred must be >= 1")
         if self.image_size is not None:
@@ -65,7 +69,7 @@ class Batch:
     """Attributes:
         obs_state: (B, H, S) raw low-dimensional observations.
         trajectory: (B, T_pred + 1, D) raw target knots (D = 7 joints + gripper).
-        image: (B, H, 3, h, w) uint8 colour images, or None.
+        image: (B, H, C, h, w) uint8 images (colour [+ depth]), or None.
     """
 
     obs_state: Tensor
@@ -121,12 +125,18 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
     if config.image:
         if episode.color is None:
             raise ValueError(f"{episode.path}: needs colour images")
-        images = episode.color[newest_before(episode.image_time, at, "colour image",
-                                             episode.path)]
+        frames = newest_before(episode.image_time, at, "colour image", episode.path)
+        images = episode.color[frames]
         height, width = images.shape[1:3]
         size = config.image_size or (height, width)
         try:
-            images = np.stack([fit_image(frame, size) for frame in images])
+            if config.depth:
+                if episode.depth_mm is None:
+                    raise ValueError("needs aligned depth images (depth: true)")
+                images = np.stack([fit_rgbd(c, d, size)
+                                   for c, d in zip(images, episode.depth_mm[frames])])
+            else:
+                images = np.stack([fit_image(frame, size) for frame in images])
         except ValueError as error:
             raise ValueError(f"{episode.path}: {error}") from error
         camera = {"camera_frame": [int(height), int(width)]}
@@ -178,7 +188,7 @@ class WindowDataset:
         self.trajectory = torch.as_tensor(np.concatenate(traj_windows), dtype=torch.float32)
         self.image = None
         if config.image:
-            images = np.concatenate(image_windows)  # (N, H, h, w, 3)
+            images = np.concatenate(image_windows)  # (N, H, h, w, C)
             self.image = torch.as_tensor(images).permute(0, 1, 4, 2, 3).contiguous()
 
     def __len__(self) -> int:

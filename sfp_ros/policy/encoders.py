@@ -1,8 +1,10 @@
 """Observation encoders shared by every method: a state MLP and a small image CNN.
 
-The image CNN follows robomimic's recipe (ResNet-style blocks with GroupNorm instead of
-BatchNorm, then spatial-softmax keypoints) at a size a CPU can train; torchvision is not
-usable with this torch build, so it is written here.
+The image CNN follows robomimic's recipe (a ResNet-style block with GroupNorm instead of
+BatchNorm, then spatial-softmax keypoints) at a size a CPU trains and runs in ~0.8 ms a frame;
+torchvision is not usable with this torch build, so it is written here. With an aligned depth
+channel each keypoint also reports the depth at its position: image position + depth locate
+a point in 3D (a floating goal's height is otherwise only in its shadow).
 """
 from __future__ import annotations
 
@@ -19,7 +21,8 @@ class EncoderConfig:
         obs_dim: low-dimensional observation size S per step.
         obs_horizon: number of stacked observations H.
         state_embed_dim: output size of the state MLP.
-        image_shape: (3, h, w) colour image per step, or None for state-only policies.
+        image_shape: (C, h, w) image per step: C = 3 colour, 4 colour + depth channel
+            (sfp_ros.robot.camera.fit_rgbd); None for state-only policies.
         image_channels: channels of the two CNN stages.
         num_keypoints: spatial-softmax keypoints per image.
         image_embed_dim: output size per image.
@@ -44,8 +47,9 @@ class EncoderConfig:
             raise ValueError("obs_dim and obs_horizon must be >= 1")
         if self.image_shape is not None:
             object.__setattr__(self, "image_shape", tuple(self.image_shape))
-            if len(self.image_shape) != 3 or self.image_shape[0] != 3:
-                raise ValueError(f"image_shape must be (3, h, w), got {self.image_shape}")
+            if len(self.image_shape) != 3 or self.image_shape[0] not in (3, 4):
+                raise ValueError(f"image_shape must be (3, h, w) colour or (4, h, w) colour "
+                                 f"+ depth, got {self.image_shape}")
         object.__setattr__(self, "image_channels", tuple(self.image_channels))
 
     @property
@@ -68,13 +72,16 @@ class ResidualBlock(nn.Module):
 
 
 class SpatialSoftmax(nn.Module):
-    """(B, C, h, w) -> (B, 2K): expected image coordinates in [-1, 1] of K attention maps."""
+    """(B, C, h, w) -> (B, 2K): expected image coordinates in [-1, 1] of K attention maps;
+    with a (B, 1, H, W) value map (any size), (B, 3K): the value at each keypoint too,
+    sampled bilinearly there (not averaged under the attention, which would mix a small
+    object's depth with the background around it)."""
 
     def __init__(self, channels: int, num_keypoints: int) -> None:
         super().__init__()
         self.keypoints = nn.Conv2d(channels, num_keypoints, 1)
 
-    def forward(self, x: Tensor) -> Tensor:
+    def forward(self, x: Tensor, values: Tensor | None = None) -> Tensor:
         maps = self.keypoints(x)
         b, k, h, w = maps.shape
         attention = torch.softmax(maps.reshape(b, k, h * w), dim=-1).reshape(b, k, h, w)
@@ -82,30 +89,37 @@ class SpatialSoftmax(nn.Module):
         xs = torch.linspace(-1.0, 1.0, w, device=x.device, dtype=x.dtype)
         ex = (attention.sum(dim=2) * xs).sum(dim=-1)
         ey = (attention.sum(dim=3) * ys).sum(dim=-1)
-        return torch.cat([ex, ey], dim=-1)
+        parts = [ex, ey]
+        if values is not None:
+            grid = torch.stack([ex, ey], dim=-1).unsqueeze(2)  # (B, K, 1, 2) as (x, y)
+            parts.append(F.grid_sample(values, grid, align_corners=True).reshape(b, k))
+        return torch.cat(parts, dim=-1)
 
 
 class ImageEncoder(nn.Module):
-    """(B, 3, h, w) uint8 -> (B, image_embed_dim)."""
+    """(B, C, h, w) uint8 -> (B, image_embed_dim)."""
 
     def __init__(self, config: EncoderConfig) -> None:
         super().__init__()
         c1, c2 = config.image_channels
+        channels = config.image_shape[0]
         self.net = nn.Sequential(
-            nn.Conv2d(3, c1, 5, stride=2, padding=2, bias=False), nn.GroupNorm(8, c1), nn.ReLU(),
-            ResidualBlock(c1),
+            nn.Conv2d(channels, c1, 5, stride=2, padding=2, bias=False), nn.GroupNorm(8, c1),
+            nn.ReLU(),
             nn.Conv2d(c1, c2, 3, stride=2, padding=1, bias=False), nn.GroupNorm(8, c2), nn.ReLU(),
             ResidualBlock(c2),
         )
         self.pool = SpatialSoftmax(c2, config.num_keypoints)
-        self.out = nn.Linear(2 * config.num_keypoints, config.image_embed_dim)
+        self.depth = channels == 4
+        outputs = (3 if self.depth else 2) * config.num_keypoints
+        self.out = nn.Linear(outputs, config.image_embed_dim)
         self.shift = config.image_shift
 
     def forward(self, image: Tensor) -> Tensor:
         x = image.float() * (2.0 / 255.0) - 1.0
         if self.training and self.shift:
             x = random_shift(x, self.shift)
-        return self.out(self.pool(self.net(x)))
+        return self.out(self.pool(self.net(x), x[:, 3:] if self.depth else None))
 
 
 def random_shift(x: Tensor, pad: int) -> Tensor:

@@ -44,6 +44,7 @@ class TrainConfig:
         data: folder of *.mcap episodes.  out: output folder (policy.safetensors, loss.png).
         variant: method variant name (sfp_state, dp_ddpm, ...).
         image / features: observations used besides joints and gripper.
+        depth: the aligned depth image as a fourth image channel.
         demo_hz: resample recordings without episode metadata (rosbag2 from the robot)
             to this control rate (Hz).
         image_size: network input "WxH" (e.g. "96x96"): recorded frames are fitted to it
@@ -60,6 +61,7 @@ class TrainConfig:
     variant: str = "sfp_state"
     image: bool = False
     features: bool = True
+    depth: bool = False
     demo_hz: float | None = None
     image_size: str | None = None
     image_shift: int = 0
@@ -138,7 +140,8 @@ def train(config: TrainConfig) -> Path:
     spec = variant(config.variant)
     dcfg = DatasetConfig(obs_horizon=config.obs_horizon, t_pred=config.t_pred,
                          target=spec.target, image=config.image, features=config.features,
-                         demo_hz=config.demo_hz, image_size=config.input_size())
+                         demo_hz=config.demo_hz, image_size=config.input_size(),
+                         depth=config.depth)
     episodes, fr3 = load_episodes(config.data, dcfg)
     if len(episodes) <= config.val_episodes:
         raise ValueError(f"{config.data}: {len(episodes)} episodes, need > val_episodes")

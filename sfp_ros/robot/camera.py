@@ -18,18 +18,19 @@ def centre_crop(height: int, width: int, aspect: float) -> tuple[int, int, int, 
     return (height - h) // 2, (width - w) // 2, h, w
 
 
-def fit_image(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """(H, W, C) uint8 -> (h, w, C) uint8; ValueError if the frame is smaller than size."""
+def _area_resize(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """(H, W, C) -> (h, w, C) float32: centre crop to size's aspect, then each output pixel
+    is the mean of the input pixels it covers; ValueError if the frame is smaller."""
     height, width = image.shape[:2]
     h_out, w_out = size
-    if (height, width) == (h_out, w_out):
-        return image
     top, left, h, w = centre_crop(height, width, w_out / h_out)
     if h < h_out or w < w_out:
         raise ValueError(f"image is {width}x{height}, smaller than the policy's "
                          f"{w_out}x{h_out} input (no upscaling)")
     crop = image[top:top + h, left:left + w].astype(np.float32)
-    # area averaging: each output pixel is the mean of the input pixels it covers
+    if h % h_out == 0 and w % w_out == 0:  # whole blocks (640x480 -> 96x96): one reshape
+        fy, fx = h // h_out, w // w_out
+        return crop.reshape(h_out, fy, w_out, fx, -1).mean(axis=(1, 3))
     rows = np.minimum((np.arange(h) * h_out) // h, h_out - 1)
     cols = np.minimum((np.arange(w) * w_out) // w, w_out - 1)
     summed = np.zeros((h_out, w, crop.shape[2]), np.float32)
@@ -38,7 +39,37 @@ def fit_image(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     np.add.at(out, (slice(None), cols), summed)
     counts = np.bincount(rows, minlength=h_out)[:, None, None] * \
         np.bincount(cols, minlength=w_out)[None, :, None]
-    return np.clip(np.rint(out / counts), 0, 255).astype(np.uint8)
+    return out / counts
+
+
+def fit_image(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """(H, W, C) uint8 -> (h, w, C) uint8; ValueError if the frame is smaller than size."""
+    if image.shape[:2] == tuple(size):
+        return image
+    return np.clip(np.rint(_area_resize(image, size)), 0, 255).astype(np.uint8)
+
+
+# Depth as an image channel: 0.4-1.6 m (a D435 on a tripod ~1 m from the workspace) in 255
+# levels of 4.7 mm; farther and no return (0 mm, e.g. a D435's holes) read as far.
+DEPTH_NEAR_MM, DEPTH_FAR_MM = 400.0, 1600.0
+
+
+def fit_depth(depth_mm: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """(H, W) uint16 depth in mm (16UC1, aligned to colour) -> (h, w, 1) uint8 levels,
+    through the same crop and area resize as the colour frame."""
+    depth = np.asarray(depth_mm, dtype=np.float32)
+    depth = np.where(depth > 0, depth, DEPTH_FAR_MM)
+    levels = (np.clip(depth, DEPTH_NEAR_MM, DEPTH_FAR_MM) - DEPTH_NEAR_MM) * (
+        255.0 / (DEPTH_FAR_MM - DEPTH_NEAR_MM))
+    return np.clip(np.rint(_area_resize(levels[:, :, None], size)), 0, 255).astype(np.uint8)
+
+
+def fit_rgbd(color: np.ndarray, depth_mm: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Colour (H, W, 3) + aligned depth (H, W) -> the network's (h, w, 4) uint8 input."""
+    if color.shape[:2] != depth_mm.shape[:2]:
+        raise ValueError(f"depth is {depth_mm.shape[1]}x{depth_mm.shape[0]}, colour "
+                         f"{color.shape[1]}x{color.shape[0]}: needs depth aligned to colour")
+    return np.concatenate([fit_image(color, size), fit_depth(depth_mm, size)], axis=2)
 
 
 INTRINSICS_TOLERANCE = 0.02  # focal lengths and principal point, as a fraction of the image
@@ -69,3 +100,31 @@ def check_intrinsics(k: np.ndarray, height: int, width: int, trained: np.ndarray
                 f"camera_info {width}x{height} gives {name} {got[i, j]:.1f} px at the "
                 f"policy's {size[1]}x{size[0]} input, the checkpoint was trained at "
                 f"{want[i, j]:.1f} (another lens, resolution or crop)")
+
+
+class FramePairs:
+    """Pairs colour frames with their aligned depth frames by stamp: the two come on two
+    topics, and realsense-ros (and the sim bridge) stamp an aligned depth frame with the
+    stamp of the colour frame it was aligned to. Frames older than a completed pair are
+    dropped: a policy only ever wants the newest complete frame."""
+
+    def __init__(self, keep: int = 4) -> None:
+        self.keep = keep
+        self._waiting: dict[str, dict[int, np.ndarray]] = {"color": {}, "depth": {}}
+
+    def add(self, kind: str, stamp_ns: int, array: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray] | None:
+        """A frame of ``kind`` ("color" / "depth"); returns (colour, depth) once both of one
+        stamp are in, else None."""
+        other = self._waiting["depth" if kind == "color" else "color"]
+        partner = other.pop(stamp_ns, None)
+        if partner is None:
+            mine = self._waiting[kind]
+            mine[stamp_ns] = array
+            for old in sorted(mine)[:-self.keep]:
+                del mine[old]
+            return None
+        for waiting in self._waiting.values():
+            for old in [s for s in waiting if s <= stamp_ns]:
+                del waiting[old]
+        return (array, partner) if kind == "color" else (partner, array)

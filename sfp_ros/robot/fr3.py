@@ -110,14 +110,17 @@ class FR3ObservationRule:
     dataset all use this one rule).
 
     Inputs: "joint_states" (8,) = 7 arm joints then fr3_finger_joint1 (m); "features" (F,)
-    task features when the policy was trained with them; "image" (h, w, 3) uint8 colour.
+    task features when the policy was trained with them; "image" (h, w, C) uint8: colour,
+    plus the aligned depth as a fourth channel (C = 4) when trained with it.
     """
 
     tracked_dims = 7  # the arm: compared with the last command; the gripper stops on objects
 
-    def __init__(self, features_dim: int | None, image_shape: tuple[int, int] | None) -> None:
+    def __init__(self, features_dim: int | None, image_shape: tuple[int, int] | None,
+                 channels: int = 3) -> None:
         self.features_dim = features_dim
         self.image_shape = None if image_shape is None else tuple(image_shape)
+        self.channels = channels
         self.names = ("joint_states",) + (("features",) if features_dim else ()) + \
             (("image",) if image_shape else ())
 
@@ -150,7 +153,7 @@ class FR3ObservationRule:
                 raise ValueError(f"task features must be {self.features_dim} finite values, "
                                  f"got {value.tolist()}")
         elif name == "image":
-            want = (*self.image_shape, 3)
+            want = (*self.image_shape, self.channels)
             if value.shape != want or value.dtype != np.uint8:
                 raise ValueError(f"image is {value.shape} {value.dtype}, policy needs "
                                  f"{want} uint8")

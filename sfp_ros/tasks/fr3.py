@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sfp_ros.robot.camera import fit_image
+from sfp_ros.robot.camera import fit_image, fit_rgbd
 from sfp_ros.robot.fr3 import FR3ObservationRule, default_limits
 from sfp_ros.tasks.base import StepResult
 from sim_bridge.camera import CameraConfig
@@ -20,23 +20,27 @@ class FR3TaskEnv:
         features_dim: task features in the observation (None: camera / joints only).
         camera_frame: (h, w) the camera renders, fitted to image_shape by the pipeline
             policy_node applies (default: image_shape itself).
+        depth: the image input has the aligned depth as a fourth channel.
     """
 
     def __init__(self, task: str, control_hz: float, image_shape: tuple[int, int] | None,
                  features_dim: int | None, video_size: int = 0,
                  camera_hz: float | None = None,
-                 camera_frame: tuple[int, int] | None = None) -> None:
+                 camera_frame: tuple[int, int] | None = None, depth: bool = False) -> None:
         self.image_shape = tuple(image_shape) if image_shape else None
+        self.depth = depth and image_shape is not None
         size = tuple(camera_frame or image_shape) if image_shape else (
             (video_size, video_size) if video_size else None)
-        camera = CameraConfig(width=size[1], height=size[0], depth=False) if size else None
+        camera = CameraConfig(width=size[1], height=size[0], depth=self.depth) \
+            if size else None
         self.env = FR3Env(EnvConfig(task=task, control_hz=control_hz, camera=camera,
                                     camera_hz=camera_hz or control_hz))
         self.control_hz = control_hz
         self.max_steps = int(self.env.task.timeout_s * control_hz)
         self.use_image = image_shape is not None
         self.features_dim = features_dim
-        self.observation_rule = FR3ObservationRule(features_dim, image_shape)
+        self.observation_rule = FR3ObservationRule(features_dim, image_shape,
+                                                   4 if self.depth else 3)
         self.limits = default_limits()
         self._color: np.ndarray | None = None
 
@@ -45,13 +49,15 @@ class FR3TaskEnv:
         inputs = {"joint_states": np.concatenate([q[:7], q[7:8]])}
         if self.features_dim:
             inputs["features"] = observation.features
-        if observation.frame is not None:  # the newest frame, as a camera topic keeps
-            self._color = observation.frame.color if self.image_shape is None else \
-                fit_image(observation.frame.color, self.image_shape)
+        frame = observation.frame
+        if frame is not None:  # the newest frame, as a camera topic keeps
+            self._color = frame.color if self.image_shape is None else \
+                fit_rgbd(frame.color, frame.depth_mm, self.image_shape) if self.depth else \
+                fit_image(frame.color, self.image_shape)
         if self.use_image:
             inputs["image"] = self._color
         return StepResult(inputs=inputs, time=observation.time, success=observation.success,
-                          frame=None if observation.frame is None else self._color)
+                          frame=None if frame is None else self._color[:, :, :3])
 
     def reset(self, seed: int) -> StepResult:
         self._color = None
