@@ -16,7 +16,10 @@ sim_bridge:
     trajectory_interface: effort
     gripper_topic: ""           # a real FR3 has only the franka_gripper actions
     gripper_namespace: /franka_gripper
-    camera_enabled: false
+    camera_enabled: true        # standing in for realsense2_camera: a 4:3 D435 colour profile
+    camera_width: 320           # + aligned depth (the driver's default is 640x480; the policy
+    camera_height: 240          # fits either; 320x240 keeps a 2-core CI machine real time)
+    camera_rate: 15.0
 
 sfp_gripper_adapter:
   ros__parameters:
@@ -44,6 +47,7 @@ policy_node:
                  fr3_joint7]
     gripper_joint: fr3_finger_joint1
     stale_timeout: 0.1        # 3 joint-state periods at 30 Hz
+    image_stale_timeout: 0.25 # camera frames (realsense-ros: 30 fps; the rehearsal's bridge: 15)
     max_stamp_offset: 0.5     # s; needs the robot PC and this PC on one clock (chrony / PTP)
     max_tracking_error: 0.2   # rad from the last setpoint: moved by hand -> re-arm
     rearm_ticks: 3

@@ -45,6 +45,7 @@ policy_node:
                  fr3_joint7]
     gripper_joint: fr3_finger_joint1
     stale_timeout: 0.25       # s; an input that arrived longer ago holds the robot
+    image_stale_timeout: 0.25 # s; the same for camera frames (15-30 Hz)
     max_stamp_offset: 0.5     # s; a message stamped further from the node's clock is invalid
     max_tracking_error: 0.3   # rad from the last setpoint: moved externally -> re-arm
     rearm_ticks: 3            # valid ticks in a row before streaming resumes after a fault

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduces docs/results.md: record demonstrations, train every method variant on every task,
 # evaluate each closed loop in the simulator, and write the table + plot.
-#   bash scripts/benchmark.sh            (about 1.5 h on 2 CPU cores)
+#   bash scripts/benchmark.sh            (about 4.5 h on 2 CPU cores, 3 h of it camera policies)
 # Finished steps are skipped on a re-run (delete out/bench to start over).
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/env.sh"
@@ -9,8 +9,8 @@ cd "$ROOT"
 OUT=${OUT:-out/bench}
 EPISODES=${EPISODES:-50}
 STEPS=${STEPS:-3000}
-IMAGE_STEPS=${IMAGE_STEPS:-4000}
-IMAGE_DEMOS=${IMAGE_DEMOS:-200}
+IMAGE_STEPS=${IMAGE_STEPS:-5000}
+IMAGE_DEMOS=${IMAGE_DEMOS:-200}              # per task; reach gets twice as many (see below)
 IMAGE_TASKS=${IMAGE_TASKS:-reach pick_lift bimodal}
 TRAIN_VARIANTS="sfp_state sfp_action sfp_k0 sfp_latent dp_ddpm flow_chunk regression"
 EVAL_VARIANTS="sfp_state sfp_action sfp_k0 sfp_latent dp_ddpm dp_ddim flow_chunk regression"
@@ -31,7 +31,10 @@ done
 # camera policies: colour + aligned depth rendered at the D435's 4:3 (128x96), fitted to the
 # network's 96x96 as policy_node fits the live stream; joint states, no task features
 for task in $IMAGE_TASKS; do
-  [ -d "data/camera/$task" ] || exe collect --task "$task" --episodes "$IMAGE_DEMOS" \
+  demos=$IMAGE_DEMOS
+  # reach: one goal per demonstration, so goals are what the encoder must generalise over
+  [ "$task" = reach ] && demos=$((2 * IMAGE_DEMOS))
+  [ -d "data/camera/$task" ] || exe collect --task "$task" --episodes "$demos" \
     --width 128 --height 96 --out data/camera
   for v in $IMAGE_TRAIN; do
     [ -f "$OUT/${task}_camera/$v/policy.safetensors" ] || exe train --data "data/camera/$task" \

@@ -133,7 +133,9 @@ def run_demo(episodes: int, video: Path | None, logs: Path, seed: int = DEMO_SEE
     if video is not None and client.frames:
         import imageio.v2 as imageio
         video.parent.mkdir(parents=True, exist_ok=True)
-        imageio.mimwrite(video, client.frames, fps=10, macro_block_size=1)
+        # the policy's own 128x96 stream, enlarged 4x (nearest) to be watchable
+        frames = [np.repeat(np.repeat(f, 4, axis=0), 4, axis=1) for f in client.frames]
+        imageio.mimwrite(video, frames, fps=15, macro_block_size=1)
     return summarize(results, diagnostics, codes)
 
 

@@ -323,17 +323,20 @@ def test_joint_state_faults_hold_name_the_input_and_resume(tmp_path, reliability
                   "streams (matched by name / newest kept)", {})
 
 
-@pytest.fixture(scope="module")
-def image_checkpoint(tmp_path_factory):
+def _tiny_camera_policy(root: Path, depth: bool) -> Path:
     """A tiny camera-only policy (what it does does not matter here, only its inputs)."""
     from sfp_ros.policy.train import TrainConfig, train
     from sim_bridge.collect import main as collect
-    root = tmp_path_factory.mktemp("image")
     collect(["--task", "reach", "--episodes", "3", "--width", "16", "--height", "16",
              "--out", str(root)])
     return train(TrainConfig(data=str(root / "reach"), out=str(root / "run"),
                              variant="sfp_state", steps=10, batch_size=8, hidden_dim=32,
-                             image=True, features=False, val_episodes=1))
+                             image=True, depth=depth, features=False, val_episodes=1))
+
+
+@pytest.fixture(scope="module")
+def image_checkpoint(tmp_path_factory):
+    return _tiny_camera_policy(tmp_path_factory.mktemp("image"), depth=False)
 
 
 IMAGE_CASES = [
@@ -353,15 +356,7 @@ def test_image_faults_convert_what_is_clear_and_hold_on_the_rest(tmp_path, relia
 
 @pytest.fixture(scope="module")
 def depth_checkpoint(tmp_path_factory):
-    """A tiny colour + depth policy (only its inputs matter here)."""
-    from sfp_ros.policy.train import TrainConfig, train
-    from sim_bridge.collect import main as collect
-    root = tmp_path_factory.mktemp("depth")
-    collect(["--task", "reach", "--episodes", "2", "--width", "16", "--height", "16",
-             "--out", str(root)])
-    return train(TrainConfig(data=str(root / "reach"), out=str(root / "run"),
-                             variant="sfp_state", steps=5, batch_size=8, hidden_dim=32,
-                             image=True, depth=True, features=False, val_episodes=1))
+    return _tiny_camera_policy(tmp_path_factory.mktemp("depth"), depth=True)
 
 
 DEPTH_CASES = [

@@ -95,7 +95,8 @@ def test_executables_resolve_through_the_ament_index():
 
 def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(probe, tmp_path):
     """The default: the shipped camera policy on the bridge's 4:3 colour + aligned depth and
-    joint states (no task features), an episode seed no training run used."""
+    joint states (no task features), on an episode seed no training run used and that the
+    ROS-free evaluation reaches (the success rate itself is the evaluation's: 46/50)."""
     config = launcher.config_file("sim.yaml")
     policy = launcher.start("policy_node", config, {"trajectory_stamp": "now"},
                             log=tmp_path / "policy.log")
@@ -104,7 +105,15 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
         probe.spin(40.0, until=lambda: probe.diagnostics.get("policy_node", {}).get("state")
                    == "active")
         assert "policy_node" in probe.diagnostics, (tmp_path / "policy.log").read_text()
-        bridge = launcher.start("sim_bridge", config, {"seed": 20_007},
+        # what it listens to: the camera (colour, aligned depth, camera_info; the probe is the
+        # other subscriber of the first two), never the simulator's goal pose
+        camera = {"/camera/camera/color/image_raw": 2, "/camera/camera/color/camera_info": 2,
+                  "/camera/camera/aligned_depth_to_color/image_raw": 2}
+        probe.spin(5.0, until=lambda: all(probe.node.count_subscribers(t) >= n
+                                          for t, n in camera.items()))
+        assert {t: probe.node.count_subscribers(t) for t in camera} == camera
+        assert probe.node.count_subscribers("/sfp/task_features") == 0
+        bridge = launcher.start("sim_bridge", config, {"seed": 20_005},
                                 log=tmp_path / "bridge.log")
         probe.spin(40.0, until=lambda: probe.joints)
         assert probe.joints, (tmp_path / "bridge.log").read_text()

@@ -88,6 +88,28 @@ def test_silence_holds_at_once_brakes_smoothly_and_re_arms_after_valid_ticks(loa
         _check_limits(segment, RATE)
 
 
+def test_camera_frames_have_their_own_stale_timeout(loaded):
+    """Frames come at 15-30 Hz: a strict joint-state timeout (0.1 s) does not hold on every
+    frame gap; a camera silent past image_stale_timeout (0.3 s) does."""
+    meta = loaded.metadata
+    rule = FR3ObservationRule(meta["robot"]["features_dim"], (8, 8))
+    config = ControlConfig(control_rate=RATE, stale_timeout=0.1, image_stale_timeout=0.3)
+    controller = StreamingController(loaded.policy, meta["dataset"], rule, config,
+                                     default_limits())
+    arm = Arm(controller)
+    frame = np.zeros((8, 8, 3), np.uint8)
+    ticks = []
+    for i in range(6):  # one frame, then joint states only
+        if i == 0:
+            controller.update("image", frame, arm.t, arm.t)
+        ticks.append(arm.tick())
+    assert [t.streaming for t in ticks] == [True] * 4 + [False] * 2  # 0.3 s after the frame
+    assert "stale image" in ticks[-1].reason
+    controller.update("image", frame, arm.t, arm.t)
+    arm.t += 0.15  # the last joint state is 0.25 s old by now: past its own 0.1 s
+    assert "stale joint_states" in controller.tick(arm.t).reason
+
+
 @pytest.mark.parametrize("bad, reason", [
     (np.r_[START_POSE, np.nan], "8 finite"),
     (np.r_[START_POSE[:6], 0.0], "8 finite"),

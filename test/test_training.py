@@ -125,3 +125,25 @@ def test_camera_frames_are_fitted_as_the_node_fits_them_and_the_matrix_is_kept(t
     arrays = fr3_episode_arrays(episode, DatasetConfig(image=True, features=False,
                                                        image_size=(16, 16)))
     np.testing.assert_array_equal(arrays.images[0], fit_image(episode.color[0], (16, 16)))
+
+
+def test_an_arm_that_cannot_follow_ends_its_episode_as_a_failure_not_the_evaluation():
+    """A policy that drives the arm into an obstacle (bimodal's pillar) leaves it far from
+    its setpoints: the controller holds without braking, as policy_node would; the
+    evaluation counts a failed, blocked episode and goes on."""
+    loaded = load_policy(PRIVILEGED_CHECKPOINT)
+    env = make_task_env("reach", control_hz=10.0,
+                        features_dim=loaded.metadata["robot"]["features_dim"])
+    step = env.step
+
+    def blocked_step(action):  # from the 5th step the arm reads 0.5 rad off its setpoint
+        result = step(action)
+        if env.env.data.time > 0.45:
+            result.inputs["joint_states"] = result.inputs["joint_states"] + \
+                np.r_[0.5, np.zeros(7)]
+        return result
+    env.step = blocked_step
+    result = run_policy_episode(env, loaded.policy, loaded.metadata, 50_200)
+    env.close()
+    assert not result.success and 5 <= result.steps <= 7  # ended at the hold, not timed out
+    assert "moved externally" in result.info["blocked"]

@@ -54,6 +54,8 @@ class ControlConfig:
         control_rate: ticks per second (Hz).
         substeps: Euler sub-steps per demo action (control_rate / demo rate).
         stale_timeout: an input that arrived longer ago than this (s) holds.
+        image_stale_timeout: the same for camera frames, which come at 15-30 Hz, slower than
+            joint states (a stricter joint-state timeout must not hold on every frame gap).
         max_stamp_offset: a header stamp further than this (s) from the clock is invalid.
         max_tracking_error: arm further than this (rad) from the last command -> re-arm.
         rearm_ticks: after a fault, streaming resumes on the rearm_ticks-th valid tick in a
@@ -74,6 +76,7 @@ class ControlConfig:
     control_rate: float = 10.0
     substeps: int = 1
     stale_timeout: float = 0.25
+    image_stale_timeout: float = 0.25
     max_stamp_offset: float = 0.5
     max_tracking_error: float = 0.3
     rearm_ticks: int = 3
@@ -81,8 +84,8 @@ class ControlConfig:
     plan_ahead: float = 0.005
 
     def __post_init__(self) -> None:
-        for name in ("control_rate", "stale_timeout", "max_stamp_offset",
-                     "max_tracking_error"):
+        for name in ("control_rate", "stale_timeout", "image_stale_timeout",
+                     "max_stamp_offset", "max_tracking_error"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be > 0, got {value}")
@@ -276,7 +279,8 @@ class StreamingController:
             if slot.value is None:
                 return f"waiting for observations ({name})"
             age = now - slot.arrival
-            if age > self.config.stale_timeout:
+            if age > (self.config.image_stale_timeout if name == "image"
+                      else self.config.stale_timeout):
                 return f"stale {name}: last message {age * 1e3:.0f} ms ago"
         return ""
 

@@ -51,6 +51,8 @@ def summarize(results: list[EpisodeResult], forwards_per_chunk: int) -> dict:
         "clipped_fraction": float(sum(int(r.info.get("clipped", 0)) for r in results)
                                   / max(1, len(actions))),
         "steps_mean": float(np.mean([r.steps for r in results])),
+        # episodes ended because the arm could not follow its setpoints (a collision)
+        "blocked": sum(bool(r.info.get("blocked")) for r in results),
     }
     infos = [r.info for r in results]
     if "coverage" in infos[0]:

@@ -125,7 +125,7 @@ def method_latency(image: bool, repeats: int) -> dict[str, Any]:
     from sfp_ros.policy.encoders import EncoderConfig
     from sfp_ros.policy.io import build_policy
     obs_dim = 8 if image else 11  # joints + gripper (+ the reach goal for state policies)
-    shape = (3, 96, 96) if image else None
+    shape = (4, 96, 96) if image else None  # colour + depth, as the shipped camera policy
     obs = torch.zeros(1, 2, obs_dim)
     frames = torch.zeros((1, 2, *shape), dtype=torch.uint8) if image else None
     start = torch.zeros(1, 8)

@@ -47,20 +47,25 @@ def run_policy_episode(env: TaskEnv, policy: Policy, metadata: dict, seed: int,
     result = env.reset(seed)
     controller.reset(seed)
     action_s, frames, setpoints = [], [], []
+    blocked = ""
     for step in range(env.max_steps):
         if record_video and result.frame is not None:
             frames.append(result.frame)
         for name, value in result.inputs.items():
             controller.update(name, value, stamp=result.time, now=result.time)
         tick = controller.tick(result.time)
-        if tick.setpoint is None:  # a simulator never goes stale: this is a bug, not a hold
+        if tick.setpoint is None:
+            if controller.command is None and step > 0:  # the arm could not follow its
+                blocked = tick.reason                     # setpoints (a collision): failed
+                break
+            # a simulator never goes stale: any other hold is a bug
             raise RuntimeError(f"controller held in simulation: {tick.reason}")
         action_s.append(tick.compute_s)
         setpoints.append(tick.setpoint)
         result = env.step(tick.setpoint)
         if result.success:
             break
-    info = {**env.info(), "clipped": controller.stats.clipped}
+    info = {**env.info(), "clipped": controller.stats.clipped, "blocked": blocked}
     return EpisodeResult(seed=seed, success=result.success, steps=step + 1,
                          first_action_s=action_s[0], action_s=action_s, info=info,
                          frames=frames, setpoints=np.array(setpoints))

@@ -7,6 +7,7 @@ them says which package is missing and how to install it.
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 
 INSTALL_HINT = ("install the Python dependencies: pip install -r requirements-robot.txt "
@@ -24,6 +25,10 @@ def _run(module: str, executable: str) -> int:
 
 
 def policy_node() -> int:
+    # one BLAS thread (set before numpy loads): the node is one control thread, and
+    # OpenBLAS' worker threads spin against it (a 320x240 frame's resize took 32 ms with
+    # them on a busy 2-core machine, 1.3 ms without); torch gets num_threads separately
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     return _run("sfp_ros.nodes.policy_node", "policy_node")
 
 

@@ -34,6 +34,7 @@ class PolicyNodeConfig:
             between this PC and the controller's cannot reject it) or "now" (this node's
             clock is the start time; the JTC rejects a trajectory that ends in its past).
         stale_timeout: an input that arrived longer ago than this (s) holds the robot.
+        image_stale_timeout: the same for camera frames (15-30 Hz, slower than joint states).
         max_stamp_offset: a message stamped further than this (s) from the node's clock is
             invalid (stale, or clocks not synchronised).
         max_tracking_error: the arm this far (rad) from the last setpoint was moved by
@@ -77,6 +78,7 @@ class PolicyNodeConfig:
     arm_joints: list[str] = field(default_factory=lambda: list(ARM_JOINTS))
     gripper_joint: str = FINGER_JOINTS[0]
     stale_timeout: float = 0.25
+    image_stale_timeout: float = 0.25
     max_stamp_offset: float = 0.5
     max_tracking_error: float = 0.3
     rearm_ticks: int = 3
@@ -123,8 +125,9 @@ class PolicyNodeConfig:
 
     def control(self, substeps: int) -> ControlConfig:
         return ControlConfig(self.control_rate, substeps, self.stale_timeout,
-                             self.max_stamp_offset, self.max_tracking_error, self.rearm_ticks,
-                             self.chunk_start, self.plan_ahead)
+                             self.image_stale_timeout, self.max_stamp_offset,
+                             self.max_tracking_error, self.rearm_ticks, self.chunk_start,
+                             self.plan_ahead)
 
     @property
     def checkpoint_path(self) -> Path:

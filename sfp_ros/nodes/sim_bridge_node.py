@@ -370,7 +370,15 @@ class SimBridge(Node):
 
     def _publish_frame(self, frame: CameraFrame, stamp) -> None:
         """Render thread: colour, aligned depth and their camera_info, stamped with the time
-        of the physics state they show."""
+        of the physics state they show. A frame finished after SIGINT shut the context down
+        is dropped (publishing would raise in the render thread)."""
+        try:
+            self._send_frame(frame, stamp)
+        except Exception:
+            if self.context.ok():
+                raise
+
+    def _send_frame(self, frame: CameraFrame, stamp) -> None:
         color = array_to_image(frame.color, "rgb8")
         color.header.stamp, color.header.frame_id = stamp, topics.OPTICAL_FRAME
         self.pub_color.publish(color)

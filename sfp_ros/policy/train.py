@@ -185,7 +185,7 @@ def train(config: TrainConfig) -> Path:
             loss = loss.detach().clone()
             dist.all_reduce(loss)
             loss /= world
-        losses.append(float(loss))
+        losses.append(float(loss.detach()))
         if not math.isfinite(losses[-1]):
             raise FloatingPointError(f"loss became {losses[-1]} at step {len(losses)}")
         bar.set_postfix(loss=f"{losses[-1]:.4f}", refresh=False)

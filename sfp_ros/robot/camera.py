@@ -7,6 +7,8 @@ scaling is refused: it would invent detail the network never saw.
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 
@@ -31,15 +33,19 @@ def _area_resize(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     if h % h_out == 0 and w % w_out == 0:  # whole blocks (640x480 -> 96x96): one reshape
         fy, fx = h // h_out, w // w_out
         return crop.reshape(h_out, fy, w_out, fx, -1).mean(axis=(1, 3))
-    rows = np.minimum((np.arange(h) * h_out) // h, h_out - 1)
-    cols = np.minimum((np.arange(w) * w_out) // w, w_out - 1)
-    summed = np.zeros((h_out, w, crop.shape[2]), np.float32)
-    np.add.at(summed, rows, crop)
-    out = np.zeros((h_out, w_out, crop.shape[2]), np.float32)
-    np.add.at(out, (slice(None), cols), summed)
-    counts = np.bincount(rows, minlength=h_out)[:, None, None] * \
-        np.bincount(cols, minlength=w_out)[None, :, None]
-    return out / counts
+    channels = crop.shape[2]
+    summed = (_binning(h, h_out) @ crop.reshape(h, -1)).reshape(h_out, w, channels)
+    out = summed.transpose(0, 2, 1) @ _binning(w, w_out).T  # (h_out, channels, w_out)
+    return out.transpose(0, 2, 1)
+
+
+@functools.lru_cache(maxsize=16)
+def _binning(n: int, n_out: int) -> np.ndarray:
+    """(n_out, n) averaging matrix: input pixel i belongs to output pixel i * n_out // n."""
+    bins = np.minimum((np.arange(n) * n_out) // n, n_out - 1)
+    matrix = np.zeros((n_out, n), np.float32)
+    matrix[bins, np.arange(n)] = 1.0
+    return matrix / matrix.sum(axis=1, keepdims=True)
 
 
 def fit_image(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:

@@ -42,7 +42,7 @@ class FR3TaskEnv:
         self.observation_rule = FR3ObservationRule(features_dim, image_shape,
                                                    4 if self.depth else 3)
         self.limits = default_limits()
-        self._color: np.ndarray | None = None
+        self._image: np.ndarray | None = None
 
     def _result(self, observation: Observation) -> StepResult:
         q = observation.joint_positions
@@ -51,16 +51,16 @@ class FR3TaskEnv:
             inputs["features"] = observation.features
         frame = observation.frame
         if frame is not None:  # the newest frame, as a camera topic keeps
-            self._color = frame.color if self.image_shape is None else \
+            self._image = frame.color if self.image_shape is None else \
                 fit_rgbd(frame.color, frame.depth_mm, self.image_shape) if self.depth else \
                 fit_image(frame.color, self.image_shape)
         if self.use_image:
-            inputs["image"] = self._color
+            inputs["image"] = self._image
         return StepResult(inputs=inputs, time=observation.time, success=observation.success,
-                          frame=None if frame is None else self._color[:, :, :3])
+                          frame=None if frame is None else self._image[:, :, :3])
 
     def reset(self, seed: int) -> StepResult:
-        self._color = None
+        self._image = None
         return self._result(self.env.reset(seed))
 
     def step(self, action: np.ndarray) -> StepResult:
