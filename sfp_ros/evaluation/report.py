@@ -49,7 +49,7 @@ def plot(summaries: list[dict], path: Path) -> None:
     cells = sorted({(s["task"], s["observation"]) for s in summaries},
                    key=lambda c: [x["task"] for x in summaries].index(c[0]))
     variants = list(dict.fromkeys(s["variant"] for s in summaries))
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4))
+    fig, axes = plt.subplots(1, 2, figsize=(15, 4.8))
     width = 0.8 / len(variants)
     for j, name in enumerate(variants):
         rates, errs, lat = [], [[], []], []
@@ -67,7 +67,8 @@ def plot(summaries: list[dict], path: Path) -> None:
         axes[1].bar(x, lat, width, label=name)
     for ax in axes:
         ax.set_xticks(np.arange(len(cells)) + 0.4 - width / 2,
-                      [f"{t}\n({o})" for t, o in cells])
+                      [f"{t}\n" + o.replace(", ", "\n").replace(" + ", "\n+ ") for t, o in cells],
+                      fontsize=8)
     axes[0].set(ylabel="success rate (95% CI)", ylim=(0, 1.05))
     axes[1].set(ylabel="time to first action, p50 (ms)", yscale="log")
     axes[1].legend(fontsize=7, ncol=2)
