@@ -20,6 +20,7 @@ from tqdm import tqdm
 
 from sfp_ros.control.streaming import ControlConfig, euler_substeps
 from sfp_ros.policy.io import load_policy
+from sfp_ros.robot.camera import parse_size
 from sfp_ros.evaluation.rollout import EpisodeResult, run_policy_episode
 from sfp_ros.policy.variants import VARIANTS, variant
 from sfp_ros.tasks import make_task_env
@@ -162,10 +163,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--allow-seed-overlap", action="store_true",
                         help="evaluate on seeds the checkpoint was trained on (not a result)")
     args = parser.parse_args(argv)
-    camera_frame = None
-    if args.camera_size:
-        width, height = (int(v) for v in args.camera_size.lower().split("x"))
-        camera_frame = (height, width)
+    camera_frame = parse_size(args.camera_size, "--camera-size") if args.camera_size else None
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     summaries = []

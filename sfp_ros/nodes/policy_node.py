@@ -263,12 +263,12 @@ class PolicyNode(LifecycleNode):
         if self._camera_error:  # a frame from another lens / resolution is not an input
             self.controller.reject("image", self._camera_error)
             return
-        size = self.controller.rule.image_shape  # the camera's own size -> the network's
-        if self._pairs is None:
-            self._hand_over("image", lambda m: fit_image(image_to_array(m), size), msg,
-                            stamp_seconds(msg.header.stamp))
-        else:
+        if self._pairs is not None:
             self._pair("color", image_to_array, msg)
+            return
+        size = self.controller.rule.image_shape  # the camera's own size -> the network's
+        self._hand_over("image", lambda m: fit_image(image_to_array(m), size), msg,
+                        stamp_seconds(msg.header.stamp))
 
     def _on_depth(self, msg: Image) -> None:
         if self.controller is not None:

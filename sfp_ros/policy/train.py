@@ -35,6 +35,7 @@ from sfp_ros.policy.encoders import EncoderConfig
 from sfp_ros.policy.io import build_policy, save_policy
 from sfp_ros.policy.variants import variant
 from sfp_ros.recording.episode import describe, read_folder
+from sfp_ros.robot.camera import parse_size
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS
 
 
@@ -91,13 +92,7 @@ class TrainConfig:
 
     def input_size(self) -> tuple[int, int] | None:
         """image_size as (h, w)."""
-        if self.image_size is None:
-            return None
-        try:
-            width, height = (int(v) for v in str(self.image_size).lower().split("x"))
-        except ValueError:
-            raise ValueError(f"image_size must be WxH, e.g. 96x96, got {self.image_size!r}")
-        return height, width
+        return None if self.image_size is None else parse_size(self.image_size, "image_size")
 
 
 def _distributed() -> tuple[int, int]:

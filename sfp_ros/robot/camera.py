@@ -12,6 +12,15 @@ import functools
 import numpy as np
 
 
+def parse_size(text: str, name: str = "image size") -> tuple[int, int]:
+    """"WxH" (as image sizes are written, e.g. 96x96) -> (h, w); ValueError naming ``name``."""
+    try:
+        width, height = (int(v) for v in str(text).lower().split("x"))
+    except ValueError:
+        raise ValueError(f"{name} must be WxH, e.g. 96x96, got {text!r}") from None
+    return height, width
+
+
 def centre_crop(height: int, width: int, aspect: float) -> tuple[int, int, int, int]:
     """(top, left, h, w) of the largest centred window with w / h = aspect."""
     h, w = height, int(round(height * aspect))

@@ -7,7 +7,7 @@ import numpy as np
 from sfp_ros.robot.camera import fit_image, fit_rgbd
 from sfp_ros.robot.fr3 import FR3ObservationRule, default_limits
 from sfp_ros.tasks.base import StepResult
-from sim_bridge.camera import CameraConfig
+from sim_bridge.camera import CameraConfig, CameraFrame
 from sim_bridge.env import EnvConfig, FR3Env, Observation
 
 
@@ -50,14 +50,20 @@ class FR3TaskEnv:
         if self.features_dim:
             inputs["features"] = observation.features
         frame = observation.frame
-        if frame is not None:  # the newest frame, as a camera topic keeps
-            self._image = frame.color if self.image_shape is None else \
-                fit_rgbd(frame.color, frame.depth_mm, self.image_shape) if self.depth else \
-                fit_image(frame.color, self.image_shape)
+        if frame is not None:  # the newest frame stays until the next, as a camera topic's
+            self._image = self._fit(frame)
         if self.use_image:
             inputs["image"] = self._image
         return StepResult(inputs=inputs, time=observation.time, success=observation.success,
                           frame=None if frame is None else self._image[:, :, :3])
+
+    def _fit(self, frame: CameraFrame) -> np.ndarray:
+        """A rendered frame -> the policy's image input (policy_node's pipeline)."""
+        if self.image_shape is None:  # filming only
+            return frame.color
+        if self.depth:
+            return fit_rgbd(frame.color, frame.depth_mm, self.image_shape)
+        return fit_image(frame.color, self.image_shape)
 
     def reset(self, seed: int) -> StepResult:
         self._image = None
