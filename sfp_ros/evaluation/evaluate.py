@@ -139,7 +139,8 @@ def observation_kind(meta: dict) -> str:
     dataset, shape = meta["dataset"], meta["robot"]["image_shape"]
     seen = [("camera colour + depth" if shape[0] == 4 else "camera colour")] if shape else []
     seen.append("privileged state" if dataset["features"] else "joint state")
-    return ", ".join(seen)
+    trained = " (object pose as a training target)" if dataset.get("aux_features") else ""
+    return ", ".join(seen) + trained
 
 
 def main(argv: list[str] | None = None) -> int:

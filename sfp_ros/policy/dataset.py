@@ -40,6 +40,8 @@ class DatasetConfig:
         image_size: (h, w) network input: recorded frames go through the camera pipeline
             policy_node applies to the live stream (sfp_ros.robot.camera.fit_image: centre
             crop to the aspect, area resize); None keeps the recorded size.
+        aux_features: windows also carry the task features at each observation step as
+            training-only targets (Batch.aux), never as an input.
     """
 
     obs_horizon: int = 2
@@ -50,10 +52,13 @@ class DatasetConfig:
     demo_hz: float | None = None
     image_size: tuple[int, int] | None = None
     depth: bool = False
+    aux_features: bool = False
 
     def __post_init__(self) -> None:
         if self.depth and not self.image:
             raise ValueError("depth is a channel of the image: set image too")
+        if self.aux_features and not self.image:
+            raise ValueError("aux_features are targets for the image encoder: set image too")
         if self.obs_horizon < 1 or self.t_pred < 1:
             raise ValueError("obs_horizon and t_pred must be >= 1")
         if self.image_size is not None:
@@ -70,15 +75,18 @@ class Batch:
         obs_state: (B, H, S) raw low-dimensional observations.
         trajectory: (B, T_pred + 1, D) raw target knots (D = 7 joints + gripper).
         image: (B, H, C, h, w) uint8 images (colour [+ depth]), or None.
+        aux: (B, H, F) raw task features at the observation steps (training targets only).
     """
 
     obs_state: Tensor
     trajectory: Tensor
     image: Tensor | None = None
+    aux: Tensor | None = None
 
     def to(self, device: torch.device | str) -> "Batch":
         image = None if self.image is None else self.image.to(device)
-        return Batch(self.obs_state.to(device), self.trajectory.to(device), image)
+        aux = None if self.aux is None else self.aux.to(device)
+        return Batch(self.obs_state.to(device), self.trajectory.to(device), image, aux)
 
 
 def newest_before(times: np.ndarray, at: np.ndarray, what: str, path: Path) -> np.ndarray:
@@ -110,11 +118,11 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
     arm = episode.joint_positions[joints][:, [names.index(n) for n in ARM_JOINTS]]
     finger = episode.joint_positions[joints, names.index(FINGER_JOINTS[0])]
     features = None
-    if config.features:
+    if config.features or config.aux_features:
         features = episode.features[newest_before(episode.feature_time, at, "task feature",
                                                   episode.path)]
     obs = np.stack([observation_vector(arm[i], finger[i],
-                                       None if features is None else features[i])
+                                       features[i] if config.features else None)
                     for i in range(len(at))])
     actions = episode.setpoints[newest_before(episode.setpoint_time, at, "setpoint",
                                               episode.path)]
@@ -145,7 +153,8 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
                                                    size).tolist()
     return EpisodeArrays(obs=obs, state=state, actions=actions, images=images,
                          metadata={**episode.metadata, "control_hz": demo_hz,
-                                   "path": str(episode.path), **camera})
+                                   "path": str(episode.path), **camera},
+                         features=features if config.aux_features else None)
 
 
 def step_times(episode: Episode, demo_hz: float) -> np.ndarray:
@@ -169,7 +178,7 @@ class WindowDataset:
         if not episodes:
             raise ValueError("no episodes given")
         self.config = config
-        obs_windows, traj_windows, image_windows = [], [], []
+        obs_windows, traj_windows, image_windows, aux_windows = [], [], [], []
         for episode in episodes:
             obs, targets = episode.obs, episode.targets(config.target)
             if not all(np.isfinite(a).all() for a in (obs, episode.state, episode.actions)):
@@ -184,12 +193,20 @@ class WindowDataset:
                 if episode.images is None or len(episode.images) < steps:
                     raise ValueError(f"episode {episode.metadata} needs one image per step")
                 image_windows.append(episode.images[:steps][obs_idx])
+            if config.aux_features:
+                if episode.features is None or len(episode.features) < steps:
+                    raise ValueError(f"episode {episode.metadata.get('path', '')} has no task "
+                                     "features per step: aux_features needs recordings "
+                                     "with them (the simulator's)")
+                aux_windows.append(episode.features[:steps][obs_idx])
         self.obs_state = torch.as_tensor(np.concatenate(obs_windows), dtype=torch.float32)
         self.trajectory = torch.as_tensor(np.concatenate(traj_windows), dtype=torch.float32)
         self.image = None
         if config.image:
             images = np.concatenate(image_windows)  # (N, H, h, w, C)
             self.image = torch.as_tensor(images).permute(0, 1, 4, 2, 3).contiguous()
+        self.aux = torch.as_tensor(np.concatenate(aux_windows), dtype=torch.float32) \
+            if config.aux_features else None
 
     def __len__(self) -> int:
         return self.obs_state.shape[0]
@@ -208,4 +225,5 @@ class WindowDataset:
 
     def batch(self, index: Tensor) -> Batch:
         image = None if self.image is None else self.image[index]
-        return Batch(self.obs_state[index], self.trajectory[index], image)
+        aux = None if self.aux is None else self.aux[index]
+        return Batch(self.obs_state[index], self.trajectory[index], image, aux)

@@ -28,6 +28,7 @@ from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 from tqdm import tqdm
 
 from sfp_ros.core.normalizer import MinMaxNormalizer
+from sfp_ros.policy.auxiliary import FeatureAuxiliary
 from sfp_ros.policy.base import PolicyConfig
 from sfp_ros.policy.dataset import DatasetConfig, WindowDataset, fr3_episode_arrays
 from sfp_ros.recording.arrays import EpisodeArrays, read_array_folder
@@ -51,6 +52,9 @@ class TrainConfig:
         image_size: network input "WxH" (e.g. "96x96"): recorded frames are fitted to it
             by the pipeline policy_node applies to the camera (None: the recorded size).
         image_shift: random-shift augmentation of the images, pixels (0: none).
+        aux_weight: weight of a training-only target for the image encoder: each frame's
+            embedding regresses the recorded task features (sfp_ros.policy.auxiliary);
+            0: off. Needs image and recordings with task features (the simulator's).
         steps, batch_size, lr, weight_decay, warmup_steps, ema_decay: optimisation.
         hidden_dim, num_blocks: head size (same for every method).
         val_episodes: episodes held out (the normaliser never sees them).
@@ -66,6 +70,7 @@ class TrainConfig:
     demo_hz: float | None = None
     image_size: str | None = None
     image_shift: int = 0
+    aux_weight: float = 0.0
     steps: int = 3000
     batch_size: int = 256
     lr: float = 1e-3
@@ -89,6 +94,9 @@ class TrainConfig:
             raise ValueError("steps, batch_size and lr must be positive")
         if not 0.0 <= self.ema_decay < 1.0:
             raise ValueError(f"ema_decay must be in [0, 1), got {self.ema_decay}")
+        if self.aux_weight < 0 or (self.aux_weight and not self.image):
+            raise ValueError(f"aux_weight must be >= 0 and needs image: true, got "
+                             f"{self.aux_weight} with image {self.image}")
 
     def input_size(self) -> tuple[int, int] | None:
         """image_size as (h, w)."""
@@ -136,7 +144,7 @@ def train(config: TrainConfig) -> Path:
     dcfg = DatasetConfig(obs_horizon=config.obs_horizon, t_pred=config.t_pred,
                          target=spec.target, image=config.image, features=config.features,
                          demo_hz=config.demo_hz, image_size=config.input_size(),
-                         depth=config.depth)
+                         depth=config.depth, aux_features=config.aux_weight > 0)
     episodes, fr3 = load_episodes(config.data, dcfg)
     if len(episodes) <= config.val_episodes:
         raise ValueError(f"{config.data}: {len(episodes)} episodes, need > val_episodes")
@@ -157,14 +165,17 @@ def train(config: TrainConfig) -> Path:
     policy = build_policy(pcfg, obs_norm, act_norm).to(device)
     ema = AveragedModel(policy, multi_avg_fn=get_ema_multi_avg_fn(config.ema_decay),
                         use_buffers=True)
-    model = DistributedDataParallel(policy) if world > 1 else policy
-    optimizer = torch.optim.AdamW(policy.parameters(), lr=config.lr,
+    trainable = FeatureAuxiliary(policy, MinMaxNormalizer.fit(data.aux),
+                                 config.aux_weight).to(device) if config.aux_weight else policy
+    model = DistributedDataParallel(trainable) if world > 1 else trainable
+    optimizer = torch.optim.AdamW(trainable.parameters(), lr=config.lr,
                                   weight_decay=config.weight_decay)
     schedule = get_cosine_schedule_with_warmup(optimizer, config.warmup_steps, config.steps)
     torch.manual_seed(config.seed + 1000 * rank)  # per-rank batch and noise streams
     sampler = torch.Generator().manual_seed(config.seed + 1000 * rank)
     per_rank = config.batch_size // world
     losses: list[float] = []
+    aux_losses: list[float] = []
     start = time.perf_counter()
     bar = tqdm(range(config.steps), desc=f"train {config.variant}", disable=rank != 0,
                mininterval=1.0)
@@ -176,11 +187,16 @@ def train(config: TrainConfig) -> Path:
         optimizer.step()
         schedule.step()
         ema.update_parameters(policy)
+        # logged: the policy's own loss, and the auxiliary target's apart from it
+        parts = torch.stack([loss.detach(), trainable.last_aux.detach()]
+                            if trainable is not policy else [loss.detach()])
         if world > 1:
-            loss = loss.detach().clone()
-            dist.all_reduce(loss)
-            loss /= world
-        losses.append(float(loss.detach()))
+            dist.all_reduce(parts)
+            parts /= world
+        losses.append(float(parts[0]))
+        if trainable is not policy:
+            aux_losses.append(float(parts[1]))
+            losses[-1] -= config.aux_weight * aux_losses[-1]
         if not math.isfinite(losses[-1]):
             raise FloatingPointError(f"loss became {losses[-1]} at step {len(losses)}")
         bar.set_postfix(loss=f"{losses[-1]:.4f}", refresh=False)
@@ -218,7 +234,10 @@ def train(config: TrainConfig) -> Path:
                          "train_windows": len(data), "train_episodes": len(train_eps),
                          "episode_seeds": episode_seeds(episodes)},
         }
-        save_policy(path, ema_policy, metadata)
+        if aux_losses:
+            metadata["training"].update(aux_final_loss=float(np.mean(aux_losses[-50:])),
+                                        aux_val_rmse=_aux_rmse(trainable, val, device))
+        save_policy(path, ema_policy, metadata)  # the policy alone: no auxiliary head
         _plot(losses, out / "loss.png", f"{config.variant} on {metadata['task']}")
         (out / "train_log.json").write_text(json.dumps(
             {"losses": losses, **metadata["training"]}, indent=1))
@@ -268,6 +287,16 @@ def _validation_loss(policy, val: WindowDataset, device: torch.device) -> float:
     index = torch.arange(len(val))
     return float(np.mean([float(policy(val.batch(chunk).to(device)))
                           for chunk in index.split(512)]))
+
+
+@torch.no_grad()
+def _aux_rmse(aux: FeatureAuxiliary, val: WindowDataset | None,
+              device: torch.device) -> list[float] | None:
+    """Per-feature RMSE of the auxiliary head on the held-out episodes (recorded units)."""
+    if val is None:
+        return None
+    aux.eval()
+    return aux.feature_rmse(val.batch(torch.arange(min(len(val), 2048))).to(device))
 
 
 def load_config(path: str | None, overrides: dict[str, Any]) -> TrainConfig:

@@ -20,6 +20,8 @@ class EpisodeArrays:
         actions: (N, D) commanded actions per step.
         images: (N, h, w, 3) uint8, or None.
         metadata: task, control_hz, seed, ...
+        features: (N, F) recorded task features (object pose) per step, kept apart from obs
+            as training-only targets (DatasetConfig.aux_features), or None.
     """
 
     obs: np.ndarray
@@ -27,6 +29,7 @@ class EpisodeArrays:
     actions: np.ndarray
     images: np.ndarray | None = None
     metadata: dict = field(default_factory=dict)
+    features: np.ndarray | None = None
 
     def targets(self, target: str) -> np.ndarray:
         """Knot values per step: measured state, or the command issued before the step."""

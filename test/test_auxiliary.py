@@ -1,0 +1,89 @@
+"""The training-only task-feature target of camera policies (sfp_ros.policy.auxiliary)."""
+import numpy as np
+import pytest
+import torch
+
+from sfp_ros.core.checkpoint import load_checkpoint
+from sfp_ros.core.normalizer import MinMaxNormalizer
+from sfp_ros.policy.auxiliary import FeatureAuxiliary
+from sfp_ros.policy.base import PolicyConfig
+from sfp_ros.policy.dataset import DatasetConfig, WindowDataset, fr3_episode_arrays
+from sfp_ros.policy.encoders import EncoderConfig
+from sfp_ros.policy.io import build_policy
+from sfp_ros.policy.train import TrainConfig, train
+from sfp_ros.recording.arrays import EpisodeArrays
+from sfp_ros.recording.episode import read_folder
+from sim_bridge.collect import main as collect
+
+
+def _square_episodes(n: int, rng: np.random.Generator) -> list[EpisodeArrays]:
+    """16x16 frames, each episode a bright 3x3 square at its own place; its features are
+    that place. The actions do not depend on it: only the auxiliary target teaches the
+    encoder to find the square."""
+    episodes = []
+    for _ in range(n):
+        row, col = rng.integers(1, 13, size=2)
+        images = np.zeros((6, 16, 16, 3), dtype=np.uint8)
+        images[:, row:row + 3, col:col + 3] = 255
+        state = rng.normal(size=(6, 2))
+        episodes.append(EpisodeArrays(obs=state, state=state, actions=state, images=images,
+                                      features=np.tile([row, col], (6, 1)).astype(float)))
+    return episodes
+
+
+def test_the_auxiliary_target_teaches_the_encoder_to_locate_an_object():
+    """Held-out episodes: the head locates the square to well under a pixel after training,
+    from an error of several pixels before (the gradient reaches the CNN)."""
+    rng = np.random.default_rng(0)
+    config = DatasetConfig(obs_horizon=2, t_pred=4, image=True, aux_features=True)
+    data = WindowDataset(_square_episodes(48, rng), config)
+    held_out = WindowDataset(_square_episodes(16, rng), config)
+    encoder = EncoderConfig(obs_dim=2, obs_horizon=2, image_shape=data.image_shape,
+                            image_channels=(8, 16), num_keypoints=8, image_embed_dim=16)
+    policy = build_policy(PolicyConfig(method="sfp", action_dim=2, encoder=encoder, t_pred=4,
+                                       t_chunk=2, hidden_dim=32, num_blocks=1),
+                          MinMaxNormalizer.fit(data.obs_state),
+                          MinMaxNormalizer.fit(data.trajectory))
+    aux = FeatureAuxiliary(policy, MinMaxNormalizer.fit(data.aux), weight=1.0)
+    everything = held_out.batch(torch.arange(len(held_out)))
+    before = aux.feature_rmse(everything)
+    optimizer = torch.optim.AdamW(aux.parameters(), lr=3e-3)
+    for _ in range(400):
+        loss = aux(data.batch(torch.randint(len(data), (32,))))
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    after = aux.feature_rmse(everything)
+    assert min(before) > 2.0, before
+    assert max(after) < 0.8, after
+
+
+def test_aux_windows_carry_the_recorded_features_and_the_checkpoint_has_no_head(tmp_path):
+    collect(["--task", "reach", "--episodes", "2", "--width", "32", "--height", "24",
+             "--out", str(tmp_path)])
+    episode = read_folder(tmp_path / "reach", load_images=True)[0]
+    config = DatasetConfig(image=True, features=False, aux_features=True, image_size=(16, 16))
+    arrays = fr3_episode_arrays(episode, config)
+    assert arrays.obs.shape[1] == 8  # joints + gripper: the features are no input
+    windows = WindowDataset([arrays], config)
+    goal = episode.features[0]
+    np.testing.assert_allclose(windows.aux.numpy(), np.broadcast_to(goal, windows.aux.shape),
+                               atol=1e-6)  # the reach goal stands still
+
+    def run(name, aux_weight):
+        path = train(TrainConfig(data=str(tmp_path / "reach"), out=str(tmp_path / name),
+                                 steps=3, batch_size=4, hidden_dim=16, image=True,
+                                 features=False, val_episodes=1, image_size="16x16",
+                                 aux_weight=aux_weight))
+        return load_checkpoint(path)
+
+    with_aux, without = run("aux", 1.0), run("plain", 0.0)
+    assert sorted(with_aux.tensors) == sorted(without.tensors)
+    training = with_aux.config["training"]
+    assert len(training["aux_val_rmse"]) == 3 and training["aux_final_loss"] > 0
+    assert with_aux.config["dataset"]["aux_features"] is True
+
+
+def test_aux_weight_needs_an_image_policy():
+    with pytest.raises(ValueError, match="needs image"):
+        TrainConfig(data="d", out="o", aux_weight=1.0)
