@@ -9,8 +9,7 @@ cd "$ROOT"
 OUT=${OUT:-out/bench}
 EPISODES=${EPISODES:-50}
 STEPS=${STEPS:-3000}
-IMAGE_STEPS=${IMAGE_STEPS:-5000}
-IMAGE_DEMOS=${IMAGE_DEMOS:-200}              # per task; reach gets twice as many (see below)
+IMAGE_DEMOS=${IMAGE_DEMOS:-400}              # camera demonstrations per task
 IMAGE_TASKS=${IMAGE_TASKS:-reach pick_lift bimodal}
 TRAIN_VARIANTS="sfp_state sfp_action sfp_k0 sfp_latent dp_ddpm flow_chunk regression"
 EVAL_VARIANTS="sfp_state sfp_action sfp_k0 sfp_latent dp_ddpm dp_ddim flow_chunk regression"
@@ -29,17 +28,20 @@ for task in reach pick_lift bimodal; do
 done
 
 # camera policies: colour + aligned depth rendered at the D435's 4:3 (128x96), fitted to the
-# network's 96x96 as policy_node fits the live stream; joint states, no task features
+# network's 96x96 as policy_node fits the live stream; joint states, no task features.
+# pick_lift / bimodal policies ignored the image (they went to the mean object position), so
+# their encoders also regress the recorded object pose while training (--aux-weight, a
+# training-only target; the policy's inputs stay camera + joints) over a longer schedule.
 for task in $IMAGE_TASKS; do
-  demos=$IMAGE_DEMOS
-  # reach: one goal per demonstration, so goals are what the encoder must generalise over
-  [ "$task" = reach ] && demos=$((2 * IMAGE_DEMOS))
-  [ -d "data/camera/$task" ] || exe collect --task "$task" --episodes "$demos" \
+  steps=8000 aux=1.0
+  [ "$task" = reach ] && steps=5000 aux=0  # the shipped recipe
+  [ -d "data/camera/$task" ] || exe collect --task "$task" --episodes "$IMAGE_DEMOS" \
     --width 128 --height 96 --out data/camera
   for v in $IMAGE_TRAIN; do
     [ -f "$OUT/${task}_camera/$v/policy.safetensors" ] || exe train --data "data/camera/$task" \
       --variant "$v" --image true --depth true --features false --image-size 96x96 \
-      --image-shift 4 --batch-size 64 --steps "$IMAGE_STEPS" --out "$OUT/${task}_camera/$v"
+      --image-shift 4 --aux-weight "$aux" --batch-size 64 --steps "$steps" \
+      --out "$OUT/${task}_camera/$v"
   done
   [ -f "$OUT/${task}_camera/eval.json" ] || exe evaluate --task "$task" \
     --runs "$OUT/${task}_camera" --variants $IMAGE_EVAL --episodes "$EPISODES"

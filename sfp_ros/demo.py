@@ -1,6 +1,6 @@
 """`sim_demo`: sim_bridge + policy_node with the shipped checkpoint, as separate processes.
 
-Runs N reach episodes over DDS: activate the policy (lifecycle), stream until the task
+Runs N episodes (reach, or pick_lift with its shipped camera policy) over DDS: activate the policy (lifecycle), stream until the task
 succeeds or times out, deactivate, reset the sim. Prints success and setpoint statistics and
 saves a video of the first episode from the bridge's camera topic.
 """
@@ -26,11 +26,12 @@ from sfp_ros.core.checkpoint import load_checkpoint
 from sfp_ros.evaluation.evaluate import check_unseen
 from sfp_ros.nodes import launcher
 from sfp_ros.nodes.conversions import image_to_array
-from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT
+from sfp_ros.nodes.policy_config import PICK_LIFT_CHECKPOINT, SHIPPED_CHECKPOINT
 from sfp_ros.robot.fr3 import Q_MAX, Q_MIN
 from sim_bridge.tasks import make_task
 
-DEMO_SEED = 20_000  # demos: 20000+, evaluation 10000+, demonstrations 0-99
+DEMO_SEED = 20_000  # demos: 20000+, evaluation 10000+, demonstrations 0-399
+DEMO_CHECKPOINTS = {"reach": SHIPPED_CHECKPOINT, "pick_lift": PICK_LIFT_CHECKPOINT}
 
 
 
@@ -90,14 +91,18 @@ class DemoClient(Node):
             rclpy.spin_once(self, timeout_sec=0.02)
 
 
-def run_demo(episodes: int, video: Path | None, logs: Path, seed: int = DEMO_SEED) -> dict:
-    task = make_task("reach")
+def run_demo(episodes: int, video: Path | None, logs: Path, seed: int = DEMO_SEED,
+             task_name: str = "reach") -> dict:
+    task = make_task(task_name)
     config = launcher.config_file("sim.yaml")
-    check_unseen(load_checkpoint(SHIPPED_CHECKPOINT).config, range(seed, seed + episodes),
-                 SHIPPED_CHECKPOINT)  # a demo on training scenes would show nothing
+    checkpoint = DEMO_CHECKPOINTS[task_name]
+    check_unseen(load_checkpoint(checkpoint).config, range(seed, seed + episodes),
+                 checkpoint)  # a demo on training scenes would show nothing
     # the camera sim.yaml sets up (4:3 colour + aligned depth): what the policy sees
-    bridge = launcher.start("sim_bridge", config, {"seed": seed}, log=logs / "sim_bridge.log")
-    policy = launcher.start("policy_node", config, {"autostart": False},
+    bridge = launcher.start("sim_bridge", config, {"seed": seed, "task": task_name},
+                            log=logs / "sim_bridge.log")
+    policy = launcher.start("policy_node", config,
+                            {"autostart": False, "checkpoint": str(checkpoint)},
                             log=logs / "policy_node.log")
     rclpy.init()
     client = DemoClient()
@@ -163,6 +168,8 @@ def summarize(results: list[dict], diagnostics: dict, codes: dict) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--task", choices=sorted(DEMO_CHECKPOINTS), default="reach",
+                        help="the task and its shipped camera policy")
     parser.add_argument("--episodes", type=int, default=1)
     parser.add_argument("--seed", type=int, default=DEMO_SEED,
                         help="first episode seed (unseen by the shipped checkpoint)")
@@ -171,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logs = args.logs or Path(tempfile.mkdtemp(prefix="sfp_demo_"))
     logs.mkdir(parents=True, exist_ok=True)
-    summary = run_demo(args.episodes, args.video, logs, args.seed)
+    summary = run_demo(args.episodes, args.video, logs, args.seed, args.task)
     print(f"\nsuccess {summary['successes']}/{summary['episodes']}")
     for key, value in summary.items():
         if key not in ("successes", "episodes"):

@@ -9,7 +9,8 @@ import pytest
 
 from sfp_ros.control.streaming import ControlConfig
 from sfp_ros.core.checkpoint import load_checkpoint
-from sfp_ros.nodes.policy_config import PRIVILEGED_CHECKPOINT, SHIPPED_CHECKPOINT
+from sfp_ros.nodes.policy_config import (PICK_LIFT_CHECKPOINT, PRIVILEGED_CHECKPOINT,
+                                         SHIPPED_CHECKPOINT)
 from sfp_ros.policy.io import load_policy
 from sfp_ros.evaluation.rollout import run_policy_episode
 from sim_bridge.collect import main as collect
@@ -55,23 +56,28 @@ def test_torchrun_two_processes_train_the_same_model_as_one(demos, tmp_path):
     assert meta["robot"]["arm_joints"][0] == "fr3_joint1" and meta["task"] == "reach"
 
 
-def test_shipped_camera_checkpoint_reaches_unseen_goals_from_pixels_and_joints_only():
-    """The default policy sees what a real FR3 + D435 give: rendered 4:3 colour + aligned
-    depth fitted to its input, joint states; no task features."""
+@pytest.mark.parametrize("task, checkpoint, episodes, least", [
+    ("reach", SHIPPED_CHECKPOINT, 20, 17), ("pick_lift", PICK_LIFT_CHECKPOINT, 10, 9)])
+def test_shipped_camera_checkpoints_succeed_on_unseen_scenes_from_pixels_and_joints_only(
+        task, checkpoint, episodes, least):
+    """The shipped policies see what a real FR3 + D435 give: rendered 4:3 colour + aligned
+    depth fitted to their input, joint states; no task features (reach goals, cubes to lift)."""
     from sfp_ros.demo import DEMO_SEED
     from sfp_ros.evaluation.evaluate import check_unseen
-    loaded = load_policy(SHIPPED_CHECKPOINT)
+    loaded = load_policy(checkpoint)
     meta = loaded.metadata
+    assert meta["task"] == task
     assert meta["dataset"]["features"] is False and meta["dataset"]["depth"] is True
     assert meta["robot"]["image_shape"] == [4, 96, 96]
     assert meta["robot"]["camera_frame"] == [96, 128]  # rendered 4:3, as a D435 streams
-    check_unseen(meta, range(DEMO_SEED, DEMO_SEED + 100), SHIPPED_CHECKPOINT)
-    env = make_task_env("reach", control_hz=10.0, image_shape=(96, 96),
+    check_unseen(meta, range(DEMO_SEED, DEMO_SEED + 100), checkpoint)
+    env = make_task_env(task, control_hz=10.0, image_shape=(96, 96),
                         camera_frame=(96, 128), depth=True)
     assert "features" not in env.observation_rule.names
-    results = [run_policy_episode(env, loaded.policy, meta, 50_000 + i) for i in range(20)]
+    results = [run_policy_episode(env, loaded.policy, meta, 50_000 + i)
+               for i in range(episodes)]
     env.close()
-    assert sum(r.success for r in results) >= 17
+    assert sum(r.success for r in results) >= least
 
 
 def test_privileged_checkpoint_reaches_unseen_goals_in_closed_loop():

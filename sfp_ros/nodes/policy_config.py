@@ -14,6 +14,9 @@ from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, default_limits
 CHECKPOINTS = Path(__file__).resolve().parent.parent / "checkpoints"
 # the default: camera (colour + aligned depth) and joint states only, as on a real FR3
 SHIPPED_CHECKPOINT = CHECKPOINTS / "reach_camera_sfp.safetensors"
+# the camera pick_lift policy (trained with the object pose as an auxiliary target, see
+# sfp_ros/policy/auxiliary.py; its inputs are the same camera + joint states)
+PICK_LIFT_CHECKPOINT = CHECKPOINTS / "pick_lift_camera_sfp.safetensors"
 # privileged: reads the goal from the simulator's /sfp/task_features (sim studies only)
 PRIVILEGED_CHECKPOINT = CHECKPOINTS / "reach_state_sfp.safetensors"
 OUTPUTS = ("joint_trajectory", "forward_command")
