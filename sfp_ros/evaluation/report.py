@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +29,7 @@ def markdown(summaries: list[dict], header: str) -> str:
         bimodal = "sides" in rows[0]
         cols = ("method",) + COLUMNS + (("collisions", "left / right / through / none")
                                         if bimodal else ())
-        lines += [f"### {task} ({observation} observations)", "",
+        lines += [f"### {task}: {observation}", "",
                   "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
         for s in rows:
             cells = [s["variant"]] + _row(s)
@@ -67,7 +68,7 @@ def plot(summaries: list[dict], path: Path) -> None:
         axes[1].bar(x, lat, width, label=name)
     for ax in axes:
         ax.set_xticks(np.arange(len(cells)) + 0.4 - width / 2,
-                      [f"{t}\n" + o.replace(", ", "\n").replace(" + ", "\n+ ") for t, o in cells],
+                      [f"{t}\n" + textwrap.fill(o, 18) for t, o in cells],
                       fontsize=8)
     axes[0].set(ylabel="success rate (95% CI)", ylim=(0, 1.05))
     axes[1].set(ylabel="time to first action, p50 (ms)", yscale="log")
