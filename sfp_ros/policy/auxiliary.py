@@ -36,11 +36,8 @@ class FeatureAuxiliary(nn.Module):
 
     def frame_predictions(self, batch: Batch) -> tuple[Tensor, Tensor]:
         """(conditioning (B, C), normalised feature predictions (B, H, F))."""
-        e = self.policy.config.encoder
         cond = self.policy.encode(batch.obs_state, batch.image)
-        frames = cond[:, e.state_embed_dim:].reshape(cond.shape[0], e.obs_horizon,
-                                                     e.image_embed_dim)
-        return cond, self.head(frames)
+        return cond, self.head(self.policy.encoder.frame_embeddings(cond))
 
     def forward(self, batch: Batch) -> Tensor:
         if batch.aux is None:

@@ -157,3 +157,9 @@ class ObservationEncoder(nn.Module):
             frames = self.image(image.flatten(0, 1))
             parts.append(frames.reshape(obs_state.shape[0], -1))
         return torch.cat(parts, dim=-1)
+
+    def frame_embeddings(self, cond: Tensor) -> Tensor:
+        """The image part of forward()'s conditioning (B, C) as (B, H, image_embed_dim)."""
+        c = self.config
+        return cond[:, c.state_embed_dim:].reshape(cond.shape[0], c.obs_horizon,
+                                                   c.image_embed_dim)
