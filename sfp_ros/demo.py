@@ -1,8 +1,9 @@
 """`sim_demo`: sim_bridge + policy_node with the shipped checkpoint, as separate processes.
 
 Runs N episodes (reach, or pick_lift with its shipped camera policy) over DDS: activate
-the policy (lifecycle), stream until the task succeeds or times out, deactivate, reset the sim. Prints success and setpoint statistics and
-saves a video of the first episode from the bridge's camera topic.
+the policy (lifecycle), stream until the task succeeds or times out, deactivate, reset the
+sim. Prints success and setpoint statistics and saves a video of the first episode from the
+bridge's camera topic.
 """
 from __future__ import annotations
 
