@@ -15,6 +15,9 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+        # the executables `ros2 run` finds: plain scripts (see bin/policy_node) so that both
+        # colcon build and colcon build --symlink-install keep their `env python3` shebang
+        (f"lib/{PACKAGE}", sorted(glob("bin/*"))),
     ],
     install_requires=["setuptools"],
     zip_safe=False,
@@ -22,20 +25,4 @@ setup(
     maintainer_email="sfp_ros@example.com",
     description="Streaming Flow Policy for the Franka Research 3 on ROS 2 Jazzy",
     license="MIT",
-    entry_points={
-        "console_scripts": [
-            "toy_demo = sfp_ros.toy.demo:main",
-            "collect = sim_bridge.collect:main",
-            "expert_success = sim_bridge.run_expert:main",
-            "sim_rtf = sim_bridge.benchmark_rtf:main",
-            "sim_bridge = sfp_ros.nodes.entry:sim_bridge",
-            "policy_node = sfp_ros.nodes.entry:policy_node",
-            "gripper_adapter = sfp_ros.nodes.gripper_adapter:main",
-            "sim_demo = sfp_ros.demo:main",
-            "train = sfp_ros.policy.train:main",
-            "evaluate = sfp_ros.evaluation.evaluate:main",
-            "report = sfp_ros.evaluation.report:main",
-            "performance = sfp_ros.evaluation.performance:main",
-        ],
-    },
 )

@@ -19,7 +19,8 @@ sim_bridge:
     camera_enabled: true        # standing in for realsense2_camera: a 4:3 D435 colour profile
     camera_width: 320           # + aligned depth (the driver's default is 640x480; the policy
     camera_height: 240          # fits either; 320x240 keeps a 2-core CI machine real time)
-    camera_rate: 15.0
+    camera_rate: 30.0
+    camera_latency: 0.04
 
 sfp_gripper_adapter:
   ros__parameters:
@@ -47,7 +48,7 @@ policy_node:
                  fr3_joint7]
     gripper_joint: fr3_finger_joint1
     stale_timeout: 0.1        # 3 joint-state periods at 30 Hz
-    image_stale_timeout: 0.25 # camera frames (realsense-ros: 30 fps; the rehearsal's bridge: 15)
+    image_stale_timeout: 0.25 # camera frames (realsense-ros and the rehearsal's bridge: 30 fps)
     max_stamp_offset: 0.5     # s; needs the robot PC and this PC on one clock (chrony / PTP)
     max_tracking_error: 0.2   # rad from the last setpoint: moved by hand -> re-arm
     rearm_ticks: 3

@@ -8,7 +8,10 @@ sim_bridge:
     physics_hz: 1000.0
     joint_state_rate: 100.0   # franka_bringup publishes 30 Hz by default; 100 is stricter
     camera_enabled: true
-    camera_rate: 15.0
+    camera_rate: 30.0         # the D435's default profile (15 as an option); the camera runs
+                              # on its own clock, asynchronous to the control ticks
+    camera_latency: 0.04      # s from a frame's exposure (its stamp) to its publication; the
+                              # same model collect and the ROS-free evaluation use
     camera_width: 128         # the D435's 4:3 framing at the recordings' size; policy_node
                               # fits it to the network's 96x96 (640x480 stays real time
                               # too: frames render on their own thread, docs/performance.md)

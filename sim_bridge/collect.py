@@ -9,6 +9,7 @@ from tqdm import tqdm
 
 from sfp_ros.recording.episode import EpisodeWriter, remove_unfinished
 from sim_bridge.camera import CameraConfig
+from sim_bridge.camera_timing import CameraTiming
 from sim_bridge.env import EnvConfig, FR3Env
 from sim_bridge.expert import ScriptedExpert
 
@@ -17,18 +18,24 @@ def record_episode(env: FR3Env, expert: ScriptedExpert, seed: int, path: Path) -
     """Run one expert episode and write it; returns task success."""
     observation = env.reset(seed)
     expert.reset(observation)
-    writer = EpisodeWriter(path, {"task": env.config.task, "seed": seed,
-                                  "control_hz": env.config.control_hz, "source": "sim_expert"})
+    metadata = {"task": env.config.task, "seed": seed, "control_hz": env.config.control_hz,
+                "source": "sim_expert"}
+    timing = env.config.camera_timing
+    if env.config.camera is not None:
+        metadata.update(camera_rate=timing.rate, camera_latency=timing.latency)
+    writer = EpisodeWriter(path, metadata)
     try:
         steps = int(env.task.timeout_s * env.config.control_hz)
         for step in range(steps):
             t_ns = int(round(observation.time * 1e9))
+            # frames published since the last step, stamped at exposure (camera_timing)
+            for exposure, frame in observation.frames:
+                writer.camera(int(round(exposure * 1e9)), frame.color, frame.depth_mm,
+                              env.config.camera.intrinsics(),
+                              log_ns=int(round((exposure + timing.latency) * 1e9)))
             writer.joint_state(t_ns, env.joint_names, observation.joint_positions,
                                observation.joint_velocities, observation.joint_efforts)
             writer.features(t_ns, observation.features)
-            if observation.frame is not None:
-                writer.camera(t_ns, observation.frame.color, observation.frame.depth_mm,
-                              env.config.camera.intrinsics())
             setpoint = expert.act(step)
             writer.setpoint(t_ns, env.joint_names[:7], setpoint[:7], setpoint[7])
             observation = env.step(setpoint)
@@ -52,10 +59,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--width", type=int, default=128,
                         help="camera width (0: no camera); 4:3 as the D435's colour stream")
     parser.add_argument("--height", type=int, default=96)
+    parser.add_argument("--camera-rate", type=float, default=CameraTiming.rate,
+                        help="camera frames per second (a D435 streams 30 by default)")
+    parser.add_argument("--camera-latency", type=float, default=CameraTiming.latency,
+                        help="s from a frame's exposure to its publication")
     args = parser.parse_args(argv)
     camera = CameraConfig(width=args.width, height=args.height) if args.width else None
     env = FR3Env(EnvConfig(task=args.task, control_hz=args.rate, camera=camera,
-                           camera_hz=args.rate))
+                           camera_timing=CameraTiming(args.camera_rate, args.camera_latency)))
     expert = ScriptedExpert(env)
     folder = args.out / args.task
     stale = remove_unfinished(folder)

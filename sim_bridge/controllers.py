@@ -104,3 +104,19 @@ class ArmReference:
     @property
     def end(self) -> np.ndarray:
         return self._q[-1].copy()
+
+
+class GripperRamp:
+    """The finger command moving linearly to a new opening (the gripper's own speed)."""
+
+    def __init__(self, opening: float) -> None:
+        self.start = self.target = opening
+        self.t0, self.duration = 0.0, 1.0
+
+    def at(self, t: float) -> float:
+        s = min(max((t - self.t0) / self.duration, 0.0), 1.0)
+        return self.start + (self.target - self.start) * s
+
+    def retarget(self, t: float, target: float, duration: float) -> None:
+        self.start, self.target, self.t0, self.duration = self.at(t), target, t, duration
+

@@ -1,17 +1,24 @@
 """FR3 MuJoCo environment without DDS: reset(seed) -> observation, step(setpoint) -> observation.
 
-The setpoint (7 joint positions + gripper opening in [0, 1]) is interpolated linearly over the
-control period at the 1 kHz physics rate, as franka_ros2's trajectory controller does, so a
-10 Hz policy does not hit the joints with steps.
+A setpoint (7 joint positions + gripper opening in [0, 1]) is executed as the bridge's
+JointTrajectoryController executes policy_node's one-point trajectory (sim_bridge.controllers):
+from the measured joints to the setpoint, linearly over the control period at the 1 kHz
+physics rate, so a 10 Hz policy does not hit the joints with steps, and the arm lags as it
+does on the robot. The camera exposes on its own clock
+(sim_bridge.camera_timing) during the physics steps; an observation carries the frames
+published since the previous one, as a camera topic delivers them.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 import mujoco
 import numpy as np
 
 from sim_bridge.camera import CameraConfig, CameraFrame, RealSenseCamera
+from sim_bridge.camera_timing import CameraTiming, FrameSchedule
+from sim_bridge.controllers import ArmReference, GripperRamp, Trajectory
 from sfp_ros.robot.fr3 import (ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, Q_MAX, Q_MIN, START_POSE,
                                gripper_opening)
 from sim_bridge.scene import scene_assets, scene_xml
@@ -27,16 +34,17 @@ class EnvConfig:
         control_hz: setpoint rate (10 Hz = the demo rate).
         physics_hz: MuJoCo step rate.
         camera: colour/depth camera, or None for state-only (no rendering at all).
-        camera_hz: rendering rate (<= control_hz); frames are rendered only at this rate.
-        render: render due frames inside observe() (False: the caller renders them, as
-            the ROS bridge does on its own thread; observe() then never has a frame).
+        camera_timing: the camera's rate and exposure -> publication latency.
+        render: render each exposure at once and publish it through the schedule (False:
+            the caller renders exposures, as the ROS bridge does on its own thread, through
+            on_exposure and schedule).
     """
 
     task: str = "reach"
     control_hz: float = 10.0
     physics_hz: float = 1000.0
     camera: CameraConfig | None = None
-    camera_hz: float = 10.0
+    camera_timing: CameraTiming = CameraTiming()
     render: bool = True
 
     def __post_init__(self) -> None:
@@ -45,8 +53,8 @@ class EnvConfig:
         ratio = self.physics_hz / self.control_hz
         if abs(ratio - round(ratio)) > 1e-9:
             raise ValueError("physics_hz must be an integer multiple of control_hz")
-        if self.camera is not None and not 0 < self.camera_hz <= self.control_hz:
-            raise ValueError("camera_hz must be in (0, control_hz]")
+        if self.camera is not None and self.camera_timing.rate > self.physics_hz:
+            raise ValueError("camera rate must not exceed physics_hz")
 
 
 @dataclass
@@ -56,7 +64,8 @@ class Observation:
         joint_positions / joint_velocities / joint_efforts: (9,) arm joints then two fingers.
         gripper: measured opening in [0, 1].
         features: (F,) task features (target, cube pose, ...).
-        frame: latest camera frame, or None when no camera or not rendered this step.
+        frames: (exposure time, frame) of the frames published since the previous
+            observation, oldest first (empty without a camera or when none was due).
         success: the task's success test at this time.
     """
 
@@ -67,7 +76,7 @@ class Observation:
     gripper: float
     features: np.ndarray
     success: bool
-    frame: CameraFrame | None = field(default=None, repr=False)
+    frames: list[tuple[float, CameraFrame]] = field(default_factory=list, repr=False)
 
 
 class FR3Env:
@@ -86,24 +95,42 @@ class FR3Env:
         self._finger_qpos = [self.model.jnt_qposadr[self.model.joint(n).id]
                              for n in FINGER_JOINTS]
         self._dof = [self.model.jnt_dofadr[self.model.joint(n).id] for n in self.joint_names]
-        self._setpoint = np.zeros(SETPOINT_DIM)
-        self._next_frame_time = 0.0
+        self._arm = ArmReference(START_POSE)
+        self._gripper = GripperRamp(1.0)
+        self.schedule = FrameSchedule(config.camera_timing) if config.camera else None
+        # where exposures go when the caller renders (the bridge's render thread)
+        self.on_exposure: Callable[[mujoco.MjData, float], None] | None = None
         self.rng = np.random.default_rng(0)
 
     joint_names = ARM_JOINTS + FINGER_JOINTS
 
     def reset(self, seed: int) -> Observation:
-        """New episode: start pose, open gripper, task randomised from seed."""
+        """New episode: start pose, open gripper, task randomised from seed. With a camera
+        rendered here, the arm is held at the start pose until the first frame is published
+        and then for a seeded part of a camera period (a camera streams before a policy
+        starts, at any offset to its ticks), so the episode begins with a frame."""
         self.rng = np.random.default_rng(seed)
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[self._arm_qpos] = START_POSE
         self.data.qpos[self._finger_qpos] = FINGER_MAX
         self.task.randomize(self.model, self.data, self.rng)
-        self._setpoint = np.concatenate([START_POSE, [1.0]])
-        self._apply(self._setpoint)
+        hold = np.concatenate([START_POSE, [1.0]])
+        self._arm, self._gripper = ArmReference(START_POSE), GripperRamp(1.0)
+        self._apply(hold)
         mujoco.mj_forward(self.model, self.data)
-        self._next_frame_time = 0.0
-        return self.observe()
+        if self.schedule is None:
+            return self.observe()
+        self.schedule.reset(0.0, 1.0 / self.config.physics_hz)  # stamps > 0 (0 = unset)
+        if self.camera is None:
+            return self.observe()
+        # the camera runs before the policy starts, at a seeded offset to the control ticks
+        timing = self.config.camera_timing
+        start = timing.latency + timing.episode_phase(seed)
+        frames = []
+        while self.data.time + 1e-9 < start:
+            self.physics_step(hold)
+            frames += self.schedule.released(self.data.time)
+        return self.observe(frames)
 
     def _apply(self, setpoint: np.ndarray) -> None:
         self.data.ctrl[:7] = setpoint[:7]
@@ -125,12 +152,17 @@ class FR3Env:
         return setpoint
 
     def step(self, setpoint: np.ndarray) -> Observation:
-        """Track setpoint (8,) for one control period, ramping from the previous one."""
+        """Track setpoint (8,) for one control period: a one-point trajectory from the
+        measured joints (the JTC's rule), the fingers ramping from their current command."""
         target = self.check_setpoint(setpoint)
-        start = self._setpoint
+        t0, period = self.data.time, 1.0 / self.config.control_hz
+        self._arm.follow(Trajectory(0.0, np.array([period]), target[None, :7]),
+                         self.data.qpos[self._arm_qpos], t0)
+        self._gripper.retarget(t0, float(target[7]), period)
+        dt = 1.0 / self.config.physics_hz
         for i in range(1, self.substeps + 1):
-            self.physics_step(start + (target - start) * (i / self.substeps))
-        self._setpoint = target
+            t = t0 + i * dt
+            self.physics_step(np.concatenate([self._arm.at(t), [self._gripper.at(t)]]))
         return self.observe()
 
     @property
@@ -139,17 +171,27 @@ class FR3Env:
         return self.data.qvel[self._dof[:7]]
 
     def physics_step(self, command: np.ndarray) -> None:
-        """One physics step towards a (checked) command; the ROS bridge paces these itself."""
+        """One physics step towards a (checked) command, then the camera's exposure if one is
+        due; the ROS bridge paces these itself."""
         self._apply(command)
         mujoco.mj_step(self.model, self.data)
         self.task.update(self.model, self.data)
+        self._expose()
 
-    def observe(self) -> Observation:
-        """Current observation; renders a frame when the camera period has elapsed."""
-        frame = None
-        if self.camera is not None and self.data.time + 1e-9 >= self._next_frame_time:
-            frame = self.camera.render(self.data)
-            self._next_frame_time += 1.0 / self.config.camera_hz
+    def _expose(self) -> None:
+        if self.schedule is None or not self.schedule.exposure_due(self.data.time):
+            return
+        if self.camera is not None:
+            self.schedule.hold(self.data.time, self.camera.render(self.data))
+        elif self.on_exposure is not None:
+            self.on_exposure(self.data, self.data.time)
+
+    def observe(self, frames: list[tuple[float, CameraFrame]] | None = None) -> Observation:
+        """Current observation, with the frames published since the last one (rendered
+        here) or ``frames``."""
+        if frames is None:
+            frames = self.schedule.released(self.data.time) \
+                if self.camera is not None else []
         finger = self.data.qpos[self._finger_qpos[0]]
         qpos_index = self._arm_qpos + self._finger_qpos
         return Observation(
@@ -160,7 +202,7 @@ class FR3Env:
             gripper=gripper_opening(finger),
             features=self.task.features(self.model, self.data),
             success=self.task.success(self.model, self.data),
-            frame=frame,
+            frames=frames,
         )
 
     def close(self) -> None:

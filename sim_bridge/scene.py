@@ -10,9 +10,10 @@ from sim_bridge.kinematics import FR3_MJCF
 # 4-7 px at 96x96)
 SCENE_CAMERA_POS = np.array([1.15, 0.0, 0.85])
 SCENE_CAMERA_TARGET = np.array([0.45, 0.0, 0.2])
-# software (Mesa) rendering: MuJoCo's default 4096 shadow map and 4x multisampling cost
-# ~90 ms a 640x480 frame here, 1024 without multisampling ~30 ms (shadows kept: they show a
-# floating object's height)
+# software (Mesa) rendering: shadows cost most of a frame (128x96 colour: 1.3 ms without,
+# 18 ms with two 1024 shadow maps; 640x480: see docs/performance.md), and a frame that takes
+# longer than the camera period is a dropped frame. No shadows, no multisampling; the aligned
+# depth channel shows a floating object's height.
 SHADOW_SIZE = 1024
 
 
@@ -35,8 +36,8 @@ def scene_xml(task_xml: str, offscreen: tuple[int, int] = (640, 480)) -> str:
     <quality shadowsize="{SHADOW_SIZE}" offsamples="0"/>
   </visual>
   <worldbody>
-    <light pos="0.5 0 2.5" dir="0 0 -1" directional="true"/>
-    <light pos="1.5 1 1.5" dir="-1 -0.6 -1"/>
+    <light pos="0.5 0 2.5" dir="0 0 -1" directional="true" castshadow="false"/>
+    <light pos="1.5 1 1.5" dir="-1 -0.6 -1" castshadow="false"/>
     <geom name="floor" type="plane" size="2 2 0.05" rgba="0.6 0.6 0.55 1" contype="1"
           conaffinity="3"/>
     <camera name="scene_camera" pos="{pos}"

@@ -42,6 +42,9 @@ class Task(Protocol):
     def info(self) -> dict[str, object]:
         """Episode facts beyond success for evaluation reports (e.g. collisions)."""
 
+    def progress(self, model: mujoco.MjModel, data: mujoco.MjData) -> str:
+        """How far from success the episode is now, in words (why a time-out failed)."""
+
     def expert_plan(self, model: mujoco.MjModel, data: mujoco.MjData,
                     rng: np.random.Generator) -> list[Waypoint]: ...
 
@@ -90,6 +93,10 @@ class ReachTask:
     def success(self, model, data) -> bool:
         return bool(np.linalg.norm(_tcp(model, data) - self._target(model, data)) < self.tolerance)
 
+    def progress(self, model, data) -> str:
+        distance = np.linalg.norm(_tcp(model, data) - self._target(model, data))
+        return f"TCP {distance * 100:.1f} cm from the goal (success: < {self.tolerance * 100:g})"
+
     def expert_plan(self, model, data, rng) -> list[Waypoint]:
         target = self._target(model, data)
         distance = np.linalg.norm(target - _tcp(model, data))
@@ -136,6 +143,12 @@ class PickLiftTask:
 
     def success(self, model, data) -> bool:
         return bool(self._cube(model, data)[0][2] >= self.half + self.lift)
+
+    def progress(self, model, data) -> str:
+        position = self._cube(model, data)[0]
+        gap = np.linalg.norm(_tcp(model, data) - position)
+        return (f"cube lifted {(position[2] - self.half) * 100:.1f} of {self.lift * 100:g} cm, "
+                f"TCP {gap * 100:.1f} cm from it")
 
     def expert_plan(self, model, data, rng) -> list[Waypoint]:
         position, yaw = self._cube(model, data)
@@ -213,6 +226,11 @@ class BimodalTask:
     def success(self, model, data) -> bool:
         reached = np.linalg.norm(_tcp(model, data) - self._goal(model, data)) < self.tolerance
         return bool(reached and not self.collided)
+
+    def progress(self, model, data) -> str:
+        distance = np.linalg.norm(_tcp(model, data) - self._goal(model, data))
+        return (f"TCP {distance * 100:.1f} cm from the goal (success: < "
+                f"{self.tolerance * 100:g}){', touched the pillar' if self.collided else ''}")
 
     def expert_plan(self, model, data, rng) -> list[Waypoint]:
         goal = self._goal(model, data)

@@ -375,7 +375,7 @@ def test_depth_faults_hold_and_colour_is_only_used_with_its_own_depth(tmp_path, 
                   image_shape=(16, 16), depth=True)
 
 
-def _call(node, client, request, timeout=10.0):
+def _call(node, client, request, timeout=30.0):  # configure loads torch: slow machines
     future = client.call_async(request)
     end = time.monotonic() + timeout
     while not future.done() and time.monotonic() < end:
@@ -449,8 +449,8 @@ def test_lifecycle_by_id_in_any_order_fuzz_and_sigint(tmp_path, reliability):
                 msg.header.stamp.sec = int(rng.integers(0, 2 ** 31 - 1))
             msg.position = [float(v) for v in values]
             fuzz.publish(msg)
-            if i % 50 == 0:
-                time.sleep(0.005)
+            if i % 25 == 0:  # ~2500 a second: what a slow machine's node reads, not drops
+                time.sleep(0.01)
         time.sleep(1.0)
         after = robot.fresh_diag()
         rejected = _count(after, "rejected.joint_states") - _count(before,

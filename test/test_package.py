@@ -2,6 +2,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -53,7 +55,7 @@ def test_every_import_of_the_package_is_declared():
               "diagnostic_msgs": "diagnostic_msgs", "builtin_interfaces": "builtin_interfaces",
               "ament_index_python": "ament_index_python", "std_srvs": "std_srvs",
               "rosgraph_msgs": "rosgraph_msgs", "franka_msgs": "franka_msgs",
-              "launch": "launch", "launch_ros": "launch_ros"}
+              "launch": "launch", "launch_ros": "launch_ros", "rcl_interfaces": "rcl_interfaces"}
     sim_only = {"mujoco", "pinocchio", "imageio", "gymnasium", "gym_pusht", "pygame",
                 "pymunk", "shapely", "cv2"}  # the simulator and benchmarks (requirements.txt)
     files = [p for p in (ROOT / "sfp_ros").rglob("*.py")] + list((ROOT / "launch").glob("*.py"))
@@ -70,3 +72,36 @@ def test_every_import_of_the_package_is_declared():
         else:
             assert name in system, f"{name} is imported but not declared anywhere"
             assert f"<exec_depend>{system[name]}</exec_depend>" in package, name
+
+
+@pytest.mark.parametrize("symlink", [False, True])
+def test_nodes_start_from_either_colcon_build_mode(tmp_path, symlink):
+    """`colcon build --symlink-install` (the robot PC's usual build) wrote colcon's own
+    interpreter into setuptools entry points' shebangs, so policy_node ran on a Python
+    without torch; the executables are plain `env python3` scripts in both modes now."""
+    import os
+    import signal
+    import time
+    build = ["colcon", "build", "--base-paths", str(ROOT), "--build-base",
+             str(tmp_path / "build"), "--install-base", str(tmp_path / "install")]
+    subprocess.run(build + (["--symlink-install"] if symlink else []), check=True,
+                   cwd=tmp_path, capture_output=True)
+    lib = tmp_path / "install" / "sfp_ros" / "lib" / "sfp_ros"
+    for exe in ("policy_node", "sim_bridge", "gripper_adapter", "train", "evaluate"):
+        assert (lib / exe).read_text().splitlines()[0] == "#!/usr/bin/env python3", exe
+        assert os.access(lib / exe, os.X_OK)
+    log = tmp_path / "policy.log"
+    with open(log, "w") as out:
+        node = subprocess.Popen(
+            ["bash", "-c", f". {tmp_path / 'install' / 'setup.sh'} && exec {lib / 'policy_node'}"],
+            stdout=out, stderr=subprocess.STDOUT, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    try:
+        deadline = time.monotonic() + 90.0
+        while "active: streaming" not in log.read_text() and time.monotonic() < deadline \
+                and node.poll() is None:
+            time.sleep(0.2)
+        assert "active: streaming" in log.read_text(), log.read_text()
+    finally:
+        node.send_signal(signal.SIGINT)
+        code = node.wait(30)
+    assert code == 0 and "Traceback" not in log.read_text(), log.read_text()

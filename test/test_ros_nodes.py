@@ -302,3 +302,85 @@ def test_faster_than_real_time_on_sim_clock(probe, tmp_path):
     finally:
         codes = (launcher.stop(bridge) if bridge else 0), launcher.stop(policy)
     assert codes == (0, 0), (tmp_path / "policy.log").read_text()
+
+
+def test_policy_node_builds_the_evaluations_image_inputs_bit_for_bit():
+    """Fed the same camera stream (the simulated D435's frames as the bridge publishes them:
+    colour then aligned depth, stamped at exposure), policy_node's image input after every
+    message is the one the ROS-free evaluation hands its controller: same array, same stamp."""
+    from sfp_ros.nodes.conversions import array_to_image
+    from sfp_ros.nodes.policy_node import PolicyNode
+    from sfp_ros.tasks import make_task_env
+    from rclpy.lifecycle import TransitionCallbackReturn
+    env = make_task_env("reach", 10.0, image_shape=(96, 96), camera_frame=(96, 128),
+                        depth=True)
+    observations = []
+    step = env.env.step
+    env.env.step = lambda action: observations.append(step(action)) or observations[-1]
+    result, evaluated = env.reset(20_011), []
+    evaluated += result.readings
+    setpoint = np.concatenate([START_POSE + 0.05, [1.0]])
+    for _ in range(8):
+        result = env.step(setpoint)
+        evaluated += result.readings
+    frames = [f for o in observations if o is not None for f in o.frames]
+    env.close()
+    rclpy.init()
+    node = PolicyNode()
+    try:
+        assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+        got = []
+        for exposure, frame in frames:  # stamped as if published now, 40 ms after exposure
+            offset = node.get_clock().now().nanoseconds * 1e-9 - exposure - 0.04
+            color = array_to_image(frame.color, "rgb8")
+            stamp = rclpy.time.Time(nanoseconds=int(round((offset + exposure) * 1e9)))
+            color.header.stamp = stamp.to_msg()
+            depth = array_to_image(frame.depth_mm, "16UC1")
+            depth.header.stamp = color.header.stamp
+            node._on_image(color)
+            node._on_depth(depth)
+            slot = node.controller.slots["image"]
+            got.append((slot.value.copy(), slot.stamp - offset))
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    compared = evaluated[-len(frames):]  # the frames published after reset
+    assert len(frames) >= 20 and len(compared) == len(got)
+    for (image, stamp), reading in zip(got, compared):
+        assert image.dtype == reading.value.dtype == np.uint8
+        np.testing.assert_array_equal(image, reading.value)
+        assert stamp == pytest.approx(reading.stamp, abs=1e-6)
+
+
+def test_bridge_exits_cleanly_on_sigint_at_any_moment(tmp_path):
+    """sim_bridge printed `RCLError: Failed to publish: publisher's context is invalid` when
+    SIGINT arrived inside its publish loop: five interrupts at random moments, exit 0, no
+    traceback."""
+    rng = np.random.default_rng(3)
+    for i in range(5):
+        log = tmp_path / f"bridge{i}.log"
+        bridge = launcher.start("sim_bridge", launcher.config_file("sim.yaml"), log=log)
+        deadline = time.monotonic() + 60.0
+        while "real-time factor" not in log.read_text() and time.monotonic() < deadline:
+            time.sleep(0.05)  # streaming
+        time.sleep(rng.uniform(0.0, 1.0))
+        code = launcher.stop(bridge)
+        text = log.read_text()
+        assert code == 0 and "Traceback" not in text and "RCLError" not in text, text[-2000:]
+
+
+def test_dds_evaluation_of_the_shipped_checkpoint(tmp_path):
+    """`evaluate --transport dds`: the real sim_bridge and policy_node, five unseen reach
+    episodes (the 50-episode rows of docs/results.md come from the same command)."""
+    import json
+    from sfp_ros.evaluation.evaluate import main as evaluate
+    out = tmp_path / "dds.json"
+    assert evaluate(["--task", "reach", "--checkpoint", str(SHIPPED_CHECKPOINT),
+                     "--transport", "dds", "--episodes", "5", "--seed", "20100",
+                     "--out", str(out), "--logs", str(tmp_path / "logs")]) == 0
+    summary = json.loads(out.read_text())[0]
+    assert summary["transport"] == "dds" and summary["exit_codes"] == {
+        "policy_node": 0, "sim_bridge": 0}
+    assert summary["successes"] >= 4, summary["failures"]
+    assert summary["holds"] == 0, summary["hold_reasons"]
+    assert summary["would_be_reflexes"] == "0"

@@ -100,7 +100,7 @@ def test_evaluation_runs_the_node_controller_with_euler_substeps():
     """100 Hz control = 10 Euler sub-steps per demo action, through the same
     StreamingController policy_node steps."""
     loaded = load_policy(PRIVILEGED_CHECKPOINT)
-    env = make_task_env("reach", control_hz=100.0, demo_hz=10.0,
+    env = make_task_env("reach", control_hz=100.0,
                         features_dim=loaded.metadata["robot"]["features_dim"])
     control = ControlConfig(control_rate=100.0, substeps=10)
     results = [run_policy_episode(env, loaded.policy, loaded.metadata, 50_100 + i, control)

@@ -1,16 +1,22 @@
 """`evaluate`: seeded closed-loop episodes per method variant on one task; JSON summary.
 
     evaluate --task reach --runs out/bench/reach --variants sfp_state dp_ddpm --episodes 50
+    evaluate --task reach --checkpoint sfp_ros/checkpoints/reach_camera_sfp.safetensors \
+        --transport dds --episodes 50
 
 Checkpoints are read from <runs>/<variant>/policy.safetensors (dp_ddim runs dp_ddpm's
-weights with the DDIM sampler). Episode seeds start at --seed, far from the training seeds.
-`report` turns several summaries into the results table.
+weights with the DDIM sampler), or one --checkpoint. --transport ros-free (default) steps the
+StreamingController policy_node steps against the simulator in this process, the camera
+timed as the bridge times it; --transport dds runs the installed sim_bridge and policy_node
+processes over DDS (sfp_ros.evaluation.dds), the loop a user runs. Episode seeds start at
+--seed, far from the training seeds. `report` turns several summaries into the results table.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import tempfile
 import time
 from pathlib import Path
 
@@ -19,11 +25,13 @@ import torch
 from tqdm import tqdm
 
 from sfp_ros.control.streaming import ControlConfig, euler_substeps
+from sfp_ros.core.checkpoint import load_checkpoint
 from sfp_ros.policy.io import load_policy
 from sfp_ros.robot.camera import parse_size
 from sfp_ros.evaluation.rollout import EpisodeResult, run_policy_episode
 from sfp_ros.policy.variants import VARIANTS, variant
 from sfp_ros.tasks import make_task_env
+from sim_bridge.camera_timing import CameraTiming
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -88,10 +96,26 @@ def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
                      video: int = 0, video_dir: Path | None = None,
                      video_size: int = 0, control_rate: float | None = None,
                      allow_seed_overlap: bool = False,
-                     camera_frame: tuple[int, int] | None = None) -> dict:
+                     camera_frame: tuple[int, int] | None = None,
+                     camera_timing: CameraTiming | None = None) -> dict:
+    """``name`` from <runs>/<variant>/policy.safetensors, in the ROS-free loop."""
     spec = variant(name)
     path = runs / (spec.checkpoint_of or name) / "policy.safetensors"
-    loaded = load_policy(path, params=spec.exec_params)
+    return evaluate_checkpoint(task, path, name, episodes, seed, video, video_dir,
+                               video_size, control_rate, allow_seed_overlap, camera_frame,
+                               camera_timing, spec.exec_params)
+
+
+def evaluate_checkpoint(task: str, path: Path, name: str, episodes: int, seed: int,
+                        video: int = 0, video_dir: Path | None = None,
+                        video_size: int = 0, control_rate: float | None = None,
+                        allow_seed_overlap: bool = False,
+                        camera_frame: tuple[int, int] | None = None,
+                        camera_timing: CameraTiming | None = None,
+                        exec_params: dict | None = None) -> dict:
+    """Closed-loop episodes of one checkpoint through the streaming controller, the camera
+    timed as the bridge times it (camera_timing, default the D435 model)."""
+    loaded = load_policy(path, params=exec_params)
     meta = loaded.metadata
     if meta.get("task") not in (task, "unknown"):
         raise ValueError(f"{path} was trained on {meta.get('task')!r}, not {task!r}")
@@ -107,12 +131,13 @@ def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
     # rendered as recorded (or as asked: another resolution of the same lens), fitted as on
     # the robot
     frame = camera_frame or robot.get("camera_frame")
-    env = make_task_env(task, hz, shape, features, demo_hz=demo_hz,
+    timing = camera_timing or CameraTiming()
+    env = make_task_env(task, hz, shape, features, camera_timing=timing,
                         camera_frame=tuple(frame) if frame else None,
                         depth=bool(image_shape) and image_shape[0] == 4)
     # state policies render only the filmed episodes, in an env of their own
     film_env = env if image_shape or not video else make_task_env(
-        task, hz, shape, features, video_size, demo_hz=demo_hz)
+        task, hz, shape, features, video_size, camera_timing=timing)
     control = ControlConfig(control_rate=hz, substeps=substeps)
     results = []
     with torch.inference_mode():
@@ -133,6 +158,50 @@ def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
     return summary
 
 
+def evaluate_over_dds(task: str, path: Path, name: str, episodes: int, seed: int,
+                      logs: Path, control_rate: float | None = None,
+                      allow_seed_overlap: bool = False,
+                      camera_timing: CameraTiming | None = None) -> dict:
+    """The same episodes through the real nodes: sim_bridge (camera timed by camera_timing)
+    and policy_node with this checkpoint, over DDS on this machine."""
+    from sfp_ros.evaluation.dds import run_dds_episodes
+    loaded = load_policy(path)
+    meta = loaded.metadata
+    if meta.get("task") not in (task, "unknown"):
+        raise ValueError(f"{path} was trained on {meta.get('task')!r}, not {task!r}")
+    if not allow_seed_overlap:
+        check_unseen(meta, range(seed, seed + episodes), path)
+    timing = camera_timing or CameraTiming()
+    hz = control_rate or meta["robot"]["control_hz"]
+    results, diagnostics, codes, _ = run_dds_episodes(
+        task, path, episodes, seed, logs, control_rate=hz,
+        bridge_params={"camera_rate": timing.rate, "camera_latency": timing.latency},
+        on_episode=lambda i, r: tqdm.write(r.line(i)))
+    wins = sum(r.success for r in results)
+    policy, bridge = diagnostics.get("policy_node", {}), diagnostics.get("sim_bridge", {})
+    steps = [len(r.times) for r in results]
+    return {
+        "episodes": episodes, "successes": wins, "success_rate": wins / episodes,
+        "success_ci95": wilson_interval(wins, episodes),
+        # measured by policy_node: observation complete -> first setpoint (last episode),
+        # and its compute per tick over the last 1000 ticks
+        "first_action_ms_p50": float(policy.get("first_setpoint_ms", "nan")),
+        "action_ms_p50": float(policy.get("compute_ms_p50", "nan")),
+        "action_ms_p99": float(policy.get("compute_ms_p99", "nan")),
+        "forwards_per_chunk": loaded.policy.forwards_per_chunk(),
+        "steps_mean": float(np.mean(steps)),
+        "holds": sum(len(r.holds) for r in results),
+        "hold_reasons": sorted({h for r in results for h in r.holds}),
+        "failures": [r.line(i) for i, r in enumerate(results) if not r.success],
+        "camera": {"rate": timing.rate, "latency": timing.latency,
+                   "frames_late": bridge.get("frames_late"),
+                   "frames_dropped": bridge.get("frames_dropped")},
+        "would_be_reflexes": bridge.get("reflexes"), "exit_codes": codes,
+        "task": task, "variant": f"{name} over DDS", "transport": "dds",
+        "checkpoint": str(path), "control_hz": hz, "observation": observation_kind(meta),
+        "train_seconds": meta["training"]["seconds"]}
+
+
 def observation_kind(meta: dict) -> str:
     """What a policy sees, as the results table names it (task features are privileged:
     only the simulator has them)."""
@@ -147,7 +216,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--task", required=True)
-    parser.add_argument("--runs", type=Path, required=True, help="folder of trained variants")
+    parser.add_argument("--runs", type=Path, help="folder of trained variants")
+    parser.add_argument("--checkpoint", type=Path,
+                        help="evaluate this one policy file instead of --runs' variants")
+    parser.add_argument("--transport", choices=("ros-free", "dds"), default="ros-free",
+                        help="ros-free: the controller in this process; dds: the installed "
+                             "sim_bridge and policy_node processes")
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS))
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=10_000)
@@ -161,26 +235,56 @@ def main(argv: list[str] | None = None) -> int:
                         help="torch CPU threads (1, as policy_node runs; more only adds jitter)")
     parser.add_argument("--camera-size", help="WxH to render the camera at instead of the "
                         "recorded size (same field of view; fitted to the network's input)")
+    parser.add_argument("--camera-rate", type=float, default=CameraTiming.rate,
+                        help="simulated camera frames per second (the bridge's camera_rate)")
+    parser.add_argument("--camera-latency", type=float, default=CameraTiming.latency,
+                        help="s from exposure to publication (the bridge's camera_latency)")
+    parser.add_argument("--logs", type=Path, help="node logs of --transport dds")
     parser.add_argument("--allow-seed-overlap", action="store_true",
                         help="evaluate on seeds the checkpoint was trained on (not a result)")
     args = parser.parse_args(argv)
+    if (args.runs is None) == (args.checkpoint is None):
+        parser.error("give --runs (variants) or --checkpoint (one file)")
     camera_frame = parse_size(args.camera_size, "--camera-size") if args.camera_size else None
+    timing = CameraTiming(args.camera_rate, args.camera_latency)
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
+    if args.checkpoint is not None:
+        name = str(load_checkpoint(args.checkpoint).config.get("variant", "policy"))
+        jobs = [(name, args.checkpoint, {})]
+    else:
+        jobs = []
+        for name in args.variants:
+            spec = variant(name)
+            jobs.append((name, args.runs / (spec.checkpoint_of or name) / "policy.safetensors",
+                         spec.exec_params))
     summaries = []
-    for name in args.variants:
+    for name, path, params in jobs:
         start = time.perf_counter()
-        summary = evaluate_variant(args.task, args.runs, name, args.episodes, args.seed,
-                                   args.video, args.runs / "videos", args.video_size,
-                                   args.control_rate, args.allow_seed_overlap, camera_frame)
+        if args.transport == "dds":
+            if params:
+                raise SystemExit(f"{name} changes the sampler ({params}); policy_node runs "
+                                 "a checkpoint as trained")
+            logs = args.logs or Path(tempfile.mkdtemp(prefix="sfp_eval_dds_"))
+            summary = evaluate_over_dds(args.task, path, name, args.episodes, args.seed,
+                                        logs, args.control_rate, args.allow_seed_overlap,
+                                        timing)
+        else:
+            video_dir = (args.runs or args.checkpoint.parent) / "videos"
+            summary = evaluate_checkpoint(args.task, path, name, args.episodes, args.seed,
+                                          args.video, video_dir, args.video_size,
+                                          args.control_rate, args.allow_seed_overlap,
+                                          camera_frame, timing, params)
+            summary["transport"] = "ros-free"
         summary["eval_seconds"] = time.perf_counter() - start
         summaries.append(summary)
-        print(f"{args.task:10s} {name:11s} success {summary['successes']:3d}/{args.episodes} "
-              f"first action {summary['first_action_ms_p50']:.2f} ms, per action p50 "
-              f"{summary['action_ms_p50']:.2f} ms p99 {summary['action_ms_p99']:.2f} ms"
+        print(f"{args.task:10s} {summary['variant']:11s} success {summary['successes']:3d}/"
+              f"{args.episodes} first action {summary['first_action_ms_p50']:.2f} ms, per "
+              f"action p50 {summary['action_ms_p50']:.2f} ms p99 "
+              f"{summary['action_ms_p99']:.2f} ms"
               + (f", collisions {summary['collision_rate']:.0%} {summary['sides']}"
                  if "sides" in summary else ""))
-    out = args.out or args.runs / "eval.json"
+    out = args.out or (args.runs or args.checkpoint.parent) / "eval.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(summaries, indent=1))
     return 0

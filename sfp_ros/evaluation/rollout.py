@@ -53,6 +53,8 @@ def run_policy_episode(env: TaskEnv, policy: Policy, metadata: dict, seed: int,
             frames.append(result.frame)
         for name, value in result.inputs.items():
             controller.update(name, value, stamp=result.time, now=result.time)
+        for reading in result.readings:  # as policy_node's callbacks hand them over
+            controller.update(reading.name, reading.value, reading.stamp, reading.arrival)
         tick = controller.tick(result.time)
         if tick.setpoint is None:
             if controller.command is None and step > 0:  # the arm could not follow its

@@ -89,7 +89,7 @@ class PolicyNodeConfig:
     plan_ahead: float = 0.005
     timing: str = "deadline"
     spin_wait: float = 0.0005
-    realtime_priority: int = 0
+    realtime_priority: int = 20
     position_margin: float = 0.05
     velocity_scale: float = 0.8
     acceleration_scale: float = 0.8

@@ -44,7 +44,7 @@ from sfp_ros.nodes.conversions import (depth_to_array, image_to_array, positions
                                        stamp_seconds, trajectory_message)
 from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
 from sfp_ros.policy.io import LoadedPolicy, load_policy
-from sfp_ros.robot.camera import FramePairs, check_intrinsics, fit_image, fit_rgbd
+from sfp_ros.robot.camera import CameraInput, check_intrinsics
 from sfp_ros.robot.fr3 import FR3ObservationRule
 
 ERROR_PERIOD = 1.0  # s between repeats of the same error
@@ -120,8 +120,9 @@ class PolicyNode(LifecycleNode):
             self._subs.append(self.create_subscription(Image, c.image_topic, self._on_image,
                                                        qos_profile_sensor_data))
             self._camera_k = robot.get("camera_k")  # of the network's input, if recorded
-            self._pairs = FramePairs() if rule.channels == 4 else None
-            if self._pairs is not None:
+            self._camera = CameraInput(rule.image_shape, depth=rule.channels == 4)
+            self._image_delay_ms: deque[float] = deque(maxlen=300)
+            if rule.channels == 4:
                 self._subs.append(self.create_subscription(
                     Image, c.depth_topic, self._on_depth, qos_profile_sensor_data))
             self._camera_error = ""
@@ -263,30 +264,27 @@ class PolicyNode(LifecycleNode):
         if self._camera_error:  # a frame from another lens / resolution is not an input
             self.controller.reject("image", self._camera_error)
             return
-        if self._pairs is not None:
-            self._pair("color", image_to_array, msg)
-            return
-        size = self.controller.rule.image_shape  # the camera's own size -> the network's
-        self._hand_over("image", lambda m: fit_image(image_to_array(m), size), msg,
-                        stamp_seconds(msg.header.stamp))
+        self._frame("color", image_to_array, msg)
 
     def _on_depth(self, msg: Image) -> None:
         if self.controller is not None:
-            self._pair("depth", depth_to_array, msg)
+            self._frame("depth", depth_to_array, msg)
 
-    def _pair(self, kind: str, parse, msg: Image) -> None:
-        """Colour and depth of one stamp become one image input (never a frame's colour with
-        another frame's depth)."""
+    def _frame(self, kind: str, parse, msg: Image) -> None:
+        """Camera frames -> the image input through CameraInput, as the evaluation builds it
+        (colour and depth of one stamp become one input, never a frame's colour with another
+        frame's depth)."""
         stamp = msg.header.stamp
+        now = self._now()
         try:
-            pair = self._pairs.add(kind, stamp.sec * 1_000_000_000 + stamp.nanosec, parse(msg))
-            if pair is None:
-                return
-            image = fit_rgbd(*pair, self.controller.rule.image_shape)
+            image = self._camera.add(kind, stamp.sec * 1_000_000_000 + stamp.nanosec,
+                                     parse(msg))
         except ValueError as error:
             self.controller.reject("image", str(error))
             return
-        self.controller.update("image", image, stamp_seconds(stamp), self._now())
+        if image is not None:
+            self._image_delay_ms.append((now - stamp_seconds(stamp)) * 1e3)
+            self.controller.update("image", image, stamp_seconds(stamp), now)
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
         try:
@@ -381,6 +379,10 @@ class PolicyNode(LifecycleNode):
                            "tick_late_ms_p50": f"{np.percentile(late, 50):.3f}",
                            "tick_late_ms_p99": f"{np.percentile(late, 99):.3f}",
                            "tick_late_ms_max": f"{late.max():.3f}"})
+        if controller is not None and "image" in controller.rule.names:
+            delay = np.array(list(self._image_delay_ms) or [np.nan])
+            values.update({"image_age_ms_p50": f"{np.percentile(delay, 50):.1f}",
+                           "image_age_ms_max": f"{delay.max():.1f}"})
         if controller is not None:
             s = controller.stats
             values.update({"hold_ticks": str(s.hold_ticks), "holds": str(s.holds),

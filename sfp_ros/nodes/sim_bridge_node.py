@@ -2,15 +2,20 @@
 
 The simulation runs in one thread, paced to the wall clock (real_time_factor 1) or faster on
 /clock; subscriptions and the reset service are served between physics ticks, while the
-loop waits for the wall clock. Camera frames render on their own thread from snapshots of
-the physics state (sim_bridge.render_worker), stamped with the snapshot's time. Every
+loop waits for the wall clock. The camera exposes on its own clock (sim_bridge.camera_timing:
+30 Hz and 40 ms to publication by default, the model collect and the evaluation use too);
+each exposure renders on its own thread from a snapshot of the physics state
+(sim_bridge.render_worker) and is published from the simulation thread at exposure +
+latency, stamped at the exposure as realsense-ros stamps its frames. Every
 command is validated (names, length, finite, limits) before it can move the arm, and every
 accepted one goes through libfranka-style reflex checks that are counted, not obeyed.
 """
 from __future__ import annotations
 
+import signal
+import sys
 import time
-from collections import Counter
+from collections import Counter, deque
 from functools import partial
 from dataclasses import dataclass, replace
 
@@ -19,6 +24,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -30,9 +36,10 @@ from sfp_ros.nodes.conversions import array_to_image, duration_to_seconds, stamp
 from sfp_ros.recording import episode as topics
 from sfp_ros.robot.fr3 import FINGER_MAX
 from sim_bridge.camera import CameraConfig, CameraFrame
+from sim_bridge.camera_timing import CameraTiming
 from sim_bridge.render_worker import RenderWorker
 from sim_bridge.env import EnvConfig, FR3Env
-from sim_bridge.controllers import ArmReference, validate_trajectory
+from sim_bridge.controllers import ArmReference, GripperRamp, validate_trajectory
 from sim_bridge.reflex import INTERFACE_KINDS, ReflexMonitor
 
 
@@ -45,7 +52,8 @@ class BridgeConfig:
     physics_hz: float = 1000.0
     joint_state_rate: float = 100.0
     camera_enabled: bool = True
-    camera_rate: float = 15.0
+    camera_rate: float = 30.0
+    camera_latency: float = 0.04
     camera_width: int = 128
     camera_height: int = 96
     camera_depth: bool = True
@@ -64,8 +72,10 @@ class BridgeConfig:
     def __post_init__(self) -> None:
         if self.joint_state_rate <= 0 or self.physics_hz % self.joint_state_rate:
             raise ValueError("physics_hz must be a positive multiple of joint_state_rate")
-        if self.camera_enabled and not 0 < self.camera_rate <= self.joint_state_rate:
-            raise ValueError("camera_rate must be in (0, joint_state_rate]")
+        if self.camera_enabled:
+            if not 0 < self.camera_rate <= self.joint_state_rate:
+                raise ValueError("camera_rate must be in (0, joint_state_rate]")
+            CameraTiming(self.camera_rate, self.camera_latency)  # its own checks
         if self.real_time_factor < 0:
             raise ValueError("real_time_factor must be >= 0 (0 = as fast as possible)")
         if self.real_time_factor != 1.0 and not self.publish_clock:
@@ -76,21 +86,6 @@ class BridgeConfig:
             raise ValueError(f"trajectory_interface must be one of {list(INTERFACE_KINDS)}")
         if self.reset_settle_time < 0:
             raise ValueError("reset_settle_time must be >= 0")
-
-
-class GripperRamp:
-    """The finger command moving linearly to a new opening (the gripper's own speed)."""
-
-    def __init__(self, opening: float) -> None:
-        self.start = self.target = opening
-        self.t0, self.duration = 0.0, 1.0
-
-    def at(self, t: float) -> float:
-        s = min(max((t - self.t0) / self.duration, 0.0), 1.0)
-        return self.start + (self.target - self.start) * s
-
-    def retarget(self, t: float, target: float, duration: float) -> None:
-        self.start, self.target, self.t0, self.duration = self.at(t), target, t, duration
 
 
 class SimBridge(Node):
@@ -104,13 +99,17 @@ class SimBridge(Node):
         c = self.config
         camera = (CameraConfig(width=c.camera_width, height=c.camera_height, depth=c.camera_depth)
                   if c.camera_enabled else None)
+        timing = CameraTiming(c.camera_rate, c.camera_latency) if camera else CameraTiming()
         self.env = FR3Env(EnvConfig(task=c.task, control_hz=c.joint_state_rate,
                                     physics_hz=c.physics_hz, camera=camera,
-                                    camera_hz=c.camera_rate if camera else 10.0, render=False))
+                                    camera_timing=timing, render=False))
         self.camera = camera
-        self.render = RenderWorker(self.env.model, camera, self._publish_frame) \
+        self.render = RenderWorker(self.env.model, camera, self._frame_rendered) \
             if camera else None
-        self._next_frame = 0.0  # bridge time the next frame is due
+        self.env.on_exposure = self._on_exposure
+        self.frames_published = 0
+        self.frames_late = 0  # rendered after their publication time
+        self._frame_delay_ms: deque[float] = deque(maxlen=300)  # exposure -> published
         self.rejected: Counter[str] = Counter()
         self.reflexes = ReflexMonitor()
         self.accepted = 0
@@ -222,7 +221,9 @@ class SimBridge(Node):
         self._reset_requested = True
         response.success = True
         next_episode = self.episode + 1
-        response.message = f"episode {next_episode} (seed {self.config.seed + next_episode})"
+        progress = self.env.task.progress(self.env.model, self.env.data)
+        response.message = (f"episode {next_episode} (seed {self.config.seed + next_episode})"
+                            f"; episode {self.episode} ended: {progress}")
         return response
 
     # ---- simulation (main thread) ---------------------------------------------------------
@@ -241,7 +242,6 @@ class SimBridge(Node):
             self._last_command_time, self._holding = -np.inf, False
             # commands in flight were computed for the old pose: not a motion to follow
             self._settled_at = t + self.config.reset_settle_time
-            self._next_frame = t  # the new scene's first frame at once
             self.get_logger().info(f"reset: episode {self.episode}")
             return
         for kind, command in pending:
@@ -316,13 +316,17 @@ class SimBridge(Node):
             return Time(nanoseconds=int(round(t * 1e9)))
         return self.get_clock().now()
 
-    def run(self, executor: SingleThreadedExecutor) -> None:
+    def run(self, executor: SingleThreadedExecutor, stop: list | None = None) -> None:
+        """The simulation loop, until rclpy shuts down or ``stop`` (set by SIGINT) is
+        non-empty: it is only read between physics ticks, so nothing is published on a
+        context that went away."""
         c = self.config
+        stop = [] if stop is None else stop
         substeps = int(round(c.physics_hz / c.joint_state_rate))
         dt = 1.0 / c.physics_hz
         wall0, sim0 = time.monotonic(), self._time()
         next_diag = 0.0
-        while rclpy.ok():
+        while rclpy.ok() and not stop:
             self._apply_pending(self._time())
             t = self._time()
             if not self._holding and t - self._last_command_time > c.command_timeout \
@@ -338,21 +342,52 @@ class SimBridge(Node):
             self.observation = self.env.observe()
             self._update_gripper_goal(self._time())
             now = self._time()
-            stamp = self._stamp(now).to_msg()  # the joint states' and the frame's, if due
-            self._publish(stamp)
-            if self.render is not None and now + 1e-9 >= self._next_frame:
-                self.render.submit(self.env.data, stamp)
-                self._next_frame += 1.0 / c.camera_rate
-                if self._next_frame <= now:  # fell behind (a stall): back on the rate
-                    self._next_frame = now + 1.0 / c.camera_rate
+            if c.real_time_factor > 0:  # the state is published when its time has come
+                self._pace(executor, stop, wall0, sim0)
+            self._publish(self._stamp(now).to_msg())
+            if self.render is not None:
+                self._publish_due_frames(self.env.data.time)
             if now >= next_diag:
                 self._publish_diagnostics(now, wall0, sim0)
                 next_diag = now + 1.0
             executor.spin_once(timeout_sec=0.0)
-            if c.real_time_factor > 0:
-                due = wall0 + (self._time() - sim0) / c.real_time_factor
-                while rclpy.ok() and (lag := due - time.monotonic()) > 0:
-                    executor.spin_once(timeout_sec=lag)
+
+    def _pace(self, executor: SingleThreadedExecutor, stop: list, wall0: float,
+              sim0: float) -> None:
+        """Wait for the wall clock to reach the simulated time, serving callbacks and
+        publishing each camera frame when its publication time comes."""
+        rtf = self.config.real_time_factor
+        due = wall0 + (self._time() - sim0) / rtf
+        while rclpy.ok() and not stop and (lag := due - time.monotonic()) > 0:
+            if self.render is not None:
+                wall_time = sim0 + (time.monotonic() - wall0) * rtf - self._clock_offset
+                self._publish_due_frames(wall_time)
+                lag = min(lag, max(self.env.schedule.next_release() - wall_time, 0.0) / rtf)
+            executor.spin_once(timeout_sec=lag)
+
+    # ---- camera -----------------------------------------------------------------------------
+    def _on_exposure(self, data, t: float) -> None:
+        """An exposure is due (physics thread): snapshot it for the render thread, tagged
+        with its episode, time and stamp (the ROS time of the exposure)."""
+        bridge_t = self._clock_offset + t
+        stamp = Time(nanoseconds=int(round(bridge_t * 1e9))) if self.pub_clock is not None \
+            else Time(nanoseconds=int(round((self._ros_offset + bridge_t) * 1e9)))
+        self.render.submit(data, (self.episode, t, stamp.to_msg()))
+
+    def _frame_rendered(self, frame: CameraFrame, tag) -> None:
+        """Render thread: the frame waits for its publication time in the schedule."""
+        self.env.schedule.hold(tag[1], (frame, tag))
+
+    def _publish_due_frames(self, t: float) -> None:
+        """Publish the frames whose publication time (episode time) is at or before t."""
+        for exposure, (frame, (episode, _, stamp)) in self.env.schedule.released(t):
+            if episode != self.episode:
+                continue  # rendered from the scene before a reset
+            delay = t - exposure
+            self.frames_late += delay > self.env.schedule.timing.latency + 2e-3
+            self._frame_delay_ms.append(delay * 1e3)
+            self._send_frame(frame, stamp)
+            self.frames_published += 1
 
     def _publish(self, stamp) -> None:
         if self.pub_clock is not None:
@@ -367,16 +402,6 @@ class SimBridge(Node):
         self.pub_joints.publish(msg)
         self.pub_features.publish(Float64MultiArray(data=o.features.tolist()))
         self.pub_success.publish(Bool(data=bool(o.success)))
-
-    def _publish_frame(self, frame: CameraFrame, stamp) -> None:
-        """Render thread: colour, aligned depth and their camera_info, stamped with the time
-        of the physics state they show. A frame finished after SIGINT shut the context down
-        is dropped (publishing would raise in the render thread)."""
-        try:
-            self._send_frame(frame, stamp)
-        except Exception:
-            if self.context.ok():
-                raise
 
     def _send_frame(self, frame: CameraFrame, stamp) -> None:
         color = array_to_image(frame.color, "rgb8")
@@ -414,9 +439,15 @@ class SimBridge(Node):
         values["gripper_actions"] = str(self.gripper_actions)
         if self.render is not None:
             render_ms = np.array(self.render.render_s[-100:] or [0.0]) * 1e3
+            delay = np.array(list(self._frame_delay_ms) or [0.0])
             values.update({"frames_rendered": str(self.render.rendered),
                            "frames_dropped": str(self.render.dropped),
-                           "render_ms_p50": f"{np.median(render_ms):.1f}"})
+                           "frames_published": str(self.frames_published),
+                           "frames_late": str(self.frames_late),
+                           "render_ms_p50": f"{np.median(render_ms):.1f}",
+                           "render_ms_max": f"{render_ms.max():.1f}",
+                           "frame_delay_ms_p50": f"{np.percentile(delay, 50):.1f}",
+                           "frame_delay_ms_max": f"{delay.max():.1f}"})
         values.update({f"gripper.{k}": str(v) for k, v in self.gripper_results.items()})
         values.update({f"rejected.{k}": str(v) for k, v in self.rejected.items()})
         values.update({f"reflex.{k}": str(v) for k, v in self.reflexes.counts.items()})
@@ -426,8 +457,17 @@ class SimBridge(Node):
         self.pub_diag.publish(msg)
 
 
+SWITCH_INTERVAL = 5e-4  # s; the render thread gets the GIL back this soon from the physics
+
+
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv)
+    # our own SIGINT / SIGTERM handling: the loop ends between physics ticks, then the node
+    # shuts down (rclpy's handler invalidated the context under a publish)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    sys.setswitchinterval(SWITCH_INTERVAL)
+    stop: list[bool] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.append(True))
     try:
         node = SimBridge()
     except ValueError as error:
@@ -437,8 +477,8 @@ def main(argv: list[str] | None = None) -> int:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        node.run(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        node.run(executor, stop)
+    except ExternalShutdownException:
         pass
     finally:
         if node.render is not None:

@@ -133,7 +133,10 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
     if config.image:
         if episode.color is None:
             raise ValueError(f"{episode.path}: needs colour images")
-        frames = newest_before(episode.image_time, at, "colour image", episode.path)
+        # the newest frame a policy had at each step: by arrival (published / recorded),
+        # as policy_node's newest frame and the evaluation's (sim_bridge.camera_timing)
+        arrival = episode.image_arrival if len(episode.image_arrival) else episode.image_time
+        frames = newest_before(arrival, at, "colour image", episode.path)
         images = episode.color[frames]
         height, width = images.shape[1:3]
         size = config.image_size or (height, width)
@@ -148,6 +151,9 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
         except ValueError as error:
             raise ValueError(f"{episode.path}: {error}") from error
         camera = {"camera_frame": [int(height), int(width)]}
+        if "camera_rate" in episode.metadata:  # the simulated camera's timing model
+            camera["camera_timing"] = {"rate": float(episode.metadata["camera_rate"]),
+                                       "latency": float(episode.metadata["camera_latency"])}
         if episode.camera_k is not None:  # what the network's input sees, for policy_node
             camera["camera_k"] = fitted_intrinsics(episode.camera_k, height, width,
                                                    size).tolist()

@@ -223,6 +223,9 @@ def train(config: TrainConfig) -> Path:
         if config.image:
             robot.update(camera_k=camera_intrinsics(episodes),
                          camera_frame=episodes[0].metadata.get("camera_frame"))
+            timing = episodes[0].metadata.get("camera_timing")
+            if timing:  # the simulated camera's rate and latency: the evaluation's too
+                robot["camera_timing"] = timing
         metadata = {
             "robot": robot,
             "dataset": asdict(dcfg),

@@ -102,9 +102,14 @@ class EpisodeWriter:
     def success(self, t_ns: int, value: bool) -> None:
         self._write(SUCCESS, {"data": bool(value)}, t_ns)
 
-    def camera(self, t_ns: int, color: np.ndarray, depth_mm: np.ndarray, k: np.ndarray) -> None:
+    def camera(self, t_ns: int, color: np.ndarray, depth_mm: np.ndarray, k: np.ndarray,
+               log_ns: int | None = None) -> None:
+        """A frame stamped ``t_ns`` (its exposure, as realsense-ros stamps it), recorded at
+        ``log_ns`` (when it was published; default the stamp), as `ros2 bag record` logs
+        a frame when it arrives."""
         height, width = color.shape[:2]
         header = _header(t_ns, OPTICAL_FRAME)
+        t_ns = t_ns if log_ns is None else log_ns
         self._write(COLOR, {"header": header, "height": height, "width": width,
                             "encoding": "rgb8", "is_bigendian": 0, "step": 3 * width,
                             "data": np.ascontiguousarray(color, np.uint8).tobytes()}, t_ns)
@@ -165,7 +170,9 @@ class Episode:
         joint_time, joint_positions (N, J), joint_velocities (N, J), joint_efforts (N, J).
         setpoint_time, setpoints (M, 7 + 1): arm setpoint + gripper command.
         feature_time, features (L, F): task features.
-        image_time, color (K, H, W, 3) uint8, depth_mm (K, H, W) uint16, camera_k (3, 3).
+        image_time, color (K, H, W, 3) uint8, depth_mm (K, H, W) uint16, camera_k (3, 3):
+            image_time are the frames' stamps (exposure), image_arrival when they were
+            recorded (published), which is when a policy could have had them.
     """
 
     path: Path
@@ -181,6 +188,7 @@ class Episode:
     features: np.ndarray
     success: bool
     image_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    image_arrival: np.ndarray = field(default_factory=lambda: np.zeros(0))
     color: np.ndarray | None = None
     depth_mm: np.ndarray | None = None
     camera_k: np.ndarray | None = None
@@ -251,7 +259,7 @@ def read_episode(path: str | Path, load_images: bool = True) -> Episode:
                     success = success or bool(ros.data)
                 elif topic == COLOR:
                     colors.append((t, np.asarray(ros.data, np.uint8).reshape(
-                        ros.height, ros.width, -1)[..., :3]))
+                        ros.height, ros.width, -1)[..., :3], log_time * 1e-9))
                 elif topic == DEPTH:
                     depths.append(np.asarray(ros.data, np.uint8).view("<u2").reshape(
                         ros.height, ros.width))
@@ -286,6 +294,7 @@ def read_episode(path: str | Path, load_images: bool = True) -> Episode:
     )
     if colors:
         episode.image_time = np.array([c[0] for c in colors])
+        episode.image_arrival = np.array([c[2] for c in colors])
         episode.color = np.stack([c[1] for c in colors])
         episode.depth_mm = np.stack(depths) if depths else None
         episode.camera_k = camera_k

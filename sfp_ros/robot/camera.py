@@ -143,3 +143,25 @@ class FramePairs:
             for old in [s for s in waiting if s <= stamp_ns]:
                 del waiting[old]
         return (array, partner) if kind == "color" else (partner, array)
+
+
+class CameraInput:
+    """Camera messages -> the policy's image input: the one way policy_node (from its topics)
+    and the evaluation (from the simulated camera's stream) build it. Colour frames, paired
+    with the aligned depth frame of the same stamp when the policy has a depth channel, are
+    fitted to the network's input size."""
+
+    def __init__(self, size: tuple[int, int], depth: bool) -> None:
+        self.size = tuple(size)
+        self.pairs = FramePairs() if depth else None
+
+    def add(self, kind: str, stamp_ns: int, array: np.ndarray) -> np.ndarray | None:
+        """A "color" (H, W, 3) or "depth" (H, W) mm frame; returns the (h, w, C) input once a
+        complete frame is in, else None. ValueError for a frame that cannot be used."""
+        if self.pairs is None:
+            if kind != "color":
+                raise ValueError(f"this policy takes colour frames only, got {kind}")
+            return fit_image(array, self.size)
+        pair = self.pairs.add(kind, stamp_ns, array)
+        return None if pair is None else fit_rgbd(*pair, self.size)
+

@@ -5,22 +5,28 @@ observation rule and limits, and success. Adding a benchmark = one adapter + its
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from sfp_ros.tasks.base import StepResult, TaskEnv
+
+if TYPE_CHECKING:
+    from sim_bridge.camera_timing import CameraTiming
 
 FR3_TASKS = ("reach", "pick_lift", "bimodal")
 
 
 def make_task_env(name: str, control_hz: float, image_shape: tuple[int, int] | None = None,
                   features_dim: int | None = None, video_size: int = 0,
-                  demo_hz: float | None = None,
+                  camera_timing: CameraTiming | None = None,
                   camera_frame: tuple[int, int] | None = None, depth: bool = False) -> TaskEnv:
     """The env for ``name``: an FR3 task of sim_bridge, or "pusht" (needs gym-pusht).
-    control_hz above the policy's demo_hz runs Euler sub-steps; frames come at demo_hz;
-    depth adds the aligned depth as a fourth image channel."""
+    control_hz above the policy's demo rate runs Euler sub-steps; FR3 camera frames come
+    with camera_timing (default: the bridge's D435 model); depth adds the aligned depth as
+    a fourth image channel."""
     if name in FR3_TASKS:
         from sfp_ros.tasks.fr3 import FR3TaskEnv
-        return FR3TaskEnv(name, control_hz, image_shape, features_dim, video_size, demo_hz,
-                          camera_frame, depth)
+        return FR3TaskEnv(name, control_hz, image_shape, features_dim, video_size,
+                          camera_timing, camera_frame, depth)
     if name == "pusht":
         from sfp_ros.tasks.pusht import PushTTaskEnv
         return PushTTaskEnv(image=image_shape is not None, video=video_size > 0)

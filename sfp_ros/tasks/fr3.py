@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from sfp_ros.robot.camera import fit_image, fit_rgbd
+from sfp_ros.robot.camera import CameraInput
 from sfp_ros.robot.fr3 import FR3ObservationRule, default_limits
-from sfp_ros.tasks.base import StepResult
-from sim_bridge.camera import CameraConfig, CameraFrame
+from sfp_ros.tasks.base import Reading, StepResult
+from sim_bridge.camera import CameraConfig
+from sim_bridge.camera_timing import CameraTiming
 from sim_bridge.env import EnvConfig, FR3Env, Observation
 
 
@@ -16,7 +17,9 @@ class FR3TaskEnv:
 
     Args:
         control_hz: control ticks per second (a multiple of the demo rate runs sub-steps).
-        camera_hz: colour frames per second (the demo rate the policy was trained at).
+        camera_timing: the simulated camera's rate and latency (the bridge's model): each
+            frame reaches the controller at its publication time, stamped at its exposure,
+            through the pipeline policy_node applies to its topics (CameraInput).
         features_dim: task features in the observation (None: camera / joints only).
         camera_frame: (h, w) the camera renders, fitted to image_shape by the pipeline
             policy_node applies (default: image_shape itself).
@@ -25,7 +28,7 @@ class FR3TaskEnv:
 
     def __init__(self, task: str, control_hz: float, image_shape: tuple[int, int] | None,
                  features_dim: int | None, video_size: int = 0,
-                 camera_hz: float | None = None,
+                 camera_timing: CameraTiming | None = None,
                  camera_frame: tuple[int, int] | None = None, depth: bool = False) -> None:
         self.image_shape = tuple(image_shape) if image_shape else None
         self.depth = depth and image_shape is not None
@@ -34,7 +37,7 @@ class FR3TaskEnv:
         camera = CameraConfig(width=size[1], height=size[0], depth=self.depth) \
             if size else None
         self.env = FR3Env(EnvConfig(task=task, control_hz=control_hz, camera=camera,
-                                    camera_hz=camera_hz or control_hz))
+                                    camera_timing=camera_timing or CameraTiming()))
         self.control_hz = control_hz
         self.max_steps = int(self.env.task.timeout_s * control_hz)
         self.use_image = image_shape is not None
@@ -42,31 +45,31 @@ class FR3TaskEnv:
         self.observation_rule = FR3ObservationRule(features_dim, image_shape,
                                                    4 if self.depth else 3)
         self.limits = default_limits()
-        self._image: np.ndarray | None = None
+        self.latency = self.env.config.camera_timing.latency
+        self._camera: CameraInput | None = None
 
     def _result(self, observation: Observation) -> StepResult:
         q = observation.joint_positions
         inputs = {"joint_states": np.concatenate([q[:7], q[7:8]])}
         if self.features_dim:
             inputs["features"] = observation.features
-        frame = observation.frame
-        if frame is not None:  # the newest frame stays until the next, as a camera topic's
-            self._image = self._fit(frame)
-        if self.use_image:
-            inputs["image"] = self._image
+        readings, video = [], None
+        for exposure, frame in observation.frames:
+            if not self.use_image:  # filming only
+                video = frame.color
+                continue
+            stamp_ns, arrival = int(round(exposure * 1e9)), exposure + self.latency
+            image = self._camera.add("color", stamp_ns, frame.color)  # as the bridge
+            if self.depth:                                            # publishes them
+                image = self._camera.add("depth", stamp_ns, frame.depth_mm)
+            readings.append(Reading("image", image, exposure, arrival))
+            video = image[:, :, :3]
         return StepResult(inputs=inputs, time=observation.time, success=observation.success,
-                          frame=None if frame is None else self._image[:, :, :3])
-
-    def _fit(self, frame: CameraFrame) -> np.ndarray:
-        """A rendered frame -> the policy's image input (policy_node's pipeline)."""
-        if self.image_shape is None:  # filming only
-            return frame.color
-        if self.depth:
-            return fit_rgbd(frame.color, frame.depth_mm, self.image_shape)
-        return fit_image(frame.color, self.image_shape)
+                          frame=video, readings=readings)
 
     def reset(self, seed: int) -> StepResult:
-        self._image = None
+        if self.use_image:
+            self._camera = CameraInput(self.image_shape, self.depth)
         return self._result(self.env.reset(seed))
 
     def step(self, action: np.ndarray) -> StepResult:
