@@ -15,6 +15,9 @@ class CameraConfig:
         width, height: image size in pixels (the real driver's default profile is 640x480).
         fovy_deg: vertical field of view; 42.5 deg gives fy ~ 615 px at 480 rows, as a D435.
         depth: render aligned depth too (a second render pass; policies on colour skip it).
+        lens: (fx, fy, cx, cy) in pixels to render another unit's lens (its camera_info K)
+            instead of the nominal one (fovy_deg, principal point at the centre); None:
+            nominal.
     """
 
     name: str = "scene_camera"
@@ -22,19 +25,33 @@ class CameraConfig:
     height: int = 480
     fovy_deg: float = 42.5
     depth: bool = True
+    lens: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.width < 8 or self.height < 8:
             raise ValueError(f"camera image must be at least 8x8, got {self.width}x{self.height}")
         if not 1.0 < self.fovy_deg < 179.0:
             raise ValueError(f"fovy_deg must be in (1, 179), got {self.fovy_deg}")
+        if self.lens is not None:
+            object.__setattr__(self, "lens", tuple(float(v) for v in self.lens))
+            fx, fy, cx, cy = self.lens
+            if not (len(self.lens) == 4 and fx > 0 and fy > 0 and 0 <= cx < self.width
+                    and 0 <= cy < self.height):
+                raise ValueError(f"lens must be fx, fy > 0 and a principal point inside the "
+                                 f"{self.width}x{self.height} image, got {self.lens}")
 
     def intrinsics(self) -> np.ndarray:
         """3x3 camera matrix K (OpenCV convention: pixel centres at integer coordinates)."""
+        if self.lens is not None:
+            fx, fy, cx, cy = self.lens
+            return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
         fy = 0.5 * self.height / math.tan(math.radians(self.fovy_deg) / 2.0)
         return np.array([[fy, 0.0, (self.width - 1) / 2.0],
                          [0.0, fy, (self.height - 1) / 2.0],
                          [0.0, 0.0, 1.0]])
+
+
+SENSOR_PITCH = 1e-5  # m a pixel: MuJoCo takes a lens as a sensor size and focal lengths
 
 
 @dataclass(frozen=True)
@@ -63,6 +80,15 @@ class RealSenseCamera:
         if self.camera_id < 0:
             raise ValueError(f"model has no camera named {config.name!r}")
         model.cam_fovy[self.camera_id] = config.fovy_deg
+        if config.lens is not None:  # MuJoCo's principal offset runs opposite to OpenCV's
+            fx, fy, cx, cy = config.lens
+            model.cam_resolution[self.camera_id] = [config.width, config.height]
+            model.cam_sensorsize[self.camera_id] = [config.width * SENSOR_PITCH,
+                                                    config.height * SENSOR_PITCH]
+            model.cam_intrinsic[self.camera_id] = [
+                fx * SENSOR_PITCH, fy * SENSOR_PITCH,
+                -(cx - (config.width - 1) / 2.0) * SENSOR_PITCH,
+                -(cy - (config.height - 1) / 2.0) * SENSOR_PITCH]
         self._renderer = mujoco.Renderer(model, height=config.height, width=config.width)
 
     def render(self, data: mujoco.MjData) -> CameraFrame:

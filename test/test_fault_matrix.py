@@ -178,8 +178,10 @@ class FakeFR3(SpunNode):
             msg.data = msg.data[: len(msg.data) // 2]
         msg.header.stamp = self.node.get_clock().now().to_msg()
         self.pub_image.publish(msg)
-        # realsense-ros' camera_info for the frame sent; a wrong lens in one case
-        fovy = 60.0 if mode == "camera_info_mismatch" else CameraConfig.fovy_deg
+        # realsense-ros' camera_info for the frame sent; another unit's lens in two cases:
+        # a wider one is warped into the trained camera, a narrower one cannot cover it
+        fovy = {"camera_info_narrow_lens": 30.0, "camera_info_wider_lens": 50.0}.get(
+            mode, CameraConfig.fovy_deg)
         info = CameraInfo(header=msg.header, height=msg.height, width=msg.width)
         if msg.height >= 8 and msg.width >= 8:
             k = CameraConfig(width=msg.width, height=msg.height, fovy_deg=fovy).intrinsics()
@@ -342,7 +344,7 @@ def image_checkpoint(tmp_path_factory):
 IMAGE_CASES = [
     ("mono8", "invalid image"), ("too_small", "invalid image"), ("empty", "invalid image"),
     ("short_data", "invalid image"), ("silence", "stale image"),
-    ("camera_info_mismatch", "invalid image"),
+    ("camera_info_narrow_lens", "invalid image"), ("camera_info_wider_lens", ""),
     ("bgr8", ""), ("rgba8", ""), ("padded_step", ""), ("native_4_3", ""),
 ]
 
@@ -350,7 +352,8 @@ IMAGE_CASES = [
 def test_image_faults_convert_what_is_clear_and_hold_on_the_rest(tmp_path, reliability,
                                                                   image_checkpoint):
     _input_matrix(tmp_path, reliability, "images", IMAGE_CASES, "image_mode",
-                  "converted (4:3 frame: centre crop + area resize), streams",
+                  "converted (4:3 frame or another lens: warped into the trained camera), "
+                  "streams",
                   {"checkpoint": str(image_checkpoint)}, image_shape=(16, 16))
 
 

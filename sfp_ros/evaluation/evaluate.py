@@ -112,9 +112,11 @@ def evaluate_checkpoint(task: str, path: Path, name: str, episodes: int, seed: i
                         allow_seed_overlap: bool = False,
                         camera_frame: tuple[int, int] | None = None,
                         camera_timing: CameraTiming | None = None,
-                        exec_params: dict | None = None) -> dict:
+                        exec_params: dict | None = None,
+                        lens: tuple[float, float, float, float] | None = None) -> dict:
     """Closed-loop episodes of one checkpoint through the streaming controller, the camera
-    timed as the bridge times it (camera_timing, default the D435 model)."""
+    timed as the bridge times it (camera_timing, default the D435 model) and warped from
+    the rendered lens (another unit's: lens) into the trained one as policy_node warps it."""
     loaded = load_policy(path, params=exec_params)
     meta = loaded.metadata
     if meta.get("task") not in (task, "unknown"):
@@ -134,7 +136,8 @@ def evaluate_checkpoint(task: str, path: Path, name: str, episodes: int, seed: i
     timing = camera_timing or CameraTiming()
     env = make_task_env(task, hz, shape, features, camera_timing=timing,
                         camera_frame=tuple(frame) if frame else None,
-                        depth=bool(image_shape) and image_shape[0] == 4)
+                        depth=bool(image_shape) and image_shape[0] == 4,
+                        trained_k=robot.get("camera_k") if shape else None, lens=lens)
     # state policies render only the filmed episodes, in an env of their own
     film_env = env if image_shape or not video else make_task_env(
         task, hz, shape, features, video_size, camera_timing=timing)
@@ -239,6 +242,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="simulated camera frames per second (the bridge's camera_rate)")
     parser.add_argument("--camera-latency", type=float, default=CameraTiming.latency,
                         help="s from exposure to publication (the bridge's camera_latency)")
+    parser.add_argument("--camera-lens", help="fx,fy,cx,cy (px): render another camera unit's "
+                        "lens (its camera_info K) at --camera-size; frames are warped into "
+                        "the trained camera as policy_node warps them")
     parser.add_argument("--logs", type=Path, help="node logs of --transport dds")
     parser.add_argument("--allow-seed-overlap", action="store_true",
                         help="evaluate on seeds the checkpoint was trained on (not a result)")
@@ -247,6 +253,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("give --runs (variants) or --checkpoint (one file)")
     camera_frame = parse_size(args.camera_size, "--camera-size") if args.camera_size else None
     timing = CameraTiming(args.camera_rate, args.camera_latency)
+    lens = tuple(float(v) for v in args.camera_lens.split(",")) if args.camera_lens else None
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     if args.checkpoint is not None:
@@ -274,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
             summary = evaluate_checkpoint(args.task, path, name, args.episodes, args.seed,
                                           args.video, video_dir, args.video_size,
                                           args.control_rate, args.allow_seed_overlap,
-                                          camera_frame, timing, params)
+                                          camera_frame, timing, params, lens)
             summary["transport"] = "ros-free"
         summary["eval_seconds"] = time.perf_counter() - start
         summaries.append(summary)

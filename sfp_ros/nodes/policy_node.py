@@ -44,7 +44,7 @@ from sfp_ros.nodes.conversions import (depth_to_array, image_to_array, positions
                                        stamp_seconds, trajectory_message)
 from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
 from sfp_ros.policy.io import LoadedPolicy, load_policy
-from sfp_ros.robot.camera import CameraInput, check_intrinsics
+from sfp_ros.robot.camera import CameraInput
 from sfp_ros.robot.fr3 import FR3ObservationRule
 
 ERROR_PERIOD = 1.0  # s between repeats of the same error
@@ -120,7 +120,8 @@ class PolicyNode(LifecycleNode):
             self._subs.append(self.create_subscription(Image, c.image_topic, self._on_image,
                                                        qos_profile_sensor_data))
             self._camera_k = robot.get("camera_k")  # of the network's input, if recorded
-            self._camera = CameraInput(rule.image_shape, depth=rule.channels == 4)
+            self._camera = CameraInput(rule.image_shape, rule.channels == 4, self._camera_k)
+            self._camera_lens = None
             self._image_delay_ms: deque[float] = deque(maxlen=300)
             if rule.channels == 4:
                 self._subs.append(self.create_subscription(
@@ -287,17 +288,24 @@ class PolicyNode(LifecycleNode):
             self.controller.update("image", image, stamp_seconds(stamp), now)
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
+        """The live lens: frames are warped into the trained camera (a warning when it
+        differs), refused only when its field of view cannot cover the trained one."""
+        lens = (tuple(msg.k), msg.height, msg.width)
+        if lens == self._camera_lens:  # realsense-ros repeats it with every frame
+            return
+        self._camera_lens = lens
         try:
-            check_intrinsics(np.array(msg.k), msg.height, msg.width, self._camera_k,
-                             self.controller.rule.image_shape)
+            difference = self._camera.set_camera(np.array(msg.k), msg.height, msg.width)
             error = ""
         except ValueError as problem:
-            error = str(problem)
-        if error != self._camera_error:
-            if error:
-                self.get_logger().error(f"images refused: {error}")
-            else:
-                self.get_logger().info("camera_info agrees with the checkpoint again")
+            difference, error = "", str(problem)
+        if error:
+            self.get_logger().error(f"images refused: {error}")
+        elif difference:
+            self.get_logger().warn(f"{difference}: frames are warped into the trained "
+                                   "camera (crop and scale from camera_info)")
+        elif self._camera_error:
+            self.get_logger().info("camera_info covers the trained camera again")
         self._camera_error = error
 
     # ---- control loop -----------------------------------------------------------------------

@@ -54,6 +54,10 @@ class BridgeConfig:
     camera_enabled: bool = True
     camera_rate: float = 30.0
     camera_latency: float = 0.04
+    camera_fx: float = 0.0  # another unit's lens (its camera_info K, px); 0: the nominal one
+    camera_fy: float = 0.0
+    camera_cx: float = 0.0
+    camera_cy: float = 0.0
     camera_width: int = 128
     camera_height: int = 96
     camera_depth: bool = True
@@ -97,7 +101,9 @@ class SimBridge(Node):
         self.config = BridgeConfig(**{name: self.get_parameter(name).value
                                       for name in vars(defaults)})
         c = self.config
-        camera = (CameraConfig(width=c.camera_width, height=c.camera_height, depth=c.camera_depth)
+        lens = (c.camera_fx, c.camera_fy, c.camera_cx, c.camera_cy) if c.camera_fx else None
+        camera = (CameraConfig(width=c.camera_width, height=c.camera_height,
+                               depth=c.camera_depth, lens=lens)
                   if c.camera_enabled else None)
         timing = CameraTiming(c.camera_rate, c.camera_latency) if camera else CameraTiming()
         self.env = FR3Env(EnvConfig(task=c.task, control_hz=c.joint_state_rate,

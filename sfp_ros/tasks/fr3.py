@@ -24,17 +24,23 @@ class FR3TaskEnv:
         camera_frame: (h, w) the camera renders, fitted to image_shape by the pipeline
             policy_node applies (default: image_shape itself).
         depth: the image input has the aligned depth as a fourth channel.
+        trained_k: the camera matrix of the policy's input (the checkpoint's camera_k):
+            frames are warped from the rendered camera into it, as policy_node warps them
+            with camera_info; None: centre crop.
+        lens: (fx, fy, cx, cy) px of another camera unit to render (None: nominal).
     """
 
     def __init__(self, task: str, control_hz: float, image_shape: tuple[int, int] | None,
                  features_dim: int | None, video_size: int = 0,
                  camera_timing: CameraTiming | None = None,
-                 camera_frame: tuple[int, int] | None = None, depth: bool = False) -> None:
+                 camera_frame: tuple[int, int] | None = None, depth: bool = False,
+                 trained_k: np.ndarray | None = None,
+                 lens: tuple[float, float, float, float] | None = None) -> None:
         self.image_shape = tuple(image_shape) if image_shape else None
         self.depth = depth and image_shape is not None
         size = tuple(camera_frame or image_shape) if image_shape else (
             (video_size, video_size) if video_size else None)
-        camera = CameraConfig(width=size[1], height=size[0], depth=self.depth) \
+        camera = CameraConfig(width=size[1], height=size[0], depth=self.depth, lens=lens) \
             if size else None
         self.env = FR3Env(EnvConfig(task=task, control_hz=control_hz, camera=camera,
                                     camera_timing=camera_timing or CameraTiming()))
@@ -46,6 +52,7 @@ class FR3TaskEnv:
                                                    4 if self.depth else 3)
         self.limits = default_limits()
         self.latency = self.env.config.camera_timing.latency
+        self.trained_k = trained_k
         self._camera: CameraInput | None = None
 
     def _result(self, observation: Observation) -> StepResult:
@@ -69,7 +76,10 @@ class FR3TaskEnv:
 
     def reset(self, seed: int) -> StepResult:
         if self.use_image:
-            self._camera = CameraInput(self.image_shape, self.depth)
+            self._camera = CameraInput(self.image_shape, self.depth, self.trained_k)
+            if self.trained_k is not None:  # the rendered camera's camera_info
+                camera = self.env.config.camera
+                self._camera.set_camera(camera.intrinsics(), camera.height, camera.width)
         return self._result(self.env.reset(seed))
 
     def step(self, action: np.ndarray) -> StepResult:
