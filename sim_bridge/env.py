@@ -166,6 +166,11 @@ class FR3Env:
         return self.observe()
 
     @property
+    def arm_positions(self) -> np.ndarray:
+        """Measured arm joint positions (7,) now (between observations)."""
+        return self.data.qpos[self._arm_qpos].copy()
+
+    @property
     def arm_velocities(self) -> np.ndarray:
         """Measured arm joint velocities (7,) now (between observations)."""
         return self.data.qvel[self._dof[:7]]

@@ -44,6 +44,7 @@ def franka_msgs(tmp_path_factory):
                        ("LD_LIBRARY_PATH", prefix / "lib")):
         os.environ[key] = f"{value}{os.pathsep}{os.environ.get(key, '')}".rstrip(os.pathsep)
     sys.path.insert(0, str(site))
+    _preload(prefix / "lib")  # this process's loader read LD_LIBRARY_PATH at its start
     yield prefix
     sys.path.remove(str(site))
     for key, value in saved.items():
@@ -51,6 +52,23 @@ def franka_msgs(tmp_path_factory):
             os.environ.pop(key, None)
         else:
             os.environ[key] = value
+
+
+def _preload(lib: Path) -> None:
+    """Load the interface package's shared libraries (each once its dependencies are in),
+    so franka_msgs also imports in this test process, not only in the nodes it starts."""
+    import ctypes
+    waiting = sorted(lib.glob("libfranka_msgs__*.so"))
+    while waiting:
+        loaded = []
+        for path in waiting:
+            try:
+                ctypes.CDLL(str(path), mode=ctypes.RTLD_GLOBAL)
+                loaded.append(path)
+            except OSError:
+                pass
+        assert loaded, f"cannot load {waiting}"
+        waiting = [p for p in waiting if p not in loaded]
 
 
 class Watch:
@@ -191,3 +209,67 @@ def test_swap_rehearsal_full_episode_with_the_real_robot_parameter_file(franka_m
     assert codes == (0, 0, 0), (tmp_path / "policy.log").read_text()
     for name in ("policy", "adapter", "bridge"):  # SIGINT: a clean exit, threads included
         assert "Traceback" not in (tmp_path / f"{name}.log").read_text(), name
+
+
+def test_a_reflex_holds_the_policy_until_error_recovery_then_it_rearms(franka_msgs, watch,
+                                                                       tmp_path, reliability):
+    """On the FR3 a reflex stops the arm and commands do nothing until franka_hardware's
+    error recovery: the bridge emulates it (an injected collision), policy_node sees
+    robot_mode reflex on franka_robot_state, holds with one clear error, and streams again
+    from the measured pose once the recovery action ran."""
+    from franka_msgs.action import ErrorRecovery
+    from franka_msgs.msg import FrankaRobotState
+    from rclpy.action import ActionClient
+    from std_srvs.srv import Trigger
+    config = launcher.config_file("sim.yaml")
+    bridge = launcher.start("sim_bridge", config, {"seed": SEED + 2},
+                            log=tmp_path / "bridge.log")
+    policy = launcher.start("policy_node", config, log=tmp_path / "policy.log")
+    modes: list[int] = []
+    watch.node.create_subscription(FrankaRobotState, "/franka_robot_state_broadcaster/"
+                                   "robot_state", lambda m: modes.append(m.robot_mode), 10)
+    inject = watch.node.create_client(Trigger, "/sim/inject_reflex")
+    recovery = ActionClient(watch.node, ErrorRecovery, "/action_server/error_recovery")
+    try:
+        assert watch.spin(90.0, until=lambda: len(watch.setpoints) >= 3), \
+            (tmp_path / "policy.log").read_text()
+        assert modes and modes[-1] == FrankaRobotState.ROBOT_MODE_MOVE
+        assert inject.wait_for_service(10.0)
+        future = inject.call_async(Trigger.Request())
+        assert watch.spin(10.0, until=future.done)
+        watch.spin(1.0)
+        stopped_at = len(watch.setpoints)
+        arm = watch.joints[-1][1][:7]
+        watch.spin(1.0)
+        assert modes[-1] == FrankaRobotState.ROBOT_MODE_REFLEX
+        assert len(watch.setpoints) == stopped_at, "streamed while the robot was in reflex"
+        assert "reflex" in watch.diag["policy_node"]["hold_reason"], watch.diag
+        assert np.abs(watch.joints[-1][1][:7] - arm).max() < 1e-3  # the robot holds it
+        assert recovery.wait_for_server(10.0)
+        goal = recovery.send_goal_async(ErrorRecovery.Goal())
+        assert watch.spin(10.0, until=goal.done) and goal.result().accepted
+        result = goal.result().get_result_async()
+        assert watch.spin(10.0, until=result.done)
+        assert watch.spin(10.0, until=lambda: len(watch.setpoints) > stopped_at + 3)
+        resumed = watch.setpoints[stopped_at]
+        assert np.abs(resumed - arm).max() < 0.05  # from the measured pose
+        assert modes[-1] == FrankaRobotState.ROBOT_MODE_MOVE
+        watch.spin(1.5)
+        bridge_diag = watch.diag["sim_bridge"]
+        text = (tmp_path / "policy.log").read_text()
+        errors = text.count("holding: robot in reflex mode")
+        reliability.append({
+            "group": "robot faults", "case": "reflex (injected collision) -> error recovery "
+            "action -> streaming", "expected": "hold with one error a second, no setpoint while in "
+            "reflex, re-arm from the measured pose after recovery",
+            "observed": f"{errors} error line(s) in ~2 s, 0 setpoints in reflex, resumed "
+                        f"{np.abs(resumed - arm).max():.4f} rad from the stopped arm, "
+                        f"{bridge_diag['commands_rejected']} command(s) in flight rejected",
+            "counts": {"reflex_aborts": int(bridge_diag["reflex_aborts"]),
+                       "rejected": int(bridge_diag["commands_rejected"])}})
+        assert 1 <= errors <= 3, text  # one error a second while it lasts (~2 s here)
+        assert int(bridge_diag["reflex_aborts"]) == 1
+        assert int(bridge_diag["commands_rejected"]) <= 3  # in flight when it happened
+    finally:
+        codes = (launcher.stop(policy), launcher.stop(bridge))
+    assert codes == (0, 0), (tmp_path / "policy.log").read_text()

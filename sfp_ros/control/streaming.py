@@ -236,6 +236,7 @@ class StreamingController:
         self._plan = None
         self._offset: np.ndarray | None = None  # blended chunk start: command - measured
         self._chunk_tick = 0
+        self.fault = ""  # the robot stopped itself (a reflex): hold until it is cleared
         if self.filter is not None:
             self.filter.forget()  # unknown pose until the first reading
 
@@ -257,6 +258,12 @@ class StreamingController:
         slot.jumped = slot.jumped or jumped
         if np.isnan(slot.first_arrival):
             slot.first_arrival = now
+
+    def set_fault(self, reason: str) -> None:
+        """The robot reports it cannot move (a reflex, a user stop): hold without braking
+        (the robot has stopped the arm) until set_fault("") after its recovery; streaming
+        then re-arms from the measured pose."""
+        self.fault = reason
 
     def reject(self, name: str, reason: str) -> None:
         """A reading of ``name`` that could not be used (malformed message, ...)."""
@@ -303,6 +310,8 @@ class StreamingController:
         return result
 
     def _tick(self, now: float) -> Tick:
+        if self.fault:
+            return self._hold(self.fault, lost_pose=True)
         problem = self._problem(now)
         jumped = next((s.jumped for s in self.slots.values() if s.jumped), "")
         for slot in self.slots.values():

@@ -9,7 +9,7 @@ from typing import Any
 from sfp_ros.control.streaming import ControlConfig, euler_substeps
 from sfp_ros.core.safety import SafetyLimits
 from sfp_ros.recording import episode as topics
-from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, default_limits
+from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, ROBOT_STATE_TOPIC, default_limits
 
 CHECKPOINTS = Path(__file__).resolve().parent.parent / "checkpoints"
 # the default: camera (colour + aligned depth) and joint states only, as on a real FR3
@@ -59,6 +59,10 @@ class PolicyNodeConfig:
             camera_info (checked against the checkpoint's intrinsics) and the depth aligned
             to colour (subscribed for checkpoints trained with a depth channel; paired with
             colour frames by stamp).
+        robot_state_topic: franka_robot_state_broadcaster's franka_msgs/FrankaRobotState
+            (where franka_msgs is installed): a robot_mode other than idle / move (a
+            reflex, a user stop, hand guiding, error recovery) holds until the robot is
+            recovered (franka_hardware's action_server/error_recovery); "" ignores it.
         arm_joints, gripper_joint: names matched in /joint_states (never positions).
         device: torch device for the network ("cpu", "cuda", ...). seed: execution noise.
         num_threads: torch CPU threads; 1 is fastest for these small networks and never
@@ -78,6 +82,7 @@ class PolicyNodeConfig:
     camera_info_topic: str = topics.CAMERA_INFO
     depth_topic: str = topics.DEPTH
     features_topic: str = topics.FEATURES
+    robot_state_topic: str = ROBOT_STATE_TOPIC
     arm_joints: list[str] = field(default_factory=lambda: list(ARM_JOINTS))
     gripper_joint: str = FINGER_JOINTS[0]
     stale_timeout: float = 0.25

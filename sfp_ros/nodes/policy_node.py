@@ -45,7 +45,7 @@ from sfp_ros.nodes.conversions import (depth_to_array, image_to_array, positions
 from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
 from sfp_ros.policy.io import LoadedPolicy, load_policy
 from sfp_ros.robot.camera import CameraInput
-from sfp_ros.robot.fr3 import FR3ObservationRule
+from sfp_ros.robot.fr3 import ERROR_RECOVERY_ACTION, FR3ObservationRule
 
 ERROR_PERIOD = 1.0  # s between repeats of the same error
 SWITCH_INTERVAL = 2e-4  # s; how long the planner thread can hold up a tick (default 5 ms)
@@ -131,6 +131,7 @@ class PolicyNode(LifecycleNode):
                 self._subs.append(self.create_subscription(
                     CameraInfo, c.camera_info_topic, self._on_camera_info,
                     qos_profile_sensor_data))
+        self._watch_robot_state(c.robot_state_topic)
         arm_type, arm_topic = (JointTrajectory, c.trajectory_topic) \
             if c.output == "joint_trajectory" else (Float64MultiArray, c.forward_topic)
         self.pub_arm = self.create_lifecycle_publisher(arm_type, arm_topic, 10)
@@ -146,6 +147,37 @@ class PolicyNode(LifecycleNode):
             f"{c.control_rate:g} Hz, {substeps} Euler step(s) per demo action; "
             f"warm-up {warmup_ms:.0f} ms")
         return TransitionCallbackReturn.SUCCESS
+
+    def _watch_robot_state(self, topic: str) -> None:
+        """The FR3's own mode, where franka_msgs is installed (the robot PC; the bridge
+        publishes it too)."""
+        self._robot_fault = ""
+        if not topic:
+            return
+        try:
+            from franka_msgs.msg import FrankaRobotState
+        except ImportError:
+            self.get_logger().info(f"franka_msgs is not installed: {topic} (robot mode, "
+                                   "reflexes) is not watched")
+            return
+        self._modes = {getattr(FrankaRobotState, n): n[len("ROBOT_MODE_"):].lower()
+                       for n in dir(FrankaRobotState) if n.startswith("ROBOT_MODE_")}
+        self._running = {FrankaRobotState.ROBOT_MODE_IDLE, FrankaRobotState.ROBOT_MODE_MOVE}
+        self._subs.append(self.create_subscription(FrankaRobotState, topic,
+                                                   self._on_robot_state, 10))
+
+    def _on_robot_state(self, msg) -> None:
+        mode = msg.robot_mode
+        fault = "" if mode in self._running else (
+            f"robot in {self._modes.get(mode, mode)} mode ({self.config.robot_state_topic}): "
+            f"it stopped the arm; recover it ({ERROR_RECOVERY_ACTION}), streaming then "
+            "re-arms from the measured pose")
+        if fault != self._robot_fault:
+            if not fault:
+                self.get_logger().info("robot recovered: re-arming from the measured pose")
+            self._robot_fault = fault
+        if self.controller is not None:
+            self.controller.set_fault(fault)
 
     def _warm_up(self) -> float:
         """One throw-away chunk start + action, so torch's lazy initialisation (hundreds of
@@ -174,6 +206,7 @@ class PolicyNode(LifecycleNode):
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.controller.reset(self.config.seed)
+        self.controller.set_fault(self._robot_fault)  # a robot in reflex stays held
         self._first_setpoint_ms = np.nan
         self._last_tick = time.monotonic()
         self._gripper_countdown = 0

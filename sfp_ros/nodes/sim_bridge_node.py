@@ -34,13 +34,14 @@ from trajectory_msgs.msg import JointTrajectory
 
 from sfp_ros.nodes.conversions import array_to_image, duration_to_seconds, stamp_seconds
 from sfp_ros.recording import episode as topics
-from sfp_ros.robot.fr3 import FINGER_MAX
+from sfp_ros.robot.fr3 import ERROR_RECOVERY_ACTION, FINGER_MAX, ROBOT_STATE_TOPIC
 from sim_bridge.camera import CameraConfig, CameraFrame
 from sim_bridge.camera_timing import CameraTiming
 from sim_bridge.render_worker import RenderWorker
 from sim_bridge.env import EnvConfig, FR3Env
 from sim_bridge.controllers import ArmReference, GripperRamp, validate_trajectory
 from sim_bridge.reflex import INTERFACE_KINDS, ReflexMonitor
+from sim_bridge.robot_mode import RobotMode
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,7 @@ class BridgeConfig:
     gripper_segment_time: float = 0.1
     trajectory_interface: str = "effort"
     reset_settle_time: float = 0.3
+    abort_on_reflex: bool = False  # a would-be reflex stops the arm until error recovery
     trajectory_topic: str = topics.SETPOINT
     forward_topic: str = "/fr3_position_controller/commands"
     gripper_topic: str = topics.GRIPPER
@@ -118,6 +120,7 @@ class SimBridge(Node):
         self._frame_delay_ms: deque[float] = deque(maxlen=300)  # exposure -> published
         self.rejected: Counter[str] = Counter()
         self.reflexes = ReflexMonitor()
+        self.robot = RobotMode(c.abort_on_reflex)
         self.accepted = 0
         self.episode = 0
         self._reset_requested = False
@@ -148,6 +151,8 @@ class SimBridge(Node):
         self.gripper_results: Counter[str] = Counter()
         self.gripper_actions = self._create_gripper_servers()
         self.create_service(Trigger, "/sim/reset", self._on_reset)
+        self.create_service(Trigger, "/sim/inject_reflex", self._on_inject_reflex)
+        self.pub_robot_state = self._create_robot_state()
         camera_text = f"{c.camera_width}x{c.camera_height} at {c.camera_rate:g} Hz" \
             if camera else "off"
         self.get_logger().info(
@@ -217,6 +222,46 @@ class SimBridge(Node):
         result.success, result.error = success, error
         return result
 
+    def _create_robot_state(self):
+        """franka_robot_state_broadcaster's topic and franka_hardware's error recovery
+        action, where franka_msgs is built (the robot mode policy_node watches)."""
+        try:
+            from franka_msgs.action import ErrorRecovery
+            from franka_msgs.msg import FrankaRobotState
+        except ImportError:
+            return None
+        from rclpy.action import ActionServer
+        self._recovery_server = ActionServer(self, ErrorRecovery, ERROR_RECOVERY_ACTION,
+                                             execute_callback=self._execute_recovery)
+        self._robot_state_msg = FrankaRobotState()
+        self._robot_state_msg.measured_joint_state.name = list(self.env.joint_names[:7])
+        self._robot_modes = {"idle": FrankaRobotState.ROBOT_MODE_IDLE,
+                             "move": FrankaRobotState.ROBOT_MODE_MOVE,
+                             "reflex": FrankaRobotState.ROBOT_MODE_REFLEX}
+        return self.create_publisher(FrankaRobotState, ROBOT_STATE_TOPIC, 10)
+
+    async def _execute_recovery(self, handle):
+        """Runs in the executor; the sim loop recovers the robot and completes the future."""
+        from franka_msgs.action import ErrorRecovery
+        from rclpy.task import Future
+        done = Future()
+        self._pending.append(("recover", done))
+        await done
+        handle.succeed()
+        return ErrorRecovery.Result()
+
+    def _on_inject_reflex(self, request: Trigger.Request, response: Trigger.Response):
+        """A reflex now (a collision, for rehearsing the recovery): the arm stops."""
+        self._pending.append(("inject_reflex", None))
+        response.success, response.message = True, "reflex injected: the arm stops"
+        return response
+
+    def _stop_arm(self, kind: str) -> None:
+        """The robot's reaction to a reflex: the arm is stopped and held where it is."""
+        self.arm.hold(self.env.arm_positions)
+        self.get_logger().error(f"reflex ({kind}): the arm stopped; commands are ignored "
+                                f"until error recovery ({ERROR_RECOVERY_ACTION})")
+
     def _on_gripper(self, msg: Float64) -> None:
         if not (np.isfinite(msg.data) and 0.0 <= msg.data <= 1.0):
             self._reject(f"gripper command must be in [0, 1], got {msg.data}")
@@ -245,6 +290,7 @@ class SimBridge(Node):
             self._clock_offset = t
             self.observation = self.env.reset(self.config.seed + self.episode)
             self._start_episode()
+            self.robot.recover()  # a new episode on a recovered robot
             self._last_command_time, self._holding = -np.inf, False
             # commands in flight were computed for the old pose: not a motion to follow
             self._settled_at = t + self.config.reset_settle_time
@@ -256,6 +302,20 @@ class SimBridge(Node):
                 continue
             if kind == "gripper_goal":
                 self._start_gripper_goal(t, *command)
+                continue
+            if kind == "inject_reflex":
+                if self.robot.abort("collision"):
+                    self._stop_arm("collision, injected")
+                continue
+            if kind == "recover":
+                self.robot.recover()
+                self.arm.hold(self.env.arm_positions)
+                self.reflexes.reset(self.env.arm_positions)
+                self.get_logger().info("error recovery: the robot is idle again")
+                command.set_result(True)
+                continue
+            if self.robot.refusal():
+                self._reject(self.robot.refusal())
                 continue
             if t < self._settled_at:
                 self.ignored_after_reset += 1
@@ -275,6 +335,7 @@ class SimBridge(Node):
             self._last_command_time = t
             self.accepted += 1
             self._holding = False
+            self.robot.commanded()
 
     def _start_gripper_goal(self, t: float, name: str, handle, done) -> None:
         if self._gripper_goal is not None:  # franka_gripper aborts the running goal
@@ -316,6 +377,8 @@ class SimBridge(Node):
         found += self.reflexes.check_measured(self.env.arm_velocities)
         for kind in found:
             self.get_logger().warn(f"would-be reflex: {kind}", throttle_duration_sec=1.0)
+            if self.robot.would_be_reflex(kind):
+                self._stop_arm(kind)
 
     def _stamp(self, t: float) -> Time:
         if self.pub_clock is not None:
@@ -407,6 +470,16 @@ class SimBridge(Node):
         msg.effort = o.joint_efforts.tolist()
         self.pub_joints.publish(msg)
         self.pub_features.publish(Float64MultiArray(data=o.features.tolist()))
+        if self.pub_robot_state is not None:
+            state = self._robot_state_msg
+            state.header.stamp = stamp
+            state.measured_joint_state.header.stamp = stamp
+            state.measured_joint_state.position = o.joint_positions[:7].tolist()
+            state.measured_joint_state.velocity = o.joint_velocities[:7].tolist()
+            state.robot_mode = self._robot_modes[self.robot.mode]
+            for flag in state.current_errors.get_fields_and_field_types():
+                setattr(state.current_errors, flag, flag in self.robot.errors)
+            self.pub_robot_state.publish(state)
         self.pub_success.publish(Bool(data=bool(o.success)))
 
     def _send_frame(self, frame: CameraFrame, stamp) -> None:
@@ -441,7 +514,8 @@ class SimBridge(Node):
                   "commands_accepted": str(self.accepted),
                   "commands_rejected": str(total_rejected),
                   "ignored_after_reset": str(self.ignored_after_reset),
-                  "reflexes": str(self.reflexes.total)}
+                  "reflexes": str(self.reflexes.total),
+                  "robot_mode": self.robot.mode, "reflex_aborts": str(self.robot.aborts)}
         values["gripper_actions"] = str(self.gripper_actions)
         if self.render is not None:
             render_ms = np.array(self.render.render_s[-100:] or [0.0]) * 1e3

@@ -45,6 +45,10 @@ KP = (4500, 4500, 3500, 3500, 2000, 2000, 2000)
 KV = (450, 450, 350, 350, 200, 200, 200)
 
 FINGER_MAX = 0.04  # m per finger, width = 2 * finger position
+# franka_ros2 jazzy: franka_robot_state_broadcaster's state (franka_msgs/FrankaRobotState,
+# robot_mode) and franka_hardware's ActionServer (franka_msgs/action/ErrorRecovery)
+ROBOT_STATE_TOPIC = "/franka_robot_state_broadcaster/robot_state"
+ERROR_RECOVERY_ACTION = "/action_server/error_recovery"
 GRASP_FORCE = 70.0
 
 START_POSE = np.array([0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4])
