@@ -41,9 +41,11 @@ policy_node:
     forward_topic: /fr3_position_controller/commands
     gripper_topic: /sfp/gripper_command
     image_topic: /camera/camera/color/image_raw
-    camera_info_topic: /camera/camera/color/camera_info  # checked against the checkpoint
+    camera_info_topic: /camera/camera/color/camera_info  # live K: frames warped to the trained camera
     depth_topic: /camera/camera/aligned_depth_to_color/image_raw  # depth checkpoints only
     features_topic: /sfp/task_features
+    robot_state_topic: /franka_robot_state_broadcaster/robot_state  # robot_mode: a reflex
+                              # holds until error recovery (where franka_msgs is installed)
     arm_joints: [fr3_joint1, fr3_joint2, fr3_joint3, fr3_joint4, fr3_joint5, fr3_joint6,
                  fr3_joint7]
     gripper_joint: fr3_finger_joint1

@@ -5,9 +5,15 @@ spawner, policy_node and the gripper adapter (realsense-ros is launched on its o
 
 franka.launch.py gets robot_type:=fr3, load_gripper:=true (without it there are no finger
 joints and the policy holds for ever) and controllers_yaml:= config/fr3_controllers.yaml.
+What it does to the hardware: the gripper adapter homes the Franka Hand at start (the fingers
+close and open). use_fake_hardware:=true is a dry run of the wiring, not of motion: the mock
+effort interface does not move the arm, franka_gripper starts only a fake joint-state
+publisher (no action servers), so the adapter is not started, and there is no
+franka_robot_state_broadcaster (policy_node then watches no robot mode).
 """
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, IncludeLaunchDescription
+from launch.actions import DeclareLaunchArgument, IncludeLaunchDescription, LogInfo
+from launch.conditions import IfCondition, UnlessCondition
 from launch.launch_description_sources import PythonLaunchDescriptionSource
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
@@ -17,6 +23,7 @@ from launch_ros.substitutions import FindPackageShare
 def generate_launch_description() -> LaunchDescription:
     share = FindPackageShare("sfp_ros")
     params = LaunchConfiguration("params")
+    fake = LaunchConfiguration("use_fake_hardware")
     franka = IncludeLaunchDescription(
         PythonLaunchDescriptionSource(
             PathJoinSubstitution([FindPackageShare("franka_bringup"), "launch",
@@ -25,7 +32,7 @@ def generate_launch_description() -> LaunchDescription:
             "robot_type": "fr3",
             "robot_ip": LaunchConfiguration("robot_ip"),
             "load_gripper": "true",
-            "use_fake_hardware": LaunchConfiguration("use_fake_hardware"),
+            "use_fake_hardware": fake,
             "joint_state_rate": LaunchConfiguration("joint_state_rate"),
             "controllers_yaml": PathJoinSubstitution([share, "config", "fr3_controllers.yaml"]),
         }.items())
@@ -41,5 +48,8 @@ def generate_launch_description() -> LaunchDescription:
              output="screen"),
         Node(package="sfp_ros", executable="policy_node", parameters=[params], output="screen"),
         Node(package="sfp_ros", executable="gripper_adapter", parameters=[params],
-             output="screen"),
+             output="screen", condition=UnlessCondition(fake)),
+        LogInfo(msg="use_fake_hardware: the mock hardware does not move the arm and has no "
+                    "gripper action servers; gripper_adapter is not started",
+                condition=IfCondition(fake)),
     ])

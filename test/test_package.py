@@ -105,3 +105,12 @@ def test_nodes_start_from_either_colcon_build_mode(tmp_path, symlink):
         node.send_signal(signal.SIGINT)
         code = node.wait(30)
     assert code == 0 and "Traceback" not in log.read_text(), log.read_text()
+
+
+def test_a_bare_policy_node_runs_as_the_shipped_parameter_file_configures_it():
+    """policy_node's own defaults are config/sim.yaml's: a user who starts it bare gets the
+    configuration the demo and the benchmarks measure (realtime priority included)."""
+    import yaml
+    from sfp_ros.nodes.policy_config import PolicyNodeConfig
+    sim = yaml.safe_load((ROOT / "config" / "sim.yaml").read_text())
+    assert sim["policy_node"]["ros__parameters"] == PolicyNodeConfig.parameter_defaults()

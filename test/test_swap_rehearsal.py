@@ -221,15 +221,15 @@ def test_a_reflex_holds_the_policy_until_error_recovery_then_it_rearms(franka_ms
     from franka_msgs.msg import FrankaRobotState
     from rclpy.action import ActionClient
     from std_srvs.srv import Trigger
-    config = launcher.config_file("sim.yaml")
-    bridge = launcher.start("sim_bridge", config, {"seed": SEED + 2},
-                            log=tmp_path / "bridge.log")
-    policy = launcher.start("policy_node", config, log=tmp_path / "policy.log")
     modes: list[int] = []
     watch.node.create_subscription(FrankaRobotState, "/franka_robot_state_broadcaster/"
                                    "robot_state", lambda m: modes.append(m.robot_mode), 10)
     inject = watch.node.create_client(Trigger, "/sim/inject_reflex")
     recovery = ActionClient(watch.node, ErrorRecovery, "/action_server/error_recovery")
+    config = launcher.config_file("sim.yaml")
+    bridge = launcher.start("sim_bridge", config, {"seed": SEED + 2},
+                            log=tmp_path / "bridge.log")
+    policy = launcher.start("policy_node", config, log=tmp_path / "policy.log")
     try:
         assert watch.spin(90.0, until=lambda: len(watch.setpoints) >= 3), \
             (tmp_path / "policy.log").read_text()

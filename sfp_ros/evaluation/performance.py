@@ -348,6 +348,23 @@ def node_run(listener: Listener, logs: Path, rate: float, seconds: float,
     return out
 
 
+def nodes_configuration() -> dict[str, Any]:
+    """What the DDS runs ran: config/sim.yaml's nodes (policy_node's defaults are the same:
+    a test keeps them equal), the shipped checkpoint and the bridge's camera."""
+    import yaml
+    from sfp_ros.nodes import launcher
+    from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT
+    config = yaml.safe_load(launcher.config_file("sim.yaml").read_text())
+    bridge = config["sim_bridge"]["ros__parameters"]
+    policy = config["policy_node"]["ros__parameters"]
+    return {"checkpoint": policy.get("checkpoint") or SHIPPED_CHECKPOINT.name,
+            "camera": f"{bridge['camera_width']}x{bridge['camera_height']} colour"
+                      f"{' + aligned depth' if bridge['camera_depth'] else ''} at "
+                      f"{bridge['camera_rate']:g} Hz, {bridge['camera_latency'] * 1e3:g} ms "
+                      "to publication",
+            "realtime_priority": policy["realtime_priority"], "timing": policy["timing"]}
+
+
 def _stream_timing(stamps: np.ndarray, rate: float, seconds: float) -> dict[str, Any]:
     from sfp_ros.evaluation.stream_metrics import timing
     return timing(stamps, 1.0 / rate, expected=int(round(seconds * rate)))
@@ -534,7 +551,12 @@ def markdown(results: dict[str, Any]) -> str:
                 for row in results["ticks"]), ""]
         lines.append("")
     if "nodes" in results:
+        conf = results.get("nodes_config", {})
         lines += ["## policy_node + sim_bridge over DDS (listener-side stamps)", "",
+                  f"Both nodes with their defaults (config/sim.yaml): checkpoint "
+                  f"`{conf.get('checkpoint')}`, the bridge's camera {conf.get('camera')}, "
+                  f"realtime_priority {conf.get('realtime_priority')} (SCHED_FIFO where "
+                  f"granted), {conf.get('timing')} timing.", "",
                   "| rate | setpoints | published | missed | jitter p50 | jitter p99 | "
                   "longest interval | node tick p50 | p99 | node missed | node late p99 | "
                   "reflexes |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -653,6 +675,7 @@ def run(sections: tuple[str, ...], quick: bool, logs: Path) -> dict[str, Any]:
                 for r in runs:
                     r.pop("positions")
                 results["nodes"] = runs
+                results["nodes_config"] = nodes_configuration()
             if "boundaries" in sections:
                 results["boundaries"] = {"dds": boundary_runs(listener, logs, 6.0),
                                          "lagging_arm": lagging_arm_boundaries()}
