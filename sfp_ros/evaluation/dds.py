@@ -28,7 +28,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from sfp_ros.nodes import launcher
 from sfp_ros.nodes.conversions import image_to_array
-from sfp_ros.recording import episode as topics
+from sfp_ros.robot import topics
 from sim_bridge.tasks import make_task
 
 ENDED = "ended: "  # the bridge's reset answer: "...; episode N ended: <how>"

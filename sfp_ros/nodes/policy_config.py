@@ -8,7 +8,7 @@ from typing import Any
 
 from sfp_ros.control.streaming import ControlConfig, euler_substeps
 from sfp_ros.core.safety import SafetyLimits
-from sfp_ros.recording import episode as topics
+from sfp_ros.robot import topics
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, ROBOT_STATE_TOPIC, default_limits
 
 CHECKPOINTS = Path(__file__).resolve().parent.parent / "checkpoints"

@@ -33,7 +33,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from sfp_ros.nodes.conversions import array_to_image, duration_to_seconds, stamp_seconds
-from sfp_ros.recording import episode as topics
+from sfp_ros.robot import topics
 from sfp_ros.robot.fr3 import ERROR_RECOVERY_ACTION, FINGER_MAX, ROBOT_STATE_TOPIC
 from sim_bridge.camera import CameraConfig, CameraFrame
 from sim_bridge.camera_timing import CameraTiming

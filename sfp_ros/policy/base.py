@@ -11,14 +11,16 @@ Time to first action is therefore begin_chunk + one next_action for every method
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 from torch import Tensor, nn
 
 from sfp_ros.core.normalizer import MinMaxNormalizer
-from sfp_ros.policy.dataset import Batch
 from sfp_ros.policy.encoders import EncoderConfig, ObservationEncoder
+
+if TYPE_CHECKING:  # training only: a node loads no dataset code (nor the recorder's mcap)
+    from sfp_ros.policy.dataset import Batch
 
 METHODS = ("sfp", "diffusion", "flow_chunk", "regression")
 

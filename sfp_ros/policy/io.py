@@ -6,6 +6,7 @@ anything.
 """
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,22 +17,24 @@ from sfp_ros.core.checkpoint import (CheckpointError, load_checkpoint, load_modu
                                      save_checkpoint)
 from sfp_ros.core.normalizer import MinMaxNormalizer
 from sfp_ros.policy.base import Policy, PolicyConfig
-from sfp_ros.policy.chunk_flow import FlowChunkPolicy
-from sfp_ros.policy.diffusion import DiffusionPolicy
-from sfp_ros.policy.regression import RegressionPolicy
-from sfp_ros.policy.sfp import StreamingFlowPolicy
 
-POLICIES: dict[str, type[Policy]] = {
-    "sfp": StreamingFlowPolicy,
-    "diffusion": DiffusionPolicy,
-    "flow_chunk": FlowChunkPolicy,
-    "regression": RegressionPolicy,
+# imported when a checkpoint of that method is built: an SFP node never loads diffusers
+# (seconds of import, torch._dynamo included)
+POLICIES: dict[str, tuple[str, str]] = {
+    "sfp": ("sfp_ros.policy.sfp", "StreamingFlowPolicy"),
+    "diffusion": ("sfp_ros.policy.diffusion", "DiffusionPolicy"),
+    "flow_chunk": ("sfp_ros.policy.chunk_flow", "FlowChunkPolicy"),
+    "regression": ("sfp_ros.policy.regression", "RegressionPolicy"),
 }
 
 
 def build_policy(config: PolicyConfig, obs_normalizer: MinMaxNormalizer,
                  action_normalizer: MinMaxNormalizer) -> Policy:
-    return POLICIES[config.method](config, obs_normalizer, action_normalizer)
+    if config.method not in POLICIES:
+        raise ValueError(f"unknown method {config.method!r}; one of {sorted(POLICIES)}")
+    module, name = POLICIES[config.method]
+    policy_class = getattr(importlib.import_module(module), name)
+    return policy_class(config, obs_normalizer, action_normalizer)
 
 
 @dataclass(frozen=True)

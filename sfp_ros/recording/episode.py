@@ -26,17 +26,9 @@ from rosbags.typesys import Stores, get_typestore
 
 from sfp_ros.recording.msgdefs import message_definition
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, gripper_opening
+from sfp_ros.robot.topics import (CAMERA_INFO, COLOR, DEPTH, FEATURES, GRIPPER, JOINT_STATES,
+                                  OPTICAL_FRAME, SETPOINT, SUCCESS)
 
-JOINT_STATES = "/joint_states"
-SETPOINT = "/fr3_arm_controller/joint_trajectory"
-GRIPPER = "/sfp/gripper_command"
-FEATURES = "/sfp/task_features"
-SUCCESS = "/sim/task_success"
-COLOR = "/camera/camera/color/image_raw"
-DEPTH = "/camera/camera/aligned_depth_to_color/image_raw"
-CAMERA_INFO = "/camera/camera/color/camera_info"
-DEPTH_INFO = "/camera/camera/aligned_depth_to_color/camera_info"
-OPTICAL_FRAME = "camera_color_optical_frame"
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 SCHEMAS = {  # rosbag2's type names, as `ros2 bag record` writes them

@@ -1,0 +1,12 @@
+"""The ROS topic names of the robot's drivers (franka_ros2, realsense-ros) and of this
+package, in one light module: nodes read them without importing the recorder."""
+JOINT_STATES = "/joint_states"
+SETPOINT = "/fr3_arm_controller/joint_trajectory"
+GRIPPER = "/sfp/gripper_command"
+FEATURES = "/sfp/task_features"
+SUCCESS = "/sim/task_success"
+COLOR = "/camera/camera/color/image_raw"
+DEPTH = "/camera/camera/aligned_depth_to_color/image_raw"
+CAMERA_INFO = "/camera/camera/color/camera_info"
+DEPTH_INFO = "/camera/camera/aligned_depth_to_color/camera_info"
+OPTICAL_FRAME = "camera_color_optical_frame"
