@@ -80,9 +80,14 @@ class FrameSchedule:
         """Frames whose publication time (exposure + latency) is at or before t, oldest
         first, with their exposure times."""
         out = []
-        while self._waiting and self._waiting[0][0] + self.timing.latency <= t + 1e-9:
-            exposure, frame = self._waiting.popleft()
-            out.append((exposure, frame))
+        while self._waiting:
+            exposure = self._waiting[0][0]
+            if exposure > t + 1e-9:  # exposed "later" than now: from before a reset(), whose
+                self._waiting.popleft()  # clock restarted; it must not hold up the others
+                continue
+            if exposure + self.timing.latency > t + 1e-9:
+                break
+            out.append(self._waiting.popleft())
         return out
 
     def next_release(self) -> float:

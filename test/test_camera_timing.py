@@ -38,6 +38,17 @@ def test_a_frame_finished_after_its_publication_time_goes_out_at_once():
     assert schedule.released(0.2) == [(0.0, "frame")]
 
 
+def test_a_frame_from_before_a_reset_does_not_hold_up_the_new_scenes_frames():
+    """The bridge's pick_lift DDS run: a frame exposed at 5.8 s, finished rendering after
+    /sim/reset restarted the clock, sat at the head of the queue, and the new scene's frames
+    waited behind it for 5.8 s (policy_node: "stamp ... +5.694 s from the clock")."""
+    schedule = FrameSchedule(CameraTiming(rate=30.0, latency=0.04))
+    schedule.reset(0.0)
+    schedule.hold(5.8, "old scene")  # rendered before the reset, handed in after it
+    schedule.hold(0.01, "new")
+    assert schedule.released(0.06) == [(0.01, "new")]
+
+
 def test_bad_timing_is_refused_with_its_name():
     with pytest.raises(ValueError, match="camera rate"):
         CameraTiming(rate=0.0)

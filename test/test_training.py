@@ -72,12 +72,32 @@ def test_shipped_camera_checkpoints_succeed_on_unseen_scenes_from_pixels_and_joi
     assert meta["robot"]["camera_frame"] == [96, 128]  # rendered 4:3, as a D435 streams
     check_unseen(meta, range(DEMO_SEED, DEMO_SEED + 100), checkpoint)
     env = make_task_env(task, control_hz=10.0, image_shape=(96, 96),
-                        camera_frame=(96, 128), depth=True)
+                        camera_frame=(96, 128), depth=True,
+                        trained_k=meta["robot"]["camera_k"])
     assert "features" not in env.observation_rule.names
     results = [run_policy_episode(env, loaded.policy, meta, 50_000 + i)
                for i in range(episodes)]
     env.close()
     assert sum(r.success for r in results) >= least
+
+
+LENSES = {"fx-3%": (598.7, 598.7, 319.5, 239.5), "fx+3%": (635.7, 635.7, 319.5, 239.5),
+          "cx+8px": (617.2, 617.2, 327.5, 239.5), "1280x720": (910.0, 910.0, 639.5, 359.5)}
+
+
+@pytest.mark.parametrize("lens", LENSES)
+def test_shipped_camera_policy_reaches_through_another_d435_lens(lens):
+    """Another unit's lens (rendered with its K) is warped into the trained camera as
+    policy_node warps it with camera_info: reach succeeds as often as through the nominal
+    lens (the 50-episode rows: docs/results.md)."""
+    loaded = load_policy(SHIPPED_CHECKPOINT)
+    meta = loaded.metadata
+    frame = (720, 1280) if lens == "1280x720" else (480, 640)
+    env = make_task_env("reach", 10.0, image_shape=(96, 96), camera_frame=frame, depth=True,
+                        trained_k=meta["robot"]["camera_k"], lens=LENSES[lens])
+    results = [run_policy_episode(env, loaded.policy, meta, 51_000 + i) for i in range(10)]
+    env.close()
+    assert sum(r.success for r in results) >= 8
 
 
 def test_privileged_checkpoint_reaches_unseen_goals_in_closed_loop():

@@ -444,8 +444,10 @@ class SimBridge(Node):
         self.render.submit(data, (self.episode, t, stamp.to_msg()))
 
     def _frame_rendered(self, frame: CameraFrame, tag) -> None:
-        """Render thread: the frame waits for its publication time in the schedule."""
-        self.env.schedule.hold(tag[1], (frame, tag))
+        """Render thread: the frame waits for its publication time in the schedule (one
+        rendered from the scene before a reset is dropped)."""
+        if tag[0] == self.episode:
+            self.env.schedule.hold(tag[1], (frame, tag))
 
     def _publish_due_frames(self, t: float) -> None:
         """Publish the frames whose publication time (episode time) is at or before t."""
