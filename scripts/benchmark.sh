@@ -27,14 +27,15 @@ for task in reach pick_lift bimodal; do
     --runs "$OUT/${task}_state" --variants $EVAL_VARIANTS --episodes "$EPISODES"
 done
 
-# camera policies: colour + aligned depth rendered at the D435's 4:3 (128x96), fitted to the
-# network's 96x96 as policy_node fits the live stream; joint states, no task features.
-# pick_lift / bimodal policies ignored the image (they went to the mean object position), so
-# their encoders also regress the recorded object pose while training (--aux-weight, a
-# training-only target; the policy's inputs stay camera + joints) over a longer schedule.
+# camera policies: colour + aligned depth rendered at the D435's 4:3 (128x96), 30 Hz with 40 ms
+# to publication (sim_bridge/camera_timing.py), fitted to the network's 96x96 as policy_node
+# fits the live stream; joint states, no task features. Without a training-only target the
+# policies misjudged where the object is (pick_lift / bimodal went to its mean position, reach
+# stopped ~3 cm short), so the encoders also regress the recorded object pose while training
+# (--aux-weight; the policy's inputs stay camera + joints).
 for task in $IMAGE_TASKS; do
   steps=8000 aux=1.0
-  [ "$task" = reach ] && steps=5000 aux=0  # the shipped recipe
+  [ "$task" = reach ] && steps=5000  # the shipped recipes
   [ -d "data/camera/$task" ] || exe collect --task "$task" --episodes "$IMAGE_DEMOS" \
     --width 128 --height 96 --out data/camera
   for v in $IMAGE_TRAIN; do
@@ -47,5 +48,15 @@ for task in $IMAGE_TASKS; do
     --runs "$OUT/${task}_camera" --variants $IMAGE_EVAL --episodes "$EPISODES"
 done
 
-exe report "$OUT"/{reach,pick_lift,bimodal}_{state,camera}/eval.json \
+# the shipped checkpoints in the loop that runs: ROS-free and over DDS (the installed nodes)
+for task in reach pick_lift; do
+  ckpt=sfp_ros/checkpoints/${task}_camera_sfp.safetensors
+  [ -f "$OUT/shipped/${task}_rosfree.json" ] || exe evaluate --task "$task" --checkpoint "$ckpt" \
+    --episodes "$EPISODES" --out "$OUT/shipped/${task}_rosfree.json"
+  [ -f "$OUT/shipped/${task}_dds.json" ] || exe evaluate --task "$task" --checkpoint "$ckpt" \
+    --transport dds --episodes "$EPISODES" --out "$OUT/shipped/${task}_dds.json"
+done
+
+exe report "$OUT"/shipped/{reach,pick_lift}_{rosfree,dds}.json \
+  "$OUT"/{reach,pick_lift,bimodal}_{state,camera}/eval.json \
   --out docs/results --header "## Results (bash scripts/benchmark.sh, $EPISODES episodes per cell)"
