@@ -169,7 +169,8 @@ class FakeFR3(SpunNode):
             msg.step, msg.data = 3 * w + 4, padded.tobytes()
         elif mode == "too_small":
             msg = array_to_image(np.zeros((h // 2, w // 2, 3), np.uint8), "rgb8")
-        elif mode == "native_4_3":  # the camera's own 4:3 stream, larger than the input
+        elif mode in ("native_4_3", "camera_info_wider_lens"):  # the camera's own 4:3
+            # stream, larger than the input (a wider lens leaves fewer pixels for the view)
             msg = array_to_image(self.rng.integers(0, 255, (3 * h, 4 * w, 3), np.uint8),
                                  "rgb8")
         elif mode == "empty":

@@ -70,8 +70,13 @@ def test_recorded_expert_episode_reads_back(tmp_path):
     episode = read_folder(tmp_path / "reach")[0]
     assert success and episode.success
     assert episode.color.shape[1:] == (24, 32, 3)
-    assert len(episode.setpoints) == len(episode.joint_positions) == len(episode.color)
+    assert len(episode.setpoints) == len(episode.joint_positions)
     assert np.allclose(np.diff(episode.setpoint_time), 0.1)
+    # the camera at its own 30 Hz (sim_bridge.camera_timing): ~3 frames a control step, each
+    # stamped at its exposure and recorded when it was published, 40 ms later
+    assert abs(len(episode.color) - 3 * len(episode.setpoints)) <= 3
+    np.testing.assert_allclose(np.diff(episode.image_time), 1 / 30, atol=1.01e-3)
+    np.testing.assert_allclose(episode.image_arrival - episode.image_time, 0.04, atol=1e-6)
     env.close()
 
 

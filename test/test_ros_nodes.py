@@ -31,7 +31,6 @@ class Probe:
         self.setpoints: list[tuple[float, np.ndarray]] = []
         self.stamps: list[float] = []  # setpoint header stamps (the node's clock)
         self.joint_stamps: list[float] = []
-        self.joint_exact_stamps: set[tuple[int, int]] = set()
         self.joints: list[tuple[float, np.ndarray]] = []
         self.success = False
         self.images: dict[str, object] = {}
@@ -56,7 +55,6 @@ class Probe:
         self.color_stamps.append((msg.header.stamp.sec, msg.header.stamp.nanosec))
 
     def _on_joints(self, msg: JointState) -> None:
-        self.joint_exact_stamps.add((msg.header.stamp.sec, msg.header.stamp.nanosec))
         self.joints.append((time.monotonic(), np.array(msg.position)))
         self.joint_stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
@@ -235,13 +233,13 @@ def test_bridge_rejects_bad_commands_counts_reflexes_and_publishes_the_camera(pr
         depth_info = probe.images.get("depth_info")  # realsense-ros publishes it with align
         assert depth_info is not None and list(depth_info.k) == list(info.k)
         assert depth_info.header.frame_id == "camera_color_optical_frame"
-        # rendered off the physics thread, a frame still carries the stamp of the physics
-        # state it shows: that of the joint states published with it
-        frames = probe.color_stamps[1:-1]
-        matched = sum(stamp in probe.joint_exact_stamps for stamp in frames)
-        assert len(frames) > 20 and matched >= 0.95 * len(frames), (matched, len(frames))
-        span = (frames[-1][0] + frames[-1][1] * 1e-9) - (frames[0][0] + frames[0][1] * 1e-9)
-        assert len(frames) / span == pytest.approx(10.0, rel=0.1)  # camera_rate
+        # rendered off the physics thread, a frame carries the stamp of its exposure, on the
+        # camera's own clock (camera_rate), and is published camera_latency (40 ms) later
+        frames = np.array([sec + nsec * 1e-9 for sec, nsec in probe.color_stamps[1:-1]])
+        assert len(frames) > 20
+        np.testing.assert_allclose(np.diff(frames), 0.1, atol=5e-3)  # camera_rate 10 Hz
+        delay = float(probe.diagnostics["sim_bridge"]["frame_delay_ms_p50"])
+        assert delay == pytest.approx(40.0, abs=3.0)
     finally:
         code = launcher.stop(bridge)
     assert code == 0
@@ -329,6 +327,8 @@ def test_policy_node_builds_the_evaluations_image_inputs_bit_for_bit():
     node = PolicyNode()
     try:
         assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+        k = env.env.config.camera.intrinsics()  # the bridge's camera_info for this camera
+        node._on_camera_info(CameraInfo(height=96, width=128, k=k.reshape(-1).tolist()))
         got = []
         for exposure, frame in frames:  # stamped as if published now, 40 ms after exposure
             offset = node.get_clock().now().nanoseconds * 1e-9 - exposure - 0.04

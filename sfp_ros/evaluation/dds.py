@@ -86,8 +86,8 @@ class DdsProbe(Node):
 
     def transition(self, transition_id: int) -> None:
         request = ChangeState.Request()
-        request.transition.id = transition_id
-        if not self.call(self.lifecycle, request, timeout=30.0).success:
+        request.transition.id = transition_id  # configure loads torch: slow on a busy machine
+        if not self.call(self.lifecycle, request, timeout=90.0).success:
             raise RuntimeError(f"policy_node refused lifecycle transition {transition_id}")
 
     def spin_for(self, seconds: float, until=lambda: False) -> None:

@@ -238,18 +238,17 @@ class CameraInput:
     def add(self, kind: str, stamp_ns: int, array: np.ndarray) -> np.ndarray | None:
         """A "color" (H, W, 3) or "depth" (H, W) mm frame; returns the (h, w, C) input once a
         complete frame is in, else None. ValueError for a frame that cannot be used."""
-        window = None
-        if self.trained_k is not None:
+        if self.trained_k is not None and kind == "color":  # (depth: against its colour)
             if self._frame != tuple(array.shape[:2]):  # its camera_info may follow it
                 self._unmatched += 1
                 if self._unmatched <= UNMATCHED_FRAMES:
                     return None
                 raise ValueError(
-                    f"{kind} frame is {array.shape[1]}x{array.shape[0]}, camera_info says "
+                    f"colour frame is {array.shape[1]}x{array.shape[0]}, camera_info says "
                     + (f"{self._frame[1]}x{self._frame[0]}" if self._frame else "nothing yet")
                     + ": a frame cannot be mapped into the trained camera")
             self._unmatched = 0
-            window = self._window
+        window = self._window if self.trained_k is not None else None
         if self.pairs is None:
             if kind != "color":
                 raise ValueError(f"this policy takes colour frames only, got {kind}")
