@@ -126,7 +126,8 @@ def test_a_lens_that_cannot_cover_the_trained_view_is_refused_with_numbers():
         CameraInput((96, 96), False, trained).set_camera(narrow, 480, 640)
     camera = CameraInput((96, 96), False, trained)
     camera.set_camera(nominal.intrinsics(), 480, 640)
-    for _ in range(3):  # a profile change: its camera_info may come after the frame
+    from sfp_ros.robot.camera import UNMATCHED_FRAMES
+    for _ in range(UNMATCHED_FRAMES):  # a new profile: its camera_info may come later
         assert camera.add("color", 0, np.zeros((240, 320, 3), np.uint8)) is None
     with pytest.raises(ValueError, match="320x240, camera_info says 640x480"):
         camera.add("color", 0, np.zeros((240, 320, 3), np.uint8))

@@ -208,7 +208,9 @@ class FramePairs:
         return (array, partner) if kind == "color" else (partner, array)
 
 
-UNMATCHED_FRAMES = 3  # frames dropped quietly while their camera_info is on its way
+# frames dropped quietly while their camera_info is on its way (a node that just subscribed
+# may discover the camera_info topic a few hundred ms after the image): 1 s at 30 Hz
+UNMATCHED_FRAMES = 30
 
 
 class CameraInput:
