@@ -92,6 +92,15 @@ def check_unseen(metadata: dict, seeds: range, path: Path) -> None:
                          "--allow-seed-overlap")
 
 
+def check_evaluable(meta: dict, task: str, path: Path, seeds: range,
+                    allow_seed_overlap: bool) -> None:
+    """ValueError unless the checkpoint was trained on ``task`` and never saw ``seeds``."""
+    if meta.get("task") not in (task, "unknown"):
+        raise ValueError(f"{path} was trained on {meta.get('task')!r}, not {task!r}")
+    if not allow_seed_overlap:
+        check_unseen(meta, seeds, path)
+
+
 def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
                      video: int = 0, video_dir: Path | None = None,
                      video_size: int = 0, control_rate: float | None = None,
@@ -119,10 +128,7 @@ def evaluate_checkpoint(task: str, path: Path, name: str, episodes: int, seed: i
     the rendered lens (another unit's: lens) into the trained one as policy_node warps it."""
     loaded = load_policy(path, params=exec_params)
     meta = loaded.metadata
-    if meta.get("task") not in (task, "unknown"):
-        raise ValueError(f"{path} was trained on {meta.get('task')!r}, not {task!r}")
-    if not allow_seed_overlap:
-        check_unseen(meta, range(seed, seed + episodes), path)
+    check_evaluable(meta, task, path, range(seed, seed + episodes), allow_seed_overlap)
     robot = meta["robot"]
     image_shape = robot["image_shape"]
     demo_hz = robot["control_hz"]
@@ -170,10 +176,7 @@ def evaluate_over_dds(task: str, path: Path, name: str, episodes: int, seed: int
     from sfp_ros.evaluation.dds import run_dds_episodes
     loaded = load_policy(path)
     meta = loaded.metadata
-    if meta.get("task") not in (task, "unknown"):
-        raise ValueError(f"{path} was trained on {meta.get('task')!r}, not {task!r}")
-    if not allow_seed_overlap:
-        check_unseen(meta, range(seed, seed + episodes), path)
+    check_evaluable(meta, task, path, range(seed, seed + episodes), allow_seed_overlap)
     timing = camera_timing or CameraTiming()
     hz = control_rate or meta["robot"]["control_hz"]
     results, diagnostics, codes, _ = run_dds_episodes(
