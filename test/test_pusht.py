@@ -1,70 +1,105 @@
-"""Push-T (gym-pusht) plugs in as a task without touching any method: record, train, evaluate."""
+"""Push-T on the real expert demonstrations (Diffusion Policy's zarr store) and the paper's
+protocol: the data reads through the one dataset path, the evaluation draws the paper's test
+starts and scores them as Diffusion Policy does, and a short training beats chance."""
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
-import torch
 
 pytest.importorskip("gym_pusht")
+pytest.importorskip("zarr")
 
-from sfp_ros.recording.arrays import read_array_folder  # noqa: E402
-from sfp_ros.evaluation.evaluate import evaluate_variant  # noqa: E402
-from sfp_ros.policy.io import load_policy  # noqa: E402
+from sfp_ros.evaluation.evaluate import evaluate_checkpoint  # noqa: E402
+from sfp_ros.policy.dataset import DatasetConfig, WindowDataset  # noqa: E402
 from sfp_ros.policy.train import TrainConfig, train  # noqa: E402
+from sfp_ros.recording.pusht_zarr import read_pusht_zarr  # noqa: E402
+from sfp_ros.robot import pusht  # noqa: E402
 from sfp_ros.tasks import make_task_env  # noqa: E402
-from sfp_ros.tasks.pusht import main as collect_pusht  # noqa: E402
+from sfp_ros.tasks.pusht import TEST_SEED, replay_score  # noqa: E402
+
+STORE = Path(os.environ.get("SFP_PUSHT_DATA", Path(__file__).resolve().parents[2] / "shared"
+                            / "data" / "pusht" / "pusht_cchi_v7_replay.zarr"))
+needs_data = pytest.mark.skipif(not STORE.exists(), reason=f"Push-T demonstrations not at "
+                                f"{STORE} (set SFP_PUSHT_DATA)")
 
 
-def test_pusht_episodes_train_and_evaluate_through_the_same_methods(tmp_path):
-    collect_pusht(["--episodes", "8", "--out", str(tmp_path / "demos")])
-    episodes = read_array_folder(tmp_path / "demos")
-    assert len(episodes) == 8 and episodes[0].obs.shape[1] == 5 and episodes[0].state.shape[1] == 2
-    displacement = [np.linalg.norm(e.obs[-1, 2:4] - e.obs[0, 2:4]) for e in episodes]
-    assert np.mean(displacement) > 5.0  # the scripted pusher moves the T (pixels)
-    for name in ("sfp_state", "dp_ddpm"):
-        train(TrainConfig(data=str(tmp_path / "demos"), out=str(tmp_path / "runs" / name),
-                          variant=name, steps=60, batch_size=64, hidden_dim=64,
-                          val_episodes=2))
-    # the checkpoint records the seeds it saw; evaluating on them is refused unless asked
-    seen = load_policy(tmp_path / "runs" / "sfp_state" / "policy.safetensors").metadata
-    assert seen["training"]["episode_seeds"] == list(range(8))
-    with pytest.raises(ValueError, match=r"trained on episode seeds \[6, 7\]"):
-        evaluate_variant("pusht", tmp_path / "runs", "sfp_state", episodes=3, seed=6)
-    assert evaluate_variant("pusht", tmp_path / "runs", "sfp_state", episodes=1, seed=7,
-                            allow_seed_overlap=True)["episodes"] == 1
-    summary = evaluate_variant("pusht", tmp_path / "runs", "sfp_state", episodes=2, seed=100)
-    assert summary["episodes"] == 2 and summary["forwards_per_chunk"] == 8
-    assert np.isfinite(summary["block_progress_mean"])
-    ddim = evaluate_variant("pusht", tmp_path / "runs", "dp_ddim", episodes=1, seed=100)
-    assert ddim["forwards_per_chunk"] == 10
+@needs_data
+def test_keypoints_recomputed_from_the_state_match_the_recorded_ones():
+    import zarr
+    store = zarr.open(str(STORE), "r")
+    recorded = store["data/keypoint"][:].astype(np.float64)
+    state = store["data/state"][:].astype(np.float64)
+    error = np.abs(pusht.keypoints(state[:, 2:5]) - recorded).max(axis=(1, 2))
+    assert np.percentile(error, 99) < 0.1 and error.max() < 3.0, np.percentile(error, [99, 100])
 
 
-def test_a_policy_trained_on_pusht_imitates_the_pusher_far_better_than_chance(tmp_path):
-    """The scripted pusher moves the T but not reliably towards the goal (it is a plumbing
-    demonstrator, see sfp_ros.tasks.pusht), so what can be checked is imitation: on held-out
-    episodes SFP's first action is much closer to the pusher's than a random action."""
-    collect_pusht(["--episodes", "16", "--out", str(tmp_path / "demos")])
-    out = tmp_path / "runs" / "sfp_state"
-    train(TrainConfig(data=str(tmp_path / "demos"), out=str(out), variant="sfp_state",
-                      steps=600, batch_size=64, hidden_dim=64, val_episodes=2))
-    policy = load_policy(out / "policy.safetensors").policy
-    held_out = read_array_folder(tmp_path / "demos")[:2]  # the validation episodes
-    rng = np.random.default_rng(0)
-    errors, chance = [], []
-    for episode in held_out:
-        for i in range(1, len(episode.obs), 5):
-            obs = torch.as_tensor(episode.obs[None, i - 1:i + 1], dtype=torch.float32)
-            start = torch.as_tensor(episode.state[None, i], dtype=torch.float32)
-            policy.reset(0)
-            policy.begin_chunk(obs, None, start)
-            action = policy.next_action()[0].numpy()
-            errors.append(np.linalg.norm(action - episode.actions[i]))
-            chance.append(np.linalg.norm(rng.uniform(0, 512, 2) - episode.actions[i]))
-    assert np.mean(errors) < 0.25 * np.mean(chance), (np.mean(errors), np.mean(chance))
-
-
-def test_pusht_env_rejects_bad_actions():
+@needs_data
+def test_replaying_the_demonstrations_scores_what_diffusion_policy_reports():
+    """The protocol checked on the data itself: every demo replayed open loop from its
+    recorded start, scored by the best clip(coverage / 0.95); the data's own ceiling 0.946."""
     env = make_task_env("pusht", control_hz=10.0)
-    result = env.reset(0)
-    assert result.inputs["agent"].shape == (2,) and result.inputs["obs"].shape == (5,)
+    episodes = read_pusht_zarr(STORE)
+    assert len(episodes) == 206 and sum(len(e.actions) for e in episodes) == 25_650
+    scores = [replay_score(env, np.array(e.metadata["start_state"]), e.actions)
+              for e in episodes]
+    env.close()
+    assert abs(np.mean(scores) - 0.946) < 0.005, np.mean(scores)
+    assert 0.85 < min(scores) and sum(s == 1.0 for s in scores) == 7
+
+
+@needs_data
+def test_windows_come_from_the_state_through_the_one_dataset_path():
+    episodes = read_pusht_zarr(STORE, image=True, episodes=3)
+    data = WindowDataset(episodes, DatasetConfig(target="state", image=True))
+    first = episodes[0]
+    assert first.obs.shape[1] == 20 and first.state.shape[1] == 2 and first.images.dtype == np.uint8
+    assert data.image_shape == (3, 96, 96) and data.obs_dim == 20 and data.action_dim == 2
+    # window 5: observations of steps 4 and 5, state targets from step 5 on
+    np.testing.assert_allclose(data.obs_state[5, 1].numpy(), first.obs[5], rtol=1e-6)
+    np.testing.assert_allclose(data.trajectory[5, 0].numpy(), first.state[5], rtol=1e-6)
+    agent_only = read_pusht_zarr(STORE, keypoint_features=False, episodes=1)[0]
+    np.testing.assert_array_equal(agent_only.obs, first.obs[:, 18:])
+
+
+def test_test_starts_are_diffusion_policys_legacy_draws_set_angle_first():
+    env = make_task_env("pusht", control_hz=10.0, features_dim=18)
+    for seed in (TEST_SEED, TEST_SEED + 49):
+        rs = np.random.RandomState(seed)
+        expected = [rs.randint(50, 450), rs.randint(50, 450), rs.randint(100, 400),
+                    rs.randint(100, 400), rs.randn() * 2 * np.pi - np.pi]
+        result = env.reset(seed)
+        np.testing.assert_allclose(env.state, expected, atol=1e-6)
+        np.testing.assert_allclose(result.inputs["obs"][18:], expected[:2])
+        np.testing.assert_allclose(result.inputs["obs"][:18],
+                                   pusht.keypoints(np.array(expected[2:])).ravel(), atol=1e-6)
     with pytest.raises(ValueError, match="2 finite"):
         env.step(np.array([np.nan, 1.0]))
     env.close()
+
+
+def _random_score(seeds: range) -> float:
+    """A policy that commands uniform random targets on the board."""
+    env, rng, scores = make_task_env("pusht", control_hz=10.0), np.random.default_rng(0), []
+    for seed in seeds:
+        env.reset(seed)
+        for _ in range(env.max_steps):
+            if env.step(rng.uniform(0, pusht.BOARD, 2)).success:
+                break
+        scores.append(env.info()["score"])
+    env.close()
+    return float(np.mean(scores))
+
+
+@needs_data
+def test_a_short_training_on_a_few_real_demos_beats_a_random_policy(tmp_path):
+    out = tmp_path / "sfp_state"
+    train(TrainConfig(data=str(STORE), out=str(out), variant="sfp_state", episodes=24,
+                      val_episodes=2, steps=600, batch_size=128, hidden_dim=128))
+    seeds = range(TEST_SEED, TEST_SEED + 10)
+    summary = evaluate_checkpoint("pusht", out / "policy.safetensors", "sfp_state", 10,
+                                  seeds.start)
+    chance = _random_score(seeds)
+    assert summary["score_mean"] > chance + 0.1, (summary["score_mean"], chance)
+    low, high = summary["score_ci95"]
+    assert low <= summary["score_mean"] <= high and summary["forwards_per_chunk"] == 8

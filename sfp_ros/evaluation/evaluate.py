@@ -44,6 +44,13 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
+def bootstrap_interval(values: np.ndarray, resamples: int = 10_000) -> tuple[float, float]:
+    """95% percentile-bootstrap interval of a mean (seeded: the same numbers every run)."""
+    rng = np.random.default_rng(0)
+    means = rng.choice(values, size=(resamples, len(values))).mean(axis=1)
+    return float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
+
+
 def summarize(results: list[EpisodeResult], forwards_per_chunk: int) -> dict:
     n, wins = len(results), sum(r.success for r in results)
     actions = np.concatenate([r.action_s for r in results]) * 1e3
@@ -64,6 +71,9 @@ def summarize(results: list[EpisodeResult], forwards_per_chunk: int) -> dict:
         "blocked": sum(bool(r.info.get("blocked")) for r in results),
     }
     infos = [r.info for r in results]
+    if "score" in infos[0]:  # Push-T: Diffusion Policy's score, the success rate beside it
+        scores = np.array([float(i["score"]) for i in infos])
+        summary.update(score_mean=float(scores.mean()), score_ci95=bootstrap_interval(scores))
     if "coverage" in infos[0]:
         summary["coverage_mean"] = float(np.mean([float(i["coverage"]) for i in infos]))
         summary["block_progress_mean"] = float(np.mean([float(i["block_progress"])
@@ -122,7 +132,8 @@ def evaluate_checkpoint(task: str, path: Path, name: str, episodes: int, seed: i
                         camera_frame: tuple[int, int] | None = None,
                         camera_timing: CameraTiming | None = None,
                         exec_params: dict | None = None,
-                        lens: tuple[float, float, float, float] | None = None) -> dict:
+                        lens: tuple[float, float, float, float] | None = None,
+                        chunk_start: str = ControlConfig.chunk_start) -> dict:
     """Closed-loop episodes of one checkpoint through the streaming controller, the camera
     timed as the bridge times it (camera_timing, default the D435 model) and warped from
     the rendered lens (another unit's: lens) into the trained one as policy_node warps it."""
@@ -147,7 +158,7 @@ def evaluate_checkpoint(task: str, path: Path, name: str, episodes: int, seed: i
     # state policies render only the filmed episodes, in an env of their own
     film_env = env if image_shape or not video else make_task_env(
         task, hz, shape, features, video_size, camera_timing=timing)
-    control = ControlConfig(control_rate=hz, substeps=substeps)
+    control = ControlConfig(control_rate=hz, substeps=substeps, chunk_start=chunk_start)
     results = []
     with torch.inference_mode():
         for i in tqdm(range(episodes), desc=f"{task}/{name}", leave=False):
@@ -163,7 +174,7 @@ def evaluate_checkpoint(task: str, path: Path, name: str, episodes: int, seed: i
     summary = summarize(results, loaded.policy.forwards_per_chunk())
     summary.update(task=task, variant=name, checkpoint=str(path), control_hz=hz,
                    observation=observation_kind(meta),
-                   train_seconds=meta["training"]["seconds"])
+                   train_seconds=meta["training"]["seconds"], chunk_start=chunk_start)
     return summary
 
 
@@ -248,6 +259,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--camera-lens", help="fx,fy,cx,cy (px): render another camera unit's "
                         "lens (its camera_info K) at --camera-size; frames are warped into "
                         "the trained camera as policy_node warps them")
+    parser.add_argument("--chunk-start", choices=("blend", "measured"),
+                        default=ControlConfig.chunk_start, help="how a state-imitation chunk "
+                        "joins the stream (policy_node's chunk_start; ros-free only)")
     parser.add_argument("--logs", type=Path, help="node logs of --transport dds")
     parser.add_argument("--allow-seed-overlap", action="store_true",
                         help="evaluate on seeds the checkpoint was trained on (not a result)")
@@ -284,7 +298,8 @@ def main(argv: list[str] | None = None) -> int:
             summary = evaluate_checkpoint(args.task, path, name, args.episodes, args.seed,
                                           args.video, video_dir, args.video_size,
                                           args.control_rate, args.allow_seed_overlap,
-                                          camera_frame, timing, params, lens)
+                                          camera_frame, timing, params, lens,
+                                          args.chunk_start)
             summary["transport"] = "ros-free"
         summary["eval_seconds"] = time.perf_counter() - start
         summaries.append(summary)
@@ -293,7 +308,9 @@ def main(argv: list[str] | None = None) -> int:
               f"action p50 {summary['action_ms_p50']:.2f} ms p99 "
               f"{summary['action_ms_p99']:.2f} ms"
               + (f", collisions {summary['collision_rate']:.0%} {summary['sides']}"
-                 if "sides" in summary else ""))
+                 if "sides" in summary else "")
+              + (f", score {summary['score_mean']:.3f} (95% {summary['score_ci95'][0]:.3f}-"
+                 f"{summary['score_ci95'][1]:.3f})" if "score_mean" in summary else ""))
     out = args.out or (args.runs or args.checkpoint.parent) / "eval.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(summaries, indent=1))

@@ -36,6 +36,7 @@ from sfp_ros.policy.encoders import EncoderConfig
 from sfp_ros.policy.io import build_policy, save_policy
 from sfp_ros.policy.variants import variant
 from sfp_ros.recording.episode import describe, read_folder
+from sfp_ros.recording.pusht_zarr import is_zarr, read_pusht_zarr
 from sfp_ros.robot.camera import parse_size
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS
 
@@ -43,7 +44,8 @@ from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS
 @dataclass(frozen=True)
 class TrainConfig:
     """Attributes (all settable from YAML or the command line):
-        data: folder of *.mcap episodes.  out: output folder (policy.safetensors, loss.png).
+        data: folder of *.mcap episodes (or .npz arrays, or Push-T's zarr store).
+        out: output folder (policy.safetensors, loss.png).
         variant: method variant name (sfp_state, dp_ddpm, ...).
         image / features: observations used besides joints and gripper.
         depth: the aligned depth image as a fourth image channel.
@@ -57,7 +59,10 @@ class TrainConfig:
             0: off. Needs image and recordings with task features (the simulator's).
         steps, batch_size, lr, weight_decay, warmup_steps, ema_decay: optimisation.
         hidden_dim, num_blocks: head size (same for every method).
+        episodes: train and validate on the first this many episodes only (0: all).
         val_episodes: episodes held out (the normaliser never sees them).
+        save_every: also write the EMA weights every this many steps to
+            <out>/snapshots/step_NNNNNN.safetensors (0: only the final policy).
         seed, device ("auto": cuda when available).
     """
 
@@ -82,7 +87,9 @@ class TrainConfig:
     t_pred: int = 16
     t_chunk: int = 8
     obs_horizon: int = 2
+    episodes: int = 0
     val_episodes: int = 5
+    save_every: int = 0
     seed: int = 0
     device: str = "auto"
     params: dict[str, Any] = field(default_factory=dict)
@@ -145,7 +152,7 @@ def train(config: TrainConfig) -> Path:
                          target=spec.target, image=config.image, features=config.features,
                          demo_hz=config.demo_hz, image_size=config.input_size(),
                          depth=config.depth, aux_features=config.aux_weight > 0)
-    episodes, fr3 = load_episodes(config.data, dcfg)
+    episodes, fr3 = load_episodes(config.data, dcfg, config.episodes or None)
     if len(episodes) <= config.val_episodes:
         raise ValueError(f"{config.data}: {len(episodes)} episodes, need > val_episodes")
     train_eps = episodes[config.val_episodes:]
@@ -174,12 +181,20 @@ def train(config: TrainConfig) -> Path:
     torch.manual_seed(config.seed + 1000 * rank)  # per-rank batch and noise streams
     sampler = torch.Generator().manual_seed(config.seed + 1000 * rank)
     per_rank = config.batch_size // world
+    described = {"robot": robot_metadata(config, data, episodes, fr3), "dataset": asdict(dcfg),
+                 "task": episodes[0].metadata.get("task", "unknown"),
+                 "variant": config.variant}
     losses: list[float] = []
     aux_losses: list[float] = []
     start = time.perf_counter()
     bar = tqdm(range(config.steps), desc=f"train {config.variant}", disable=rank != 0,
                mininterval=1.0)
-    for _ in bar:
+    for step in bar:
+        if rank == 0 and config.save_every and step and step % config.save_every == 0:
+            save_policy(Path(config.out) / "snapshots" / f"step_{step:06d}.safetensors",
+                        ema.module, {**described, "training": {
+                            **asdict(config), "seconds": time.perf_counter() - start,
+                            "step": step, "episode_seeds": episode_seeds(episodes)}})
         index = torch.randint(len(data), (per_rank,), generator=sampler)
         loss = model(data.batch(index).to(device))
         optimizer.zero_grad(set_to_none=True)
@@ -214,23 +229,8 @@ def train(config: TrainConfig) -> Path:
     if rank == 0:
         ema_policy = ema.module.eval()
         val_loss = _validation_loss(ema_policy, val, device) if val else None
-        robot = {"control_hz": float(episodes[0].metadata.get("control_hz", 10.0)),
-                 "obs_dim": data.obs_dim,
-                 "image_shape": list(data.image_shape) if data.image_shape else None}
-        if fr3:  # what policy_node checks against the robot it drives
-            robot.update(arm_joints=list(ARM_JOINTS), gripper_joint=FINGER_JOINTS[0],
-                         features_dim=data.obs_dim - 8)
-        if config.image:
-            robot.update(camera_k=camera_intrinsics(episodes),
-                         camera_frame=episodes[0].metadata.get("camera_frame"))
-            timing = episodes[0].metadata.get("camera_timing")
-            if timing:  # the simulated camera's rate and latency: the evaluation's too
-                robot["camera_timing"] = timing
         metadata = {
-            "robot": robot,
-            "dataset": asdict(dcfg),
-            "task": episodes[0].metadata.get("task", "unknown"),
-            "variant": config.variant,
+            **described,
             "training": {**asdict(config), "world_size": world, "seconds": seconds,
                          "rank_weight_spread": rank_spread,
                          "final_loss": float(np.mean(losses[-50:])), "val_loss": val_loss,
@@ -248,6 +248,24 @@ def train(config: TrainConfig) -> Path:
               f"final loss {metadata['training']['final_loss']:.4f}, val loss "
               f"{val_loss if val_loss is None else round(val_loss, 4)} -> {path}")
     return path
+
+
+def robot_metadata(config: TrainConfig, data: WindowDataset, episodes: list[EpisodeArrays],
+                   fr3: bool) -> dict[str, Any]:
+    """What a checkpoint's user checks against its robot: rates, observation layout, camera."""
+    # obs = task features, then the action-space state (FR3: joints + gripper)
+    robot = {"control_hz": float(episodes[0].metadata.get("control_hz", 10.0)),
+             "obs_dim": data.obs_dim, "features_dim": data.obs_dim - data.action_dim,
+             "image_shape": list(data.image_shape) if data.image_shape else None}
+    if fr3:  # what policy_node checks against the robot it drives
+        robot.update(arm_joints=list(ARM_JOINTS), gripper_joint=FINGER_JOINTS[0])
+    if config.image:
+        robot.update(camera_k=camera_intrinsics(episodes),
+                     camera_frame=episodes[0].metadata.get("camera_frame"))
+        timing = episodes[0].metadata.get("camera_timing")
+        if timing:  # the simulated camera's rate and latency: the evaluation's too
+            robot["camera_timing"] = timing
+    return robot
 
 
 def camera_intrinsics(episodes: list[EpisodeArrays]) -> list[list[float]] | None:
@@ -271,17 +289,21 @@ def episode_seeds(episodes: list[EpisodeArrays]) -> list[int]:
     return sorted({int(e.metadata["seed"]) for e in episodes if "seed" in e.metadata})
 
 
-def load_episodes(folder: str, config: DatasetConfig) -> tuple[list[EpisodeArrays], bool]:
-    """Episodes of a folder: MCAP FR3 recordings, or .npz arrays of any other task.
+def load_episodes(folder: str, config: DatasetConfig, limit: int | None = None
+                  ) -> tuple[list[EpisodeArrays], bool]:
+    """Episodes of a folder: MCAP FR3 recordings, Push-T's zarr store, or .npz arrays of any
+    other task.
 
-    Returns the episodes and whether they are FR3 episodes."""
+    Returns the (first ``limit``) episodes and whether they are FR3 episodes."""
+    if is_zarr(folder):
+        return read_pusht_zarr(folder, config.image, config.features, limit), False
     if any(Path(folder).glob("*.mcap")) or any(Path(folder).glob("*/metadata.yaml")):
         episodes = read_folder(folder, load_images=config.image)
         streams = ", ".join(f"{topic} {s['messages']} msgs at {s['rate_hz']:g} Hz"
                             for topic, s in describe(episodes[0]).items())
         print(f"[train] {len(episodes)} recordings; the first has: {streams}")
-        return [fr3_episode_arrays(e, config) for e in episodes], True
-    return read_array_folder(folder, load_images=config.image), False
+        return [fr3_episode_arrays(e, config) for e in episodes[:limit]], True
+    return read_array_folder(folder, load_images=config.image)[:limit], False
 
 
 @torch.no_grad()

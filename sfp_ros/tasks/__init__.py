@@ -32,7 +32,8 @@ def make_task_env(name: str, control_hz: float, image_shape: tuple[int, int] | N
                           camera_timing, camera_frame, depth, trained_k, lens)
     if name == "pusht":
         from sfp_ros.tasks.pusht import PushTTaskEnv
-        return PushTTaskEnv(image=image_shape is not None, video=video_size > 0)
+        return PushTTaskEnv(image=image_shape is not None, keypoints=bool(features_dim),
+                            video=video_size > 0)
     raise ValueError(f"unknown task {name!r}; choose one of {FR3_TASKS + ('pusht',)}")
 
 

@@ -1,40 +1,35 @@
-"""Push-T (the `gym-pusht` package, the paper's 2-D benchmark) as a TaskEnv, and a scripted
-pusher that records demonstrations in the same array format the trainer reads.
+"""Push-T (`gym-pusht`, the paper's 2-D benchmark) as a TaskEnv, on Diffusion Policy's protocol.
 
-The scripted pusher is a plumbing demonstrator, not an expert: it gets the block moving
-towards the goal (coverage ~0.1 on average) and never solves the task. Real Push-T results
-need the human demonstrations of Diffusion Policy (pusht_cchi_v7_replay.zarr), which this
-machine cannot download; convert them with `save_array_episode` into the same folder layout.
+Test starts are drawn as Diffusion Policy's Push-T env draws them (numpy's legacy RandomState
+per seed; the paper's test seeds are 100000-100049), the block's pose set angle first (as that
+env does, and as the recorded demonstrations replay exactly), at most 300 steps at 10 Hz. The
+score of an episode is its best per-step reward clip(coverage / 0.95, 0, 1); an episode ends
+early once coverage exceeds 0.95 (reward 1). Training data: Diffusion Policy's human
+demonstrations (sfp_ros.recording.pusht_zarr).
 """
 from __future__ import annotations
 
-import argparse
-import importlib
-from pathlib import Path
-
 import numpy as np
-from tqdm import tqdm
 
-from sfp_ros.recording.arrays import save_array_episode
+from sfp_ros.robot import pusht
 from sfp_ros.tasks.base import StepResult
 
-GOAL_XY = np.array([256.0, 256.0])
-WORKSPACE = 512.0
+TEST_SEED = 100_000  # Diffusion Policy's first Push-T test seed
+MAX_STEPS = 300
 
 
-def _gym():
+def _env_class():
     try:
-        importlib.import_module("gym_pusht")  # registers gym_pusht/PushT-v0
-        import gymnasium
+        from gym_pusht.envs import PushTEnv
     except ImportError as error:
         raise ImportError("Push-T needs the gym-pusht package (pip install gym-pusht, see "
                           "requirements.txt)") from error
-    return gymnasium
+    return PushTEnv
 
 
 class PushTObservationRule:
-    """Inputs "obs" (the gym observation vector), "agent" (its xy, the action-space state) and
-    optionally "image"."""
+    """Inputs "obs" (keypoints + agent xy, or agent xy; sfp_ros.robot.pusht.observation),
+    "agent" (its xy, the action-space state) and optionally "image"."""
 
     tracked_dims = 0
 
@@ -52,115 +47,83 @@ class PushTObservationRule:
 
 
 class PushTTaskEnv:
-    """Action: agent target position (2,) in pixels; state obs: agent xy + block x, y, theta."""
+    """Action: the pusher's PD target (2,) in board px. Observation "obs": the block's
+    keypoints (keypoints) and the agent's xy; image: the 96x96 frame too."""
 
-    control_hz = 10.0
+    control_hz = pusht.DEMO_HZ
 
-    def __init__(self, image: bool = False, video: bool = False, max_steps: int = 300) -> None:
-        gymnasium = _gym()
-        obs_type = "pixels_agent_pos" if image else "state"
-        self.env = gymnasium.make("gym_pusht/PushT-v0", obs_type=obs_type,
-                                  render_mode="rgb_array", max_episode_steps=max_steps)
-        self.image, self.video, self.max_steps = image, video, max_steps
-        self.coverage = 0.0
+    def __init__(self, image: bool = False, keypoints: bool = True, video: bool = False,
+                 max_steps: int = MAX_STEPS) -> None:
+        self.env = _env_class()(obs_type="state", render_mode="rgb_array")
+        self.image, self.keypoints = image, keypoints
+        self.video, self.max_steps = video, max_steps
+        self.best_coverage = 0.0
         self._steps = 0
         self.observation_rule = PushTObservationRule(image)
-        self.limits = None  # actions are clipped to the workspace, not joint limits
+        self.limits = None  # actions are clipped to the board, not joint limits
+
+    @property
+    def state(self) -> np.ndarray:
+        """agent x, y, block x, y, angle (rad)."""
+        env = self.env
+        return np.array([*env.agent.position, *env.block.position, env.block.angle])
 
     def _block_distance(self) -> float:
-        block = np.asarray(self.env.unwrapped.block.position, dtype=np.float64)
-        return float(np.linalg.norm(block - GOAL_XY))
+        return float(np.linalg.norm(self.state[2:4] - self.env.goal_pose[:2]))
 
-    def _result(self, obs, info) -> StepResult:
-        self.coverage = max(self.coverage, float(info.get("coverage", 0.0)))
-        inputs = {"agent": np.asarray(info["pos_agent"], dtype=np.float64)}
+    def _result(self, coverage: float) -> StepResult:
+        self.best_coverage = max(self.best_coverage, coverage)
+        state = self.state
+        inputs = {"obs": pusht.observation(state, self.keypoints),
+                  "agent": state[:2].copy()}
         if self.image:
-            inputs["obs"], inputs["image"] = np.asarray(obs["agent_pos"], np.float64), \
-                obs["pixels"]
-        else:
-            inputs["obs"] = np.asarray(obs, dtype=np.float64)
+            inputs["image"] = self.env._render()  # the 96x96 frame the data was recorded as
         frame = self.env.render() if self.video else None
-        self._steps += 1
         return StepResult(inputs=inputs, time=self._steps / self.control_hz,
-                          success=bool(info["is_success"]), frame=frame)
+                          success=coverage > pusht.SUCCESS_COVERAGE, frame=frame)
+
+    def start_from(self, state: np.ndarray) -> StepResult:
+        """Place agent and block (x, y, x, y, angle): angle before position, since setting
+        the angle turns the block about its centre of mass, away from its set position."""
+        state = np.asarray(state, dtype=np.float64)
+        env = self.env
+        env._setup()
+        env.agent.position = state[:2].tolist()
+        env.block.angle = float(state[4])
+        env.block.position = state[2:4].tolist()
+        env.space.step(env.dt)
+        self._steps, self.best_coverage = 0, 0.0
+        self._start_distance = self._block_distance()
+        return self._result(env._get_coverage())
 
     def reset(self, seed: int) -> StepResult:
-        obs, info = self.env.reset(seed=seed)
-        self.coverage, self._steps = 0.0, 0
-        self._start_distance = self._block_distance()
-        return self._result(obs, info)
+        """Test start ``seed`` as Diffusion Policy draws it (sfp_ros.robot.pusht.test_start)."""
+        self.env.reset(seed=seed)
+        return self.start_from(pusht.test_start(seed))
 
     def step(self, action: np.ndarray) -> StepResult:
         action = np.asarray(action, dtype=np.float64)
         if action.shape != (2,) or not np.isfinite(action).all():
             raise ValueError(f"Push-T action must be 2 finite values, got {action}")
-        obs, _reward, _terminated, _truncated, info = self.env.step(
-            np.clip(action, 0.0, WORKSPACE))
-        return self._result(obs, info)
+        _obs, _reward, _terminated, _truncated, info = self.env.step(
+            np.clip(action, 0.0, pusht.BOARD))
+        self._steps += 1
+        return self._result(float(info["coverage"]))
 
     def info(self) -> dict[str, object]:
-        """coverage: best goal coverage; block_progress: how much closer (px) the block got
+        """score: the episode's best reward clip(coverage / 0.95, 0, 1) (Diffusion Policy's
+        metric); coverage: its best goal coverage; block_progress: px the block got closer
         to the goal centre."""
-        return {"coverage": self.coverage,
+        return {"score": pusht.reward(self.best_coverage), "coverage": self.best_coverage,
                 "block_progress": self._start_distance - self._block_distance()}
 
     def close(self) -> None:
         self.env.close()
 
 
-def scripted_push(agent: np.ndarray, block: np.ndarray) -> np.ndarray:
-    """Go round to the far side of the block from the goal, then push it towards the goal."""
-    d = GOAL_XY - block
-    distance = np.linalg.norm(d)
-    if distance < 5.0:
-        return agent.copy()
-    d /= distance
-    offset = agent - block
-    behind = np.dot(offset, d) < -30.0 and abs(d[0] * offset[1] - d[1] * offset[0]) < 20.0
-    if behind:
-        return agent + 15.0 * d
-    side = np.array([-d[1], d[0]])
-    side = side if np.dot(offset, side) >= 0 else -side
-    waypoint = block - 45.0 * d if np.linalg.norm(offset) > 50.0 else block + 60.0 * side
-    return agent + np.clip(waypoint - agent, -25.0, 25.0)
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="record scripted Push-T episodes (.npz)")
-    parser.add_argument("--episodes", type=int, default=50)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--image", action="store_true", help="record 96x96 images too")
-    parser.add_argument("--out", type=Path, default=Path("data/pusht"))
-    args = parser.parse_args(argv)
-    env = PushTTaskEnv(image=args.image)
-    coverages = []
-    for i in tqdm(range(args.episodes), desc="collect pusht"):
-        seed = args.seed + i
-        step = env.reset(seed)
-        obs, states, actions, images = [], [], [], []
-        for _ in range(env.max_steps):
-            block = np.asarray(env.env.unwrapped.block.position, dtype=np.float64)
-            agent = step.inputs["agent"]
-            action = scripted_push(agent, block)
-            obs.append(step.inputs["obs"])
-            states.append(agent)
-            actions.append(action)
-            if "image" in step.inputs:
-                images.append(step.inputs["image"])
-            step = env.step(action)
-            if step.success:
-                break
-        coverages.append(env.coverage)
-        save_array_episode(args.out / f"episode_{seed:06d}.npz", obs=np.array(obs),
-                           state=np.array(states), actions=np.array(actions),
-                           images=np.array(images) if images else None,
-                           metadata={"task": "pusht", "control_hz": env.control_hz,
-                                     "seed": seed, "source": "scripted_pusher"})
-    print(f"{args.episodes} Push-T episodes in {args.out}, mean best coverage "
-          f"{np.mean(coverages):.3f}")
-    env.close()
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+def replay_score(env: PushTTaskEnv, start_state: np.ndarray, actions: np.ndarray) -> float:
+    """An episode's recorded actions replayed open loop from its recorded start: its score."""
+    env.start_from(start_state)
+    for action in actions:
+        env.step(action)
+    return float(env.info()["score"])
