@@ -17,7 +17,7 @@ import numpy as np
 from sfp_ros.core.checkpoint import load_checkpoint
 from sfp_ros.evaluation.dds import DdsEpisode, run_dds_episodes
 from sfp_ros.evaluation.evaluate import check_unseen
-from sfp_ros.nodes.policy_config import PICK_LIFT_CHECKPOINT, SHIPPED_CHECKPOINT
+from sfp_ros.checkpoints import PICK_LIFT_CHECKPOINT, SHIPPED_CHECKPOINT
 from sfp_ros.robot.fr3 import Q_MAX, Q_MIN
 
 DEMO_SEED = 20_000  # demos: 20000+, evaluation 10000+, demonstrations 0-399

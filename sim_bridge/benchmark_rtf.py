@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from sim_bridge.camera import CameraConfig
+from sim_bridge.realsense import CameraConfig
 from sim_bridge.env import EnvConfig, FR3Env
 from sim_bridge.expert import ScriptedExpert
 

@@ -8,7 +8,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from sfp_ros.recording.episode import EpisodeWriter, remove_unfinished
-from sim_bridge.camera import CameraConfig
+from sim_bridge.realsense import CameraConfig
 from sim_bridge.camera_timing import CameraTiming
 from sim_bridge.env import EnvConfig, FR3Env
 from sim_bridge.expert import ScriptedExpert

@@ -16,13 +16,13 @@ from typing import Callable
 import mujoco
 import numpy as np
 
-from sim_bridge.camera import CameraConfig, CameraFrame, RealSenseCamera
+from sim_bridge.realsense import CameraConfig, CameraFrame, RealSenseCamera
 from sim_bridge.camera_timing import CameraTiming, FrameSchedule
 from sim_bridge.controllers import ArmReference, GripperRamp, Trajectory
 from sfp_ros.robot.fr3 import (ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, Q_MAX, Q_MIN, START_POSE,
                                gripper_opening)
 from sim_bridge.scene import scene_assets, scene_xml
-from sim_bridge.tasks import Task, make_task
+from sim_bridge.mujoco_tasks import Task, make_task
 
 SETPOINT_DIM = 8
 
@@ -88,7 +88,7 @@ class FR3Env:
                                                     scene_assets())
         self.model.opt.timestep = 1.0 / config.physics_hz
         self.data = mujoco.MjData(self.model)
-        self.substeps = int(round(config.physics_hz / config.control_hz))
+        self.physics_steps = int(round(config.physics_hz / config.control_hz))
         self.camera = RealSenseCamera(self.model, config.camera) \
             if config.camera and config.render else None
         self._arm_qpos = [self.model.jnt_qposadr[self.model.joint(n).id] for n in ARM_JOINTS]
@@ -160,7 +160,7 @@ class FR3Env:
                          self.data.qpos[self._arm_qpos], t0)
         self._gripper.retarget(t0, float(target[7]), period)
         dt = 1.0 / self.config.physics_hz
-        for i in range(1, self.substeps + 1):
+        for i in range(1, self.physics_steps + 1):
             t = t0 + i * dt
             self.physics_step(np.concatenate([self._arm.at(t), [self._gripper.at(t)]]))
         return self.observe()

@@ -13,7 +13,7 @@ def main() -> None:
     """Fed the same camera stream (the simulated D435's frames as the bridge publishes them:
     colour then aligned depth, stamped at exposure), policy_node's image input after every
     message is the one the ROS-free evaluation hands its controller: same array, same stamp."""
-    from sfp_ros.nodes.conversions import array_to_image
+    from sfp_ros.ros.conversions import array_to_image
     from sfp_ros.nodes.policy_node import PolicyNode
     from sfp_ros.tasks import make_task_env
     from rclpy.lifecycle import TransitionCallbackReturn

@@ -3,7 +3,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim_bridge.camera import CameraConfig
+from sim_bridge.realsense import CameraConfig
 from sim_bridge.env import EnvConfig, FR3Env
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim_bridge.camera import CameraConfig
+from sim_bridge.realsense import CameraConfig
 from sim_bridge.camera_timing import CameraTiming, FrameSchedule
 from sim_bridge.env import EnvConfig, FR3Env
 

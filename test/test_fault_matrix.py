@@ -21,12 +21,13 @@ from std_srvs.srv import Trigger  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from sfp_ros.core.checkpoint import load_checkpoint, save_checkpoint  # noqa: E402
-from sfp_ros.nodes import launcher  # noqa: E402
-from sfp_ros.nodes.conversions import array_to_image  # noqa: E402
-from sfp_ros.nodes.policy_config import PRIVILEGED_CHECKPOINT, SHIPPED_CHECKPOINT  # noqa: E402
+from sfp_ros.ros import launcher  # noqa: E402
+from sfp_ros.ros.conversions import array_to_image  # noqa: E402
+from sfp_ros.checkpoints import PRIVILEGED_CHECKPOINT, SHIPPED_CHECKPOINT  # noqa: E402
+from sfp_ros.evaluation.probe import TopicProbe  # noqa: E402
 from sfp_ros.robot.fr3 import (ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, START_POSE,  # noqa: E402
                                default_limits)
-from sim_bridge.camera import CameraConfig  # noqa: E402
+from sim_bridge.realsense import CameraConfig  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -526,30 +527,28 @@ def test_bad_checkpoints_and_parameters_are_refused_at_configure(tmp_path, relia
     assert process.returncode == 1 and expected in text, text
 
 
-class Listener(SpunNode):
-    """What `ros2 topic echo` would show: setpoints, joint-state stamps, both diagnostics."""
+class Listener(TopicProbe):
+    """The shared probe: what `ros2 topic echo` would show (setpoints, joint states, both
+    diagnostics)."""
 
     def __init__(self) -> None:
         super().__init__("listener")
-        self.joint_stamps: list[float] = []
-        self.joints = np.zeros(9)
-        self.diag: dict[str, dict[str, str]] = {}
-        self.diag_times: dict[str, list[float]] = {"policy_node": [], "sim_bridge": []}
-        self.node.create_subscription(JointState, "/joint_states", self._on_joints, 100)
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 20)
-        self.reset = self.node.create_client(Trigger, "/sim/reset")
-        self.start()
 
-    def _on_joints(self, msg):
-        self.joint_stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
-        self.joints = np.array(msg.position)
+    @property
+    def joint_stamps(self) -> list[float]:
+        return [s.stamp for s in self.joints]
 
-    def _on_diag(self, msg):
-        for status in msg.status:
-            values = {kv.key: kv.value for kv in status.values}
-            values["message"] = status.message
-            self.diag[status.name] = values
-            self.diag_times.setdefault(status.name, []).append(time.monotonic())
+    @property
+    def diag(self) -> dict[str, dict[str, str]]:
+        return self.diagnostics
+
+    @property
+    def diag_times(self) -> dict[str, list[float]]:
+        return self.diagnostics_times
+
+    @property
+    def reset(self):
+        return self.reset_client
 
     def streamed(self) -> int:
         return int(self.diag.get("policy_node", {}).get("streamed", "0"))

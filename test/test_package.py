@@ -120,13 +120,13 @@ def test_nodes_import_only_what_an_sfp_checkpoint_and_their_role_need():
     """policy_node took 8 s from exec to active, most of it importing diffusers (through the
     policy registry) and the recorder's mcap / rosbags (for topic names); neither is needed
     to run an SFP checkpoint, and the bridge needs no torch."""
-    code = ("import sys, sfp_ros.nodes.policy_node, sfp_ros.nodes.sim_bridge_node; "
+    code = ("import sys, sfp_ros.nodes.policy_node, sim_bridge.node; "
             "from sfp_ros.policy.io import load_policy; "
-            "from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT; "
+            "from sfp_ros.checkpoints import SHIPPED_CHECKPOINT; "
             "load_policy(SHIPPED_CHECKPOINT); "
             "bad = sorted({m.split('.')[0] for m in sys.modules} "
             "& {'diffusers', 'mcap', 'mcap_ros2', 'rosbags'}); assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
-    code = ("import sys, sfp_ros.nodes.sim_bridge_node; "
+    code = ("import sys, sim_bridge.node; "
             "assert 'torch' not in sys.modules, 'the bridge imported torch'")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

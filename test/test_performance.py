@@ -2,7 +2,7 @@
 timing is checked here (figures themselves live in docs/performance.md, never in tests)."""
 import json
 
-from sfp_ros.evaluation.performance import main
+from sfp_ros.benchmark.run import main
 
 
 def test_the_benchmark_writes_markdown_and_json_and_substepping_is_smoother(tmp_path):

@@ -2,8 +2,8 @@
 import pytest
 
 from sfp_ros.core.checkpoint import load_checkpoint
-from sfp_ros.nodes.policy_config import (SHIPPED_CHECKPOINT, PolicyNodeConfig,
-                                         check_checkpoint_matches)
+from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
+from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
 from sfp_ros.robot.fr3 import ARM_JOINTS
 
 META = {"robot": {"arm_joints": list(ARM_JOINTS), "gripper_joint": "fr3_finger_joint1",

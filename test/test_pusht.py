@@ -14,7 +14,7 @@ from sfp_ros.evaluation.evaluate import evaluate_checkpoint  # noqa: E402
 from sfp_ros.policy.dataset import DatasetConfig, WindowDataset  # noqa: E402
 from sfp_ros.policy.train import TrainConfig, train  # noqa: E402
 from sfp_ros.recording.pusht_zarr import read_pusht_zarr  # noqa: E402
-from sfp_ros.robot import pusht  # noqa: E402
+from sfp_ros.robot import pusher  # noqa: E402
 from sfp_ros.tasks import make_task_env  # noqa: E402
 from sfp_ros.tasks.pusht import TEST_SEED, replay_score  # noqa: E402
 
@@ -30,7 +30,7 @@ def test_keypoints_recomputed_from_the_state_match_the_recorded_ones():
     store = zarr.open(str(STORE), "r")
     recorded = store["data/keypoint"][:].astype(np.float64)
     state = store["data/state"][:].astype(np.float64)
-    error = np.abs(pusht.keypoints(state[:, 2:5]) - recorded).max(axis=(1, 2))
+    error = np.abs(pusher.keypoints(state[:, 2:5]) - recorded).max(axis=(1, 2))
     assert np.percentile(error, 99) < 0.1 and error.max() < 3.0, np.percentile(error, [99, 100])
 
 
@@ -72,7 +72,7 @@ def test_test_starts_are_diffusion_policys_legacy_draws_set_angle_first():
         np.testing.assert_allclose(env.state, expected, atol=1e-6)
         np.testing.assert_allclose(result.inputs["obs"][18:], expected[:2])
         np.testing.assert_allclose(result.inputs["obs"][:18],
-                                   pusht.keypoints(np.array(expected[2:])).ravel(), atol=1e-6)
+                                   pusher.keypoints(np.array(expected[2:])).ravel(), atol=1e-6)
     with pytest.raises(ValueError, match="2 finite"):
         env.step(np.array([np.nan, 1.0]))
     env.close()
@@ -84,7 +84,7 @@ def _random_score(seeds: range) -> float:
     for seed in seeds:
         env.reset(seed)
         for _ in range(env.max_steps):
-            if env.step(rng.uniform(0, pusht.BOARD, 2)).success:
+            if env.step(rng.uniform(0, pusher.BOARD, 2)).success:
                 break
         scores.append(env.info()["score"])
     env.close()

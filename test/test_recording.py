@@ -5,7 +5,7 @@ from mcap.reader import make_reader
 
 from sfp_ros.recording.episode import EpisodeWriter, read_episode, read_folder
 from sfp_ros.recording.msgdefs import message_definition
-from sim_bridge.camera import CameraConfig
+from sim_bridge.realsense import CameraConfig
 from sim_bridge.collect import record_episode
 from sim_bridge.env import EnvConfig, FR3Env
 from sim_bridge.expert import ScriptedExpert

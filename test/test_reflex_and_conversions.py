@@ -11,7 +11,7 @@ def _ros():
     pytest.importorskip("rclpy")
     from sensor_msgs.msg import JointState
 
-    from sfp_ros.nodes import conversions
+    from sfp_ros.ros import conversions
     return JointState, conversions
 
 

@@ -3,76 +3,55 @@ random domain id), resolved through the ament index the way `ros2 run sfp_ros <e
 from __future__ import annotations
 
 import time
+from functools import partial
 
 import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
 import rclpy.duration  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
-from std_msgs.msg import Bool, Float64, Float64MultiArray  # noqa: E402
+from sensor_msgs.msg import CameraInfo, Image  # noqa: E402
+from std_msgs.msg import Float64, Float64MultiArray  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from sfp_ros.core.checkpoint import load_checkpoint, save_checkpoint  # noqa: E402
-from sfp_ros.nodes import launcher  # noqa: E402
-from sfp_ros.nodes.conversions import trajectory_message  # noqa: E402
-from sfp_ros.nodes.policy_config import PRIVILEGED_CHECKPOINT, SHIPPED_CHECKPOINT  # noqa: E402
+from sfp_ros.evaluation.probe import TopicProbe  # noqa: E402
+from sfp_ros.robot import topics  # noqa: E402
+from sfp_ros.ros import launcher  # noqa: E402
+from sfp_ros.ros.conversions import trajectory_message  # noqa: E402
+from sfp_ros.checkpoints import PRIVILEGED_CHECKPOINT, SHIPPED_CHECKPOINT  # noqa: E402
 from sfp_ros.robot.fr3 import ARM_JOINTS, Q_MAX, Q_MIN, START_POSE  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
 
-class Probe:
-    """A test-side node recording what a user would see with `ros2 topic echo`."""
+class Probe(TopicProbe):
+    """The shared probe (what a user sees with `ros2 topic echo`) with the camera's other
+    streams kept by name."""
 
     def __init__(self) -> None:
-        self.node = rclpy.create_node("test_probe")
-        self.setpoints: list[tuple[float, np.ndarray]] = []
-        self.stamps: list[float] = []  # setpoint header stamps (the node's clock)
-        self.joint_stamps: list[float] = []
-        self.joints: list[tuple[float, np.ndarray]] = []
-        self.success = False
+        super().__init__("test_probe")
         self.images: dict[str, object] = {}
-        self.diagnostics: dict[str, dict[str, str]] = {}
-        n = self.node
-        n.create_subscription(JointTrajectory, "/fr3_arm_controller/joint_trajectory",
-                              self._on_setpoint, 50)
-        n.create_subscription(JointState, "/joint_states", self._on_joints, 50)
-        n.create_subscription(Bool, "/sim/task_success", self._on_success, 10)
-        self.color_stamps: list[tuple[int, int]] = []
-        n.create_subscription(Image, "/camera/camera/color/image_raw", self._on_color, 5)
-        n.create_subscription(Image, "/camera/camera/aligned_depth_to_color/image_raw",
-                              lambda m: self.images.__setitem__("depth", m), 5)
-        n.create_subscription(CameraInfo, "/camera/camera/color/camera_info",
-                              lambda m: self.images.__setitem__("info", m), 5)
-        n.create_subscription(CameraInfo, "/camera/camera/aligned_depth_to_color/camera_info",
-                              lambda m: self.images.__setitem__("depth_info", m), 5)
-        n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
+        for key, topic, kind in (("depth", topics.DEPTH, Image),
+                                 ("info", topics.CAMERA_INFO, CameraInfo),
+                                 ("depth_info", topics.DEPTH_INFO, CameraInfo)):
+            self.node.create_subscription(kind, topic, partial(self.images.__setitem__, key), 5)
 
-    def _on_color(self, msg: Image) -> None:
+    def _on_frame(self, msg: Image) -> None:
         self.images["color"] = msg
-        self.color_stamps.append((msg.header.stamp.sec, msg.header.stamp.nanosec))
+        super()._on_frame(msg)
 
-    def _on_joints(self, msg: JointState) -> None:
-        self.joints.append((time.monotonic(), np.array(msg.position)))
-        self.joint_stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+    @property
+    def stamps(self) -> list[float]:
+        """Setpoint header stamps (the node's clock)."""
+        return [s.stamp for s in self.setpoints]
 
-    def _on_setpoint(self, msg: JointTrajectory) -> None:
-        self.setpoints.append((time.monotonic(), np.array(msg.points[0].positions)))
-        self.stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
-
-    def _on_success(self, msg: Bool) -> None:
-        self.success = self.success or msg.data
-
-    def _on_diag(self, msg: DiagnosticArray) -> None:
-        for s in msg.status:
-            self.diagnostics[s.name] = {kv.key: kv.value for kv in s.values}
+    @property
+    def joint_stamps(self) -> list[float]:
+        return [s.stamp for s in self.joints]
 
     def spin(self, seconds: float, until=lambda: False) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end and not until():
-            rclpy.spin_once(self.node, timeout_sec=0.01)
+        self.wait(until, seconds)
 
 
 @pytest.fixture
@@ -80,7 +59,7 @@ def probe():
     rclpy.init()
     p = Probe()
     yield p
-    p.node.destroy_node()
+    p.close()
     rclpy.try_shutdown()
 
 
@@ -120,7 +99,7 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
         probe.spin(2.5)  # keep streaming for rate statistics and a fresh diagnostics record
         assert probe.success, "policy did not reach the reach-task goal"
         times = np.array(probe.stamps)  # publish stamps: the probe's own scheduling is not tested
-        positions = np.array([q for _, q in probe.setpoints])
+        positions = np.array([s.value for s in probe.setpoints])
         # the node's own measure: first complete observation it received -> first setpoint
         first_ms = float(probe.diagnostics["policy_node"]["first_setpoint_ms"])
         assert 0.0 <= first_ms <= 100.0 + 20.0, f"first setpoint {first_ms:.0f} ms late"
@@ -151,7 +130,7 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
         bridge = launcher.start("sim_bridge", config, {"seed": 20_008},
                                 log=tmp_path / "bridge2.log")
         probe.spin(40.0, until=lambda: len(probe.setpoints) > before + 10)
-        resumed = [q for _, q in probe.setpoints[before:]]
+        resumed = [s.value for s in probe.setpoints[before:]]
         assert len(resumed) > 10, (tmp_path / "policy.log").read_text()
         assert np.abs(resumed[0] - START_POSE).max() < 0.15
         probe.spin(1.5)
@@ -188,7 +167,7 @@ def test_bridge_rejects_bad_commands_counts_reflexes_and_publishes_the_camera(pr
         probe.spin(15.0, until=lambda: probe.diagnostics["sim_bridge"]["commands_rejected"]
                    == "5")
         probe.spin(0.5)
-        moved = np.abs(probe.joints[-1][1][:7] - START_POSE).max()
+        moved = np.abs(probe.joints[-1].value[:7] - START_POSE).max()
         assert moved < 2e-3, f"arm moved {moved} rad on rejected commands"
         diag = probe.diagnostics["sim_bridge"]
         assert diag["commands_rejected"] == "5" and diag["commands_accepted"] == "0", diag
@@ -197,14 +176,14 @@ def test_bridge_rejects_bad_commands_counts_reflexes_and_publishes_the_camera(pr
         target[0] += 0.5  # 0.5 rad in 0.1 s = 5 rad/s > 2.62: a velocity reflex on the FR3
         traj.publish(trajectory_message(ARM_JOINTS, target, 0.1))
         probe.spin(15.0, until=lambda: probe.diagnostics["sim_bridge"]["commands_accepted"]
-                   == "1" and abs(probe.joints[-1][1][0] - target[0]) < 0.01)
-        assert abs(probe.joints[-1][1][0] - target[0]) < 0.01  # the sim still follows
+                   == "1" and abs(probe.joints[-1].value[0] - target[0]) < 0.01)
+        assert abs(probe.joints[-1].value[0] - target[0]) < 0.01  # the sim still follows
         diag = probe.diagnostics["sim_bridge"]
         assert int(diag.get("reflex.velocity_limits_violation", 0)) >= 1, diag
 
         # JTC semantics: a trajectory stamped 1 s in the past ends in the past: rejected
         probe.spin(1.0)  # settled
-        here = probe.joints[-1][1][:7].copy()
+        here = probe.joints[-1].value[:7].copy()
         past = trajectory_message(ARM_JOINTS, here + np.r_[0.2, np.zeros(6)], 0.1)
         past.header.stamp = (probe.node.get_clock().now()
                              - rclpy.duration.Duration(seconds=1.0)).to_msg()
@@ -213,7 +192,7 @@ def test_bridge_rejects_bad_commands_counts_reflexes_and_publishes_the_camera(pr
                    == "6")
         probe.spin(0.5)
         assert probe.diagnostics["sim_bridge"]["commands_rejected"] == "6"
-        assert abs(probe.joints[-1][1][0] - here[0]) < 2e-3  # did not move
+        assert abs(probe.joints[-1].value[0] - here[0]) < 2e-3  # did not move
         # forward commands are written straight through: a 0.05 rad step is a reflex
         reflexes = int(probe.diagnostics["sim_bridge"]["reflexes"])
         forward.publish(Float64MultiArray(data=list(here + np.r_[0.05, np.zeros(6)])))
@@ -235,7 +214,7 @@ def test_bridge_rejects_bad_commands_counts_reflexes_and_publishes_the_camera(pr
         assert depth_info.header.frame_id == "camera_color_optical_frame"
         # rendered off the physics thread, a frame carries the stamp of its exposure, on the
         # camera's own clock (camera_rate), and is published camera_latency (40 ms) later
-        frames = np.array([sec + nsec * 1e-9 for sec, nsec in probe.color_stamps[1:-1]])
+        frames = np.array([f.stamp for f in probe.frames[1:-1]])
         assert len(frames) > 20
         np.testing.assert_allclose(np.diff(frames), 0.1, atol=5e-3)  # camera_rate 10 Hz
         delay = float(probe.diagnostics["sim_bridge"]["frame_delay_ms_p50"])
@@ -293,7 +272,7 @@ def test_faster_than_real_time_on_sim_clock(probe, tmp_path):
         diag = probe.diagnostics["sim_bridge"]
         assert float(diag["real_time_factor"]) > 1.5, diag  # 3 requested, 2 shared cores
         sim_period = np.median(np.diff(probe.stamps))
-        wall_period = np.median(np.diff([t for t, _ in probe.setpoints]))
+        wall_period = np.median(np.diff([s.arrival for s in probe.setpoints]))
         assert sim_period == pytest.approx(0.1, abs=0.01)  # 10 Hz of simulated time
         assert wall_period < 0.07  # ... which is faster than 10 Hz of wall time
         assert diag["reflexes"] == "0"

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from sfp_ros.control.streaming import ControlConfig, StreamingController
-from sfp_ros.nodes.policy_config import PRIVILEGED_CHECKPOINT
+from sfp_ros.checkpoints import PRIVILEGED_CHECKPOINT
 from sfp_ros.policy.io import load_policy
 from sfp_ros.robot.fr3 import FINGER_MAX, FR3ObservationRule, START_POSE, default_limits
 

@@ -19,8 +19,9 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
-from sfp_ros.nodes import launcher  # noqa: E402
-from sfp_ros.nodes.policy_config import SHIPPED_CHECKPOINT  # noqa: E402
+from sfp_ros.ros import launcher  # noqa: E402
+from sfp_ros.checkpoints import SHIPPED_CHECKPOINT  # noqa: E402
+from sfp_ros.evaluation.probe import TopicProbe  # noqa: E402
 from sfp_ros.robot.fr3 import FINGER_MAX, Q_MAX, Q_MIN  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -71,51 +72,22 @@ def _preload(lib: Path) -> None:
         waiting = [p for p in waiting if p not in loaded]
 
 
-class Watch:
-    """Diagnostics, joint states and setpoints as `ros2 topic echo` shows them."""
+class Watch(TopicProbe):
+    """The shared probe: diagnostics, joint states and setpoints as `ros2 topic echo` shows
+    them."""
 
     def __init__(self) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import Bool
-        from trajectory_msgs.msg import JointTrajectory
-        self.node = rclpy.create_node("rehearsal_watch")
-        self.diag: dict[str, dict[str, str]] = {}
-        self.joints: list[tuple[float, np.ndarray]] = []
-        self.setpoints: list[np.ndarray] = []
-        self.success = False
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 20)
-        self.node.create_subscription(JointState, "/joint_states", lambda m: self.joints.append(
-            (m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, np.array(m.position))), 50)
-        self.node.create_subscription(
-            JointTrajectory, "/fr3_arm_controller/joint_trajectory",
-            lambda m: self.setpoints.append(np.array(m.points[0].positions)), 50)
-        self.node.create_subscription(Bool, "/sim/task_success", self._on_success, 10)
+        super().__init__("rehearsal_watch")
 
-    def _on_success(self, msg) -> None:
-        self.success = self.success or msg.data
-
-    def _on_diag(self, msg) -> None:
-        for status in msg.status:
-            self.diag[status.name] = {kv.key: kv.value for kv in status.values}
+    @property
+    def diag(self) -> dict[str, dict[str, str]]:
+        return self.diagnostics
 
     def spin(self, seconds: float, until=lambda: False) -> bool:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            if until():
-                return True
-            rclpy.spin_once(self.node, timeout_sec=0.01)
-        return until()
+        return self.wait(until, seconds)
 
     def lifecycle(self, transition_id: int) -> bool:
-        from lifecycle_msgs.srv import ChangeState
-        client = self.node.create_client(ChangeState, "/policy_node/change_state")
-        assert client.wait_for_service(60.0)
-        request = ChangeState.Request()
-        request.transition.id = transition_id
-        future = client.call_async(request)
-        self.spin(30.0, until=future.done)
-        return future.result().success
+        return self.transition(transition_id, timeout=60.0)
 
 
 @pytest.fixture
@@ -123,12 +95,12 @@ def watch():
     rclpy.init()
     w = Watch()
     yield w
-    w.node.destroy_node()
+    w.close()
     rclpy.try_shutdown()
 
 
 def _gripper_width(watch) -> float:
-    return 2 * float(watch.joints[-1][1][7])
+    return 2 * float(watch.joints[-1].value[7])
 
 
 def test_gripper_adapter_homes_grasps_and_opens_through_franka_gripper_actions(
@@ -183,7 +155,7 @@ def test_swap_rehearsal_full_episode_with_the_real_robot_parameter_file(franka_m
             "gripper.homing.succeeded") == "1"), (tmp_path / "adapter.log").read_text()
         assert watch.spin(60.0, until=lambda: watch.diag.get("policy_node", {}).get(
             "state") == "unconfigured")  # autostart: false, as on the robot
-        stamps = np.array([t for t, _ in watch.joints[-40:]])
+        stamps = np.array([j.stamp for j in watch.joints[-40:]])
         rate = 1.0 / np.median(np.diff(stamps))
         assert 27.0 < rate < 33.0, rate  # franka_bringup's 30 Hz
         assert watch.lifecycle(1) and watch.lifecycle(3)  # configure, activate
@@ -195,7 +167,7 @@ def test_swap_rehearsal_full_episode_with_the_real_robot_parameter_file(franka_m
         assert bridge_diag["reflexes"] == "0", bridge_diag
         assert bridge_diag["commands_rejected"] == "0", bridge_diag
         assert int(bridge_diag["commands_accepted"]) >= 10
-        setpoints = np.array(watch.setpoints)
+        setpoints = np.array([s.value for s in watch.setpoints])
         reliability.append({
             "group": "swap rehearsal", "case": "config/fr3_real.yaml: 30 Hz joint states, JTC "
             "on effort, gripper via franka_gripper actions, lifecycle by hand",
@@ -239,19 +211,19 @@ def test_a_reflex_holds_the_policy_until_error_recovery_then_it_rearms(franka_ms
         assert watch.spin(10.0, until=future.done)
         watch.spin(1.0)
         stopped_at = len(watch.setpoints)
-        arm = watch.joints[-1][1][:7]
+        arm = watch.joints[-1].value[:7]
         watch.spin(1.0)
         assert modes[-1] == FrankaRobotState.ROBOT_MODE_REFLEX
         assert len(watch.setpoints) == stopped_at, "streamed while the robot was in reflex"
         assert "reflex" in watch.diag["policy_node"]["hold_reason"], watch.diag
-        assert np.abs(watch.joints[-1][1][:7] - arm).max() < 1e-3  # the robot holds it
+        assert np.abs(watch.joints[-1].value[:7] - arm).max() < 1e-3  # the robot holds it
         assert recovery.wait_for_server(10.0)
         goal = recovery.send_goal_async(ErrorRecovery.Goal())
         assert watch.spin(10.0, until=goal.done) and goal.result().accepted
         result = goal.result().get_result_async()
         assert watch.spin(10.0, until=result.done)
         assert watch.spin(10.0, until=lambda: len(watch.setpoints) > stopped_at + 3)
-        resumed = watch.setpoints[stopped_at]
+        resumed = watch.setpoints[stopped_at].value
         assert np.abs(resumed - arm).max() < 0.05  # from the measured pose
         assert modes[-1] == FrankaRobotState.ROBOT_MODE_MOVE
         watch.spin(1.5)

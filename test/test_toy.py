@@ -2,7 +2,7 @@
 import pytest
 import torch
 
-from sfp_ros.toy.evaluate import marginal_stats, sample_trajectories
+from sfp_ros.toy.marginals import marginal_stats, sample_trajectories
 from sfp_ros.toy.experiments import T_PRED, run_experiment
 
 pytestmark = pytest.mark.slow

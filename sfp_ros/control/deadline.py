@@ -20,6 +20,10 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 IDLE_CHUNK = 0.05  # s: idle() is never asked to wait longer, so stop() is seen promptly
+SPIN_WAIT = 0.0005  # s busy-waited before each deadline (policy_node's spin_wait default)
+# s; sys.setswitchinterval of a process whose planner thread runs beside the tick: how long
+# it can hold up a tick (Python's default is 5 ms)
+PLANNER_SWITCH_INTERVAL = 2e-4
 
 
 @dataclass

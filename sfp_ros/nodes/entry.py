@@ -33,4 +33,4 @@ def policy_node() -> int:
 
 
 def sim_bridge() -> int:
-    return _run("sfp_ros.nodes.sim_bridge_node", "sim_bridge")
+    return _run("sim_bridge.node", "sim_bridge")

@@ -6,19 +6,13 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from sfp_ros.control.deadline import SPIN_WAIT
 from sfp_ros.control.streaming import ControlConfig, euler_substeps
+from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
 from sfp_ros.core.safety import SafetyLimits
 from sfp_ros.robot import topics
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, ROBOT_STATE_TOPIC, default_limits
 
-CHECKPOINTS = Path(__file__).resolve().parent.parent / "checkpoints"
-# the default: camera (colour + aligned depth) and joint states only, as on a real FR3
-SHIPPED_CHECKPOINT = CHECKPOINTS / "reach_camera_sfp.safetensors"
-# the camera pick_lift policy (trained with the object pose as an auxiliary target, see
-# sfp_ros/policy/auxiliary.py; its inputs are the same camera + joint states)
-PICK_LIFT_CHECKPOINT = CHECKPOINTS / "pick_lift_camera_sfp.safetensors"
-# privileged: reads the goal from the simulator's /sfp/task_features (sim studies only)
-PRIVILEGED_CHECKPOINT = CHECKPOINTS / "reach_state_sfp.safetensors"
 OUTPUTS = ("joint_trajectory", "forward_command")
 TRAJECTORY_STAMPS = ("zero", "now")
 
@@ -93,7 +87,7 @@ class PolicyNodeConfig:
     chunk_start: str = "blend"
     plan_ahead: float = 0.005
     timing: str = "deadline"
-    spin_wait: float = 0.0005
+    spin_wait: float = SPIN_WAIT
     realtime_priority: int = 20
     position_margin: float = 0.05
     velocity_scale: float = 0.8

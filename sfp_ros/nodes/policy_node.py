@@ -37,10 +37,10 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from sfp_ros.control.deadline import DeadlineLoop
+from sfp_ros.control.deadline import PLANNER_SWITCH_INTERVAL, DeadlineLoop
 from sfp_ros.control.streaming import StreamingController, reason_key
 from sfp_ros.core.checkpoint import CheckpointError
-from sfp_ros.nodes.conversions import (depth_to_array, image_to_array, positions_by_name,
+from sfp_ros.ros.conversions import (depth_to_array, image_to_array, positions_by_name,
                                        stamp_seconds, trajectory_message)
 from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
 from sfp_ros.policy.io import LoadedPolicy, load_policy
@@ -48,7 +48,6 @@ from sfp_ros.robot.camera import CameraInput
 from sfp_ros.robot.fr3 import ERROR_RECOVERY_ACTION, FR3ObservationRule
 
 ERROR_PERIOD = 1.0  # s between repeats of the same error
-SWITCH_INTERVAL = 2e-4  # s; how long the planner thread can hold up a tick (default 5 ms)
 
 
 class PolicyNode(LifecycleNode):
@@ -446,7 +445,7 @@ def main(argv: list[str] | None = None) -> int:
     # our own SIGINT / SIGTERM handling: the executor finishes the callback it is in, then
     # the node shuts down (rclpy's handler invalidates the context under a running callback)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    sys.setswitchinterval(SWITCH_INTERVAL)
+    sys.setswitchinterval(PLANNER_SWITCH_INTERVAL)
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.append(True))

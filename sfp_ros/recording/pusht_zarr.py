@@ -2,7 +2,7 @@
 
 The store (pusht_cchi_v7_replay.zarr, read where it lies, never copied) holds per step the
 state (agent xy, block xy, angle), the recorded keypoints, a 96x96 frame and the commanded
-action, at 10 Hz. Observations are recomputed from the state with sfp_ros.robot.pusht, the
+action, at 10 Hz. Observations are recomputed from the state with sfp_ros.robot.pusher, the
 function the evaluation uses, not read from the recorded keypoints.
 """
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from sfp_ros.recording.arrays import EpisodeArrays
-from sfp_ros.robot import pusht
+from sfp_ros.robot import pusher
 
 
 def is_zarr(path: str | Path) -> bool:
@@ -58,10 +58,10 @@ def read_pusht_zarr(path: str | Path, image: bool = False, keypoint_features: bo
         if frames is not None:  # recorded as float 0-255
             images = np.clip(np.rint(frames[start:end]), 0, 255).astype(np.uint8)
         out.append(EpisodeArrays(
-            obs=pusht.observation(state, keypoint_features), state=state[:, :2].copy(),
+            obs=pusher.observation(state, keypoint_features), state=state[:, :2].copy(),
             actions=actions[start:end], images=images,
-            metadata={"task": "pusht", "control_hz": pusht.DEMO_HZ, "demo": index,
+            metadata={"task": "pusht", "control_hz": pusher.DEMO_HZ, "demo": index,
                       "source": str(path), "start_state": state[0].tolist()},
-            features=pusht.observation(state)[:, :18]))
+            features=pusher.observation(state)[:, :18]))
         start = int(end)
     return out

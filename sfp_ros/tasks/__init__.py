@@ -27,7 +27,7 @@ def make_task_env(name: str, control_hz: float, image_shape: tuple[int, int] | N
     a fourth image channel; trained_k (the checkpoint's camera_k) warps frames from the
     rendered camera (lens: another unit's fx, fy, cx, cy) into the trained one."""
     if name in FR3_TASKS:
-        from sfp_ros.tasks.fr3 import FR3TaskEnv
+        from sfp_ros.tasks.fr3_sim import FR3TaskEnv
         return FR3TaskEnv(name, control_hz, image_shape, features_dim, video_size,
                           camera_timing, camera_frame, depth, trained_k, lens)
     if name == "pusht":

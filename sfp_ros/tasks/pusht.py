@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sfp_ros.robot import pusht
+from sfp_ros.robot import pusher
 from sfp_ros.tasks.base import StepResult
 
 TEST_SEED = 100_000  # Diffusion Policy's first Push-T test seed
@@ -28,7 +28,7 @@ def _env_class():
 
 
 class PushTObservationRule:
-    """Inputs "obs" (keypoints + agent xy, or agent xy; sfp_ros.robot.pusht.observation),
+    """Inputs "obs" (keypoints + agent xy, or agent xy; sfp_ros.robot.pusher.observation),
     "agent" (its xy, the action-space state) and optionally "image"."""
 
     tracked_dims = 0
@@ -50,7 +50,7 @@ class PushTTaskEnv:
     """Action: the pusher's PD target (2,) in board px. Observation "obs": the block's
     keypoints (keypoints) and the agent's xy; image: the 96x96 frame too."""
 
-    control_hz = pusht.DEMO_HZ
+    control_hz = pusher.DEMO_HZ
 
     def __init__(self, image: bool = False, keypoints: bool = True, video: bool = False,
                  max_steps: int = MAX_STEPS) -> None:
@@ -74,13 +74,13 @@ class PushTTaskEnv:
     def _result(self, coverage: float) -> StepResult:
         self.best_coverage = max(self.best_coverage, coverage)
         state = self.state
-        inputs = {"obs": pusht.observation(state, self.keypoints),
+        inputs = {"obs": pusher.observation(state, self.keypoints),
                   "agent": state[:2].copy()}
         if self.image:
             inputs["image"] = self.env._render()  # the 96x96 frame the data was recorded as
         frame = self.env.render() if self.video else None
         return StepResult(inputs=inputs, time=self._steps / self.control_hz,
-                          success=coverage > pusht.SUCCESS_COVERAGE, frame=frame)
+                          success=coverage > pusher.SUCCESS_COVERAGE, frame=frame)
 
     def start_from(self, state: np.ndarray) -> StepResult:
         """Place agent and block (x, y, x, y, angle): angle before position, since setting
@@ -97,16 +97,16 @@ class PushTTaskEnv:
         return self._result(env._get_coverage())
 
     def reset(self, seed: int) -> StepResult:
-        """Test start ``seed`` as Diffusion Policy draws it (sfp_ros.robot.pusht.test_start)."""
+        """Test start ``seed`` as Diffusion Policy draws it (sfp_ros.robot.pusher.test_start)."""
         self.env.reset(seed=seed)
-        return self.start_from(pusht.test_start(seed))
+        return self.start_from(pusher.test_start(seed))
 
     def step(self, action: np.ndarray) -> StepResult:
         action = np.asarray(action, dtype=np.float64)
         if action.shape != (2,) or not np.isfinite(action).all():
             raise ValueError(f"Push-T action must be 2 finite values, got {action}")
         _obs, _reward, _terminated, _truncated, info = self.env.step(
-            np.clip(action, 0.0, pusht.BOARD))
+            np.clip(action, 0.0, pusher.BOARD))
         self._steps += 1
         return self._result(float(info["coverage"]))
 
@@ -114,7 +114,7 @@ class PushTTaskEnv:
         """score: the episode's best reward clip(coverage / 0.95, 0, 1) (Diffusion Policy's
         metric); coverage: its best goal coverage; block_progress: px the block got closer
         to the goal centre."""
-        return {"score": pusht.reward(self.best_coverage), "coverage": self.best_coverage,
+        return {"score": pusher.reward(self.best_coverage), "coverage": self.best_coverage,
                 "block_progress": self._start_distance - self._block_distance()}
 
     def close(self) -> None:

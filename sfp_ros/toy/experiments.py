@@ -18,8 +18,8 @@ from sfp_ros.core.latent_flow import LatentConditionalFlow, LatentFlowConfig
 from sfp_ros.core.loss import ConditionalFlow
 from sfp_ros.core.networks import VelocityMLP
 from sfp_ros.toy.demos import s_shaped_demos, two_mode_demos
-from sfp_ros.toy.evaluate import sample_trajectories
-from sfp_ros.toy.train import ToyTrainConfig, train_toy
+from sfp_ros.toy.marginals import sample_trajectories
+from sfp_ros.toy.fit import ToyTrainConfig, train_toy
 
 T_PRED = 16
 SUBSTEPS = 16

@@ -1,4 +1,4 @@
-"""Push-T's "robot": the pusher on a 512x512 px board and the T block it pushes.
+"""Push-T's robot, the pusher, on a 512x512 px board, and the T block it pushes.
 
 One source for the dataset and the evaluation: the block's 9 keypoints and the layout of a
 Push-T observation (Diffusion Policy's: keypoints, then the pusher's position).

@@ -32,10 +32,10 @@ from std_msgs.msg import Bool, Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from sfp_ros.nodes.conversions import array_to_image, duration_to_seconds, stamp_seconds
+from sfp_ros.ros.conversions import array_to_image, duration_to_seconds, stamp_seconds
 from sfp_ros.robot import topics
 from sfp_ros.robot.fr3 import ERROR_RECOVERY_ACTION, FINGER_MAX, ROBOT_STATE_TOPIC
-from sim_bridge.camera import CameraConfig, CameraFrame
+from sim_bridge.realsense import CameraConfig, CameraFrame
 from sim_bridge.camera_timing import CameraTiming
 from sim_bridge.render_worker import RenderWorker
 from sim_bridge.env import EnvConfig, FR3Env
@@ -391,7 +391,7 @@ class SimBridge(Node):
         context that went away."""
         c = self.config
         stop = [] if stop is None else stop
-        substeps = int(round(c.physics_hz / c.joint_state_rate))
+        physics_steps = int(round(c.physics_hz / c.joint_state_rate))
         dt = 1.0 / c.physics_hz
         wall0, sim0 = time.monotonic(), self._time()
         next_diag = 0.0
@@ -404,7 +404,7 @@ class SimBridge(Node):
                 self.get_logger().warn("command timeout: holding the last setpoint")
             if self.pub_clock is None:
                 self._ros_offset = self.get_clock().now().nanoseconds * 1e-9 - t
-            for i in range(substeps):
+            for i in range(physics_steps):
                 q = self.arm.at(t + (i + 1) * dt)
                 self.env.physics_step(np.concatenate([q, [self.gripper.at(t + (i + 1) * dt)]]))
                 self._servo_checks(q)

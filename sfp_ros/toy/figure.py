@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import torch  # noqa: E402
 
-from sfp_ros.toy.evaluate import marginal_stats  # noqa: E402
+from sfp_ros.toy.marginals import marginal_stats  # noqa: E402
 from sfp_ros.toy.experiments import EXPERIMENTS, T_PRED, ToyResult, run_experiment  # noqa: E402
 
 TITLES = {

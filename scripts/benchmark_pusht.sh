@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Reproduces docs/pusht.md: every method of the paper's Push-T table trained on Diffusion
+# Policy's 206 human demonstrations (read where they lie, ../shared/data/pusht, or $PUSHT_DATA)
+# and scored on the paper's protocol (test seeds 100000-100049, <= 300 steps, best
+# clip(coverage / 0.95)); two trainings at a time, one thread each, on 2 cores.
+#   bash scripts/benchmark_pusht.sh      (state rows ~1 h, image rows ~? h on 2 CPU cores)
+# Finished trainings and evaluations are skipped on a re-run (delete out/pusht to start over).
+set -euo pipefail
+. "$(dirname "${BASH_SOURCE[0]}")/env.sh"
+cd "$ROOT"
+DATA=${PUSHT_DATA:-$ROOT/../shared/data/pusht/pusht_cchi_v7_replay.zarr}
+OUT=${OUT:-out/pusht}
+STATE_STEPS=${STATE_STEPS:-40000}
+IMAGE_STEPS=${IMAGE_STEPS:-8000}
+STATE_ROWS=${STATE_ROWS:-"sfp_state dp_ddpm sfp_action sfp_k0 flow_chunk regression"}
+IMAGE_ROWS=${IMAGE_ROWS:-"sfp_state dp_ddpm"}
+exe() { "$ROOT/install/sfp_ros/lib/sfp_ros/$1" "${@:2}"; }
+
+train_row() {  # kind variant steps [train args]
+  local kind=$1 v=$2 steps=$3
+  [ -f "$OUT/$kind/$v/policy.safetensors" ] && return
+  mkdir -p "$OUT/$kind"
+  OMP_NUM_THREADS=1 exe train --data "$DATA" --variant "$v" --steps "$steps" \
+    --save-every $((steps / 10)) --out "$OUT/$kind/$v" "${@:4}" > "$OUT/$kind/$v.log" 2>&1
+}
+
+pairs() {  # kind steps rows... : two trainings at a time
+  local kind=$1 steps=$2; shift 2
+  local rows=("$@") args=()
+  [ "$kind" = image ] && args=(--image true --features false --image-shift 4 --batch-size 64)
+  for ((i = 0; i < ${#rows[@]}; i += 2)); do
+    train_row "$kind" "${rows[i]}" "$steps" "${args[@]}" &
+    [ -n "${rows[i + 1]:-}" ] && train_row "$kind" "${rows[i + 1]}" "$steps" "${args[@]}" &
+    wait
+  done
+}
+
+pairs state "$STATE_STEPS" $STATE_ROWS
+pairs image "$IMAGE_STEPS" $IMAGE_ROWS
+variants=$(echo "$STATE_ROWS $IMAGE_ROWS" | tr ' ' '\n' | sort -u | tr '\n' ' ')
+[[ " $variants " == *" dp_ddpm "* ]] && variants="$variants dp_ddim"
+exe pusht_table --runs "$OUT" --observations state image --variants $variants --out docs/pusht

@@ -1,0 +1,160 @@
+"""Sections over DDS (the installed sim_bridge and policy_node, watched by the one TopicProbe):
+`nodes` (missed ticks and jitter at 100 Hz - 1 kHz), `boundaries` (setpoint steps at chunk
+boundaries), `bridge` (real-time factor and frames with colour + aligned depth), `startup`
+(policy_node's exec -> active)."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sfp_ros.benchmark.common import SEEDS
+from sfp_ros.evaluation.probe import TopicProbe
+from sfp_ros.ros import launcher
+
+
+def _start_nodes(logs: Path, tag: str, bridge_params: dict, policy_params: dict | None):
+    config = launcher.config_file("sim.yaml")
+    logs.mkdir(parents=True, exist_ok=True)
+    procs = [launcher.start("sim_bridge", config, bridge_params, log=logs / f"{tag}_bridge.log")]
+    if policy_params is not None:
+        procs.append(launcher.start("policy_node", config, policy_params,
+                                    log=logs / f"{tag}_policy.log"))
+    return procs
+
+
+def _stop_nodes(procs) -> list[int]:
+    return [launcher.stop(p) for p in reversed(procs)]
+
+
+def node_run(probe: TopicProbe, logs: Path, rate: float, seconds: float,
+             extra: dict | None = None, warmup: float = 2.0,
+             bridge: dict | None = None) -> dict[str, Any]:
+    """Bridge + policy_node (defaults of config/sim.yaml, setpoints stamped at publish) for
+    ``seconds`` after ``warmup``; the stream as the probe received it."""
+    params = {"control_rate": rate, "trajectory_stamp": "now", **(extra or {})}
+    tag = f"{rate:g}hz" + "".join(f"_{v}" for v in (extra or {}).values())
+    probe.diagnostics.clear()
+    probe.success, start = False, len(probe.setpoints)
+    procs = _start_nodes(logs, tag, {"seed": SEEDS[0], **(bridge or {})}, params)
+    try:
+        if not probe.wait(lambda: len(probe.setpoints) > start, 90.0):
+            raise RuntimeError(f"no setpoints at {rate:g} Hz; see {logs}/{tag}_policy.log")
+        time.sleep(warmup)
+        first = len(probe.setpoints)
+        time.sleep(seconds)
+        stream = probe.setpoints[first:]
+        probe.wait(lambda: "policy_node" in probe.diagnostics, 3.0)
+        time.sleep(1.1)  # a diagnostics message from after the recording
+        diag = dict(probe.diagnostics.get("policy_node", {}))
+        bridge = dict(probe.diagnostics.get("sim_bridge", {}))
+    finally:
+        codes = _stop_nodes(procs)
+    stamps = np.array([s.stamp for s in stream])
+    out = {"rate_hz": rate, **_stream_timing(stamps, rate, seconds),
+           "node": {k: diag.get(k) for k in ("tick_ms_p50", "tick_ms_p99", "tick_ms_max",
+                                             "compute_ms_p50", "compute_ms_p99",
+                                             "missed_ticks", "tick_late_ms_p99",
+                                             "tick_late_ms_max", "timing", "streamed")},
+           "bridge_reflexes": bridge.get("reflexes"), "exit_codes": codes,
+           "success": probe.success}
+    out["positions"] = np.array([s.value for s in stream])
+    return out
+
+
+def nodes_configuration() -> dict[str, Any]:
+    """What the DDS runs ran: config/sim.yaml's nodes (policy_node's defaults are the same:
+    a test keeps them equal), the shipped checkpoint and the bridge's camera."""
+    import yaml
+    from sfp_ros.ros import launcher
+    from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
+    config = yaml.safe_load(launcher.config_file("sim.yaml").read_text())
+    bridge = config["sim_bridge"]["ros__parameters"]
+    policy = config["policy_node"]["ros__parameters"]
+    return {"checkpoint": policy.get("checkpoint") or SHIPPED_CHECKPOINT.name,
+            "camera": f"{bridge['camera_width']}x{bridge['camera_height']} colour"
+                      f"{' + aligned depth' if bridge['camera_depth'] else ''} at "
+                      f"{bridge['camera_rate']:g} Hz, {bridge['camera_latency'] * 1e3:g} ms "
+                      "to publication",
+            "realtime_priority": policy["realtime_priority"], "timing": policy["timing"]}
+
+
+def _stream_timing(stamps: np.ndarray, rate: float, seconds: float) -> dict[str, Any]:
+    from sfp_ros.evaluation.stream_metrics import timing
+    return timing(stamps, 1.0 / rate, expected=int(round(seconds * rate)))
+
+
+def boundary_runs(probe: TopicProbe, logs: Path, seconds: float) -> dict[str, Any]:
+    """10 Hz reach over DDS (bridge: JTC on the effort interface): chunk-boundary vs in-chunk
+    setpoint steps over the whole run, for the paper's chunk start and the blended one."""
+    from sfp_ros.evaluation.stream_metrics import boundary_steps
+    out = {}
+    for mode in ("measured", "blend"):
+        run = node_run(probe, logs, 10.0, seconds, {"chunk_start": mode}, warmup=0.0)
+        out[mode] = {**boundary_steps(run.pop("positions"), 8), "success": run["success"],
+                     "missed": run["missed"]}
+    return out
+
+
+def bridge_run(probe: TopicProbe, logs: Path, width: int, height: int, seconds: float
+               ) -> dict[str, Any]:
+    """The bridge alone with colour + aligned depth at width x height, 15 Hz."""
+    params = {"camera_width": width, "camera_height": height, "camera_rate": 15.0,
+              "camera_depth": True}
+    probe.diagnostics.clear()
+    procs = _start_nodes(logs, f"bridge_{width}x{height}", params, None)
+    try:
+        if not probe.wait(lambda: "sim_bridge" in probe.diagnostics, 90.0):
+            raise RuntimeError(f"bridge never reported; see {logs}")
+        first_frame, first_joint = len(probe.frames), len(probe.joints)
+        time.sleep(seconds)
+        frames, joints = probe.frames[first_frame:], probe.joints[first_joint:]
+        time.sleep(1.1)
+        diag = dict(probe.diagnostics["sim_bridge"])
+    finally:
+        codes = _stop_nodes(procs)
+    joint_stamps = {round(j.stamp, 6) for j in joints}
+    inner = frames[1:-1]
+    matched = sum(round(f.stamp, 6) in joint_stamps for f in inner)
+    return {"size": f"{width}x{height}", "real_time_factor": float(diag["real_time_factor"]),
+            "frames_per_s": len(frames) / seconds,
+            "frames_rendered": int(diag.get("frames_rendered", 0)),
+            "frames_dropped": int(diag.get("frames_dropped", 0)),
+            "render_ms_p50": float(diag.get("render_ms_p50", "nan")),
+            "frame_stamps_matching_a_physics_step": matched / max(1, len(inner)),
+            "exit_codes": codes}
+
+
+def startup_runs(probe: TopicProbe, logs: Path, repeats: int) -> dict[str, Any]:
+    """policy_node with the shipped checkpoint, started as `ros2 run` starts it beside a
+    running bridge: exec -> active (its own "active" log line, stamped when logged) and
+    exec -> first setpoint, each of ``repeats`` starts."""
+    procs = _start_nodes(logs, "startup", {"seed": SEEDS[0]}, None)
+    active, first = [], []
+    try:
+        if not probe.wait(lambda: "sim_bridge" in probe.diagnostics, 90.0):
+            raise RuntimeError(f"bridge never reported; see {logs}")
+        for i in range(repeats):
+            lines, setpoints = len(probe.log_lines), len(probe.setpoints)
+            started_wall, started = time.time(), time.monotonic()
+            policy = launcher.start("policy_node", launcher.config_file("sim.yaml"), {},
+                                    log=logs / f"startup_{i}_policy.log")
+            try:
+                def activated():
+                    return [line for line in probe.log_lines[lines:]
+                            if line.value[0] == "policy_node"
+                            and line.value[1].startswith("active")]
+                if not probe.wait(lambda: activated() and len(probe.setpoints) > setpoints,
+                                  90.0):
+                    raise RuntimeError(f"policy_node never streamed; see {logs}")
+                active.append(activated()[0].stamp - started_wall)
+                first.append(probe.setpoints[setpoints].arrival - started)
+            finally:
+                launcher.stop(policy)
+    finally:
+        codes = _stop_nodes(procs)
+    return {"exec_to_active_s": active, "exec_to_first_setpoint_s": first,
+            "exec_to_active_s_median": float(np.median(active)),
+            "exit_codes": codes}

@@ -1,0 +1,99 @@
+"""`performance`: every benchmark section in one command and one run (ratios side by side).
+
+    performance --sections latency,ticks,nodes --out docs/performance [--quick]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from sfp_ros.benchmark import SECTIONS
+from sfp_ros.benchmark.common import jsonable, machine
+from sfp_ros.benchmark.report import markdown
+from sfp_ros.control.deadline import PLANNER_SWITCH_INTERVAL
+
+
+def run(sections: tuple[str, ...], quick: bool, logs: Path) -> dict[str, Any]:
+    torch.set_num_threads(1)
+    sys.setswitchinterval(PLANNER_SWITCH_INTERVAL)  # as in policy_node
+    scale = 0.1 if quick else 1.0
+    results: dict[str, Any] = {"machine": machine(), "quick": quick}
+    if "latency" in sections:
+        from sfp_ros.benchmark.latency import forward_floor, method_latency
+        repeats = 200 if quick else 2000
+        results["latency"] = {"floor": forward_floor(repeats),
+                              "state": method_latency(False, repeats // 10),
+                              "image": method_latency(True, repeats // 10)}
+    if "ticks" in sections:
+        from sfp_ros.benchmark.ticks import controller_ticks
+        results["ticks"] = [controller_ticks(rate, seconds * max(scale, 0.2)) for rate, seconds
+                            in ((10.0, 20.0), (100.0, 20.0), (500.0, 10.0), (1000.0, 10.0))]
+    if "smoothness" in sections:
+        from sfp_ros.benchmark.smoothness import smoothness_run
+        results["smoothness"] = [smoothness_run(rate, 2.0 if quick else 5.0)
+                                 for rate in (100.0, 1000.0)]
+    ros = [s for s in ("nodes", "boundaries", "bridge", "startup") if s in sections]
+    if ros:
+        import rclpy
+        from sfp_ros.benchmark import nodes
+        from sfp_ros.benchmark.smoothness import lagging_arm_boundaries
+        from sfp_ros.evaluation.probe import TopicProbe
+        rclpy.init()
+        probe = TopicProbe("performance_probe")
+        try:
+            if "startup" in sections:
+                results["startup"] = nodes.startup_runs(probe, logs, 2 if quick else 5)
+            if "nodes" in sections:  # 10 000 ticks at each rate
+                runs = [nodes.node_run(probe, logs, rate, 10000 / rate * scale)
+                        for rate in (100.0, 500.0, 1000.0)]
+                for r in runs:
+                    r.pop("positions")
+                results["nodes"] = runs
+                results["nodes_config"] = nodes.nodes_configuration()
+            if "boundaries" in sections:
+                results["boundaries"] = {"dds": nodes.boundary_runs(probe, logs, 6.0),
+                                         "lagging_arm": lagging_arm_boundaries()}
+            if "bridge" in sections:
+                results["bridge"] = [nodes.bridge_run(probe, logs, w, h, 15.0 * max(scale, 0.4))
+                                     for w, h in ((96, 96), (640, 480))]
+        finally:
+            probe.close()
+            rclpy.try_shutdown()
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, default=Path("docs/performance"),
+                        help="writes <out>.md and <out>.json")
+    parser.add_argument("--sections", default=",".join(SECTIONS),
+                        help=f"comma-separated subset of {','.join(SECTIONS)}")
+    parser.add_argument("--quick", action="store_true", help="a tenth of the samples")
+    parser.add_argument("--logs", type=Path, default=Path("out/performance_logs"))
+    args = parser.parse_args(argv)
+    sections = tuple(s.strip() for s in args.sections.split(",") if s.strip())
+    unknown = set(sections) - set(SECTIONS)
+    if unknown:
+        parser.error(f"unknown sections {sorted(unknown)}; choose from {SECTIONS}")
+    start = time.monotonic()
+    results = run(sections, args.quick, args.logs)
+    results["command"] = " ".join(["performance", *(sys.argv[1:] if argv is None else argv)])
+    results["date"] = time.strftime("%Y-%m-%d")
+    results["wall_s"] = time.monotonic() - start
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.with_suffix(".json").write_text(json.dumps(jsonable(results), indent=1))
+    args.out.with_suffix(".md").write_text(markdown(results))
+    print(markdown(results))
+    print(f"wrote {args.out}.md and {args.out}.json in {results['wall_s']:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,73 @@
+"""Section `ticks`: the streaming controller's tick (ROS-free) at 10 Hz - 1 kHz, paced by
+policy_node's deadline loop; chunk-boundary ticks apart, the safety filter's share."""
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import torch
+
+from sfp_ros.benchmark.common import FEATURES, ms, shipped
+
+
+def controller_ticks(rate: float, seconds: float) -> dict[str, Any]:
+    """The node's per-tick work without DDS, paced by the node's deadline loop (so the
+    planner thread and the sleeps between ticks are as in policy_node), on an arm that
+    follows every setpoint."""
+    from sfp_ros.control.deadline import DeadlineLoop
+    from sfp_ros.control.streaming import ControlConfig, StreamingController
+    from sfp_ros.control.deadline import SPIN_WAIT
+    from sfp_ros.robot.fr3 import FINGER_MAX, FR3ObservationRule, START_POSE, default_limits
+    loaded = shipped()
+    meta = loaded.metadata
+    config = ControlConfig(control_rate=rate, substeps=int(round(rate / 10.0)))
+    controller = StreamingController(loaded.policy, meta["dataset"],
+                                     FR3ObservationRule(3, None), config, default_limits())
+    controller.reset(0)
+    controller.filter = timed = _TimedFilter(controller.filter)
+    per_chunk = loaded.policy.config.t_chunk * config.substeps
+    state = {"q": np.concatenate([START_POSE, [FINGER_MAX]]), "i": 0}
+    ticks, boundary, errors = [], [], []
+
+    def tick() -> None:
+        i = state["i"]
+        now = 100.0 + i / rate
+        controller.update("joint_states", state["q"].copy(), now, now)
+        controller.update("features", FEATURES, now, now)
+        with torch.inference_mode():
+            result = controller.tick(now)
+        if result.setpoint is None:
+            errors.append(result.reason)
+            loop.stop()
+            return
+        state["q"] = np.concatenate([result.setpoint[:7], [result.setpoint[7] * FINGER_MAX]])
+        (boundary if i % per_chunk == 0 else ticks).append(result.compute_s)
+        state["i"] = i + 1
+        if state["i"] >= seconds * rate:
+            loop.stop()
+    loop = DeadlineLoop(1.0 / rate, tick, spin=SPIN_WAIT)
+    loop.run(time.sleep)
+    if errors:
+        raise RuntimeError(f"controller held: {errors[0]}")
+    skip = len(ticks) // 10  # warm-up
+    return {"rate_hz": rate, "tick": ms(ticks[skip:]), "boundary_tick": ms(boundary[1:]),
+            "filter": ms(timed.seconds[skip:]), "clipped": controller.stats.clipped,
+            "lead_ticks": config.lead_ticks, "missed": loop.stats.missed,
+            "late": ms(list(loop.stats.lateness))}
+
+
+class _TimedFilter:
+    """A safety filter whose calls are timed (everything else passes through)."""
+
+    def __init__(self, inner) -> None:
+        self._inner, self.seconds = inner, []
+
+    def __call__(self, setpoint):
+        start = time.perf_counter()
+        out = self._inner(setpoint)
+        self.seconds.append(time.perf_counter() - start)
+        return out
+
+    def __getattr__(self, name):
+        return getattr(self._inner, name)

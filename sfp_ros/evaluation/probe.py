@@ -1,0 +1,138 @@
+"""One probe of the nodes' topics, for the DDS evaluation, the demo, the benchmark and the tests.
+
+It sees what a user sees with `ros2 topic echo` / rqt: setpoints, joint states, camera frames,
+task success, diagnostics and policy_node's holds on /rosout; and it drives what a user drives
+(policy_node's lifecycle, /sim/reset). It spins on a thread of its own, so the callers' timing
+(a benchmark's sleeps, a test's assertions) never delays a callback.
+"""
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any, Callable, NamedTuple
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.srv import ChangeState
+from rcl_interfaces.msg import Log
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from sensor_msgs.msg import Image, JointState
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from sfp_ros.robot import topics
+from sfp_ros.ros.conversions import image_to_array, stamp_seconds
+
+
+class Sample(NamedTuple):
+    """arrival: this process's monotonic clock (s); stamp: the message's header stamp (s)."""
+
+    arrival: float
+    stamp: float
+    value: Any
+
+
+class TopicProbe:
+    """Records every message of the streams below as Samples, in order of arrival."""
+
+    def __init__(self, name: str = "sfp_probe", keep_frames: bool = False) -> None:
+        self.node = rclpy.create_node(name)
+        self.setpoints: list[Sample] = []  # value: positions of the first point
+        self.joints: list[Sample] = []  # value: positions
+        self.frames: list[Sample] = []  # value: the HxWx3 frame when keep_frames, else None
+        self.last_frame: Image | None = None
+        self.diagnostics: dict[str, dict[str, str]] = {}  # by status name, + "message"
+        self.diagnostics_times: dict[str, list[float]] = {"policy_node": [], "sim_bridge": []}
+        self.holds: list[str] = []  # policy_node's hold reasons (its /rosout errors)
+        self.log_lines: list[Sample] = []  # /rosout: stamp = when logged (wall clock),
+        #                                    value = (node name, message)
+        self.success = False
+        self.keep_frames = keep_frames
+        n = self.node
+        n.create_subscription(JointTrajectory, topics.SETPOINT, self._on_setpoint,
+                              QoSProfile(depth=2000))
+        n.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100)
+        n.create_subscription(Image, topics.COLOR, self._on_frame, 10)
+        n.create_subscription(Bool, topics.SUCCESS, self._on_success, 10)
+        n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 20)
+        # /rosout is transient local: lines logged before discovery matched arrive too
+        n.create_subscription(Log, "/rosout", self._on_log, QoSProfile(
+            depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.lifecycle = n.create_client(ChangeState, "/policy_node/change_state")
+        self.reset_client = n.create_client(Trigger, "/sim/reset")
+        self._executor = SingleThreadedExecutor()
+        self._executor.add_node(n)
+        self._stop = False
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop:
+            self._executor.spin_once(timeout_sec=0.01)
+
+    def _on_setpoint(self, msg: JointTrajectory) -> None:
+        self.setpoints.append(Sample(time.monotonic(), stamp_seconds(msg.header.stamp),
+                                     np.array(msg.points[0].positions)))
+
+    def _on_joints(self, msg: JointState) -> None:
+        self.joints.append(Sample(time.monotonic(), stamp_seconds(msg.header.stamp),
+                                  np.array(msg.position)))
+
+    def _on_frame(self, msg: Image) -> None:
+        self.last_frame = msg
+        self.frames.append(Sample(time.monotonic(), stamp_seconds(msg.header.stamp),
+                                  image_to_array(msg) if self.keep_frames else None))
+
+    def _on_success(self, msg: Bool) -> None:
+        self.success = self.success or msg.data
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            values["message"] = status.message
+            self.diagnostics[status.name] = values
+            self.diagnostics_times.setdefault(status.name, []).append(time.monotonic())
+
+    def _on_log(self, msg: Log) -> None:
+        self.log_lines.append(Sample(time.monotonic(), stamp_seconds(msg.stamp),
+                                     (msg.name, msg.msg)))
+        if msg.name == "policy_node" and msg.msg.startswith("holding: ") \
+                and msg.level >= Log.ERROR:
+            self.holds.append(msg.msg[len("holding: "):])
+
+    def wait(self, condition: Callable[[], bool], timeout: float) -> bool:
+        """Until condition() holds (True) or timeout seconds passed (its last value)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if condition():
+                return True
+            time.sleep(0.01)
+        return bool(condition())
+
+    def call(self, client, request, timeout: float = 10.0):
+        """A service call answered within timeout seconds, else RuntimeError."""
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise RuntimeError(f"service {client.srv_name} not available")
+        future = client.call_async(request)
+        if not self.wait(future.done, timeout) or future.result() is None:
+            raise RuntimeError(f"service {client.srv_name} did not answer")
+        return future.result()
+
+    def transition(self, transition_id: int, timeout: float = 90.0) -> bool:
+        """A lifecycle transition of policy_node (configure loads torch: slow when busy)."""
+        request = ChangeState.Request()
+        request.transition.id = transition_id
+        return bool(self.call(self.lifecycle, request, timeout).success)
+
+    def reset_sim(self) -> str:
+        """/sim/reset: the bridge's answer (the next episode, how this one ended)."""
+        return self.call(self.reset_client, Trigger.Request()).message
+
+    def close(self) -> None:
+        self._stop = True
+        self._thread.join()
+        self._executor.shutdown()
+        self.node.destroy_node()
