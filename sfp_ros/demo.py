@@ -18,6 +18,7 @@ from sfp_ros.core.checkpoint import load_checkpoint
 from sfp_ros.evaluation.dds import DdsEpisode, run_dds_episodes
 from sfp_ros.evaluation.evaluate import check_unseen
 from sfp_ros.checkpoints import PICK_LIFT_CHECKPOINT, SHIPPED_CHECKPOINT
+from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 from sfp_ros.robot.fr3 import Q_MAX, Q_MIN
 
 DEMO_SEED = 20_000  # demos: 20000+, evaluation 10000+, demonstrations 0-399
@@ -27,7 +28,8 @@ DEMO_CHECKPOINTS = {"reach": SHIPPED_CHECKPOINT, "pick_lift": PICK_LIFT_CHECKPOI
 def run_demo(episodes: int, video: Path | None, logs: Path, seed: int = DEMO_SEED,
              task_name: str = "reach") -> dict:
     checkpoint = DEMO_CHECKPOINTS[task_name]
-    check_unseen(load_checkpoint(checkpoint).config, range(seed, seed + episodes),
+    check_unseen(CheckpointMeta.from_dict(load_checkpoint(checkpoint).config),
+                 range(seed, seed + episodes),
                  checkpoint)  # a demo on training scenes would show nothing
     results, diagnostics, codes, frames = run_dds_episodes(
         task_name, checkpoint, episodes, seed, logs, video=video is not None,

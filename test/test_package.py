@@ -57,7 +57,7 @@ def test_every_import_of_the_package_is_declared():
               "rosgraph_msgs": "rosgraph_msgs", "franka_msgs": "franka_msgs",
               "launch": "launch", "launch_ros": "launch_ros", "rcl_interfaces": "rcl_interfaces"}
     sim_only = {"mujoco", "pinocchio", "imageio", "gymnasium", "gym_pusht", "pygame",
-                "pymunk", "shapely", "cv2"}  # the simulator and benchmarks (requirements.txt)
+                "pymunk", "shapely", "cv2", "zarr"}  # simulators, benchmarks (requirements.txt)
     files = [p for p in (ROOT / "sfp_ros").rglob("*.py")] + list((ROOT / "launch").glob("*.py"))
     imported = set()
     for path in files:

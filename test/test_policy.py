@@ -11,6 +11,7 @@ from sfp_ros.policy.encoders import EncoderConfig
 from sfp_ros.policy.io import build_policy, load_policy, save_policy
 from sfp_ros.policy.variants import VARIANTS, trained_variants, variant
 from sfp_ros.recording.episode import Episode
+from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, FINGER_MAX
 
 
@@ -102,6 +103,17 @@ def _policy(name, image=False):
     return policy, data
 
 
+def _meta(data: WindowDataset, name: str) -> dict:
+    """The checkpoint contract train writes, for this test's policies."""
+    from dataclasses import asdict
+    return CheckpointMeta(
+        task="toy", variant=name, method=variant(name).method, t_chunk=4, demo_hz=10.0,
+        obs_dim=data.obs_dim, features_dim=data.obs_dim - 8, image_shape=data.image_shape,
+        obs_horizon=2, t_pred=8, target=data.config.target, uses_image=data.config.image,
+        uses_features=True, arm_joints=ARM_JOINTS, gripper_joint=FINGER_JOINTS[0],
+        dataset=asdict(data.config)).to_dict()
+
+
 @pytest.mark.parametrize("name", [n for n in VARIANTS if VARIANTS[n].checkpoint_of is None])
 def test_every_method_trains_and_executes_through_one_interface(name, tmp_path):
     policy, data = _policy(name, image=name == "sfp_state")
@@ -121,8 +133,7 @@ def test_every_method_trains_and_executes_through_one_interface(name, tmp_path):
     assert len(actions) == 4 and actions[0].shape == (1, 8)
     assert policy.forwards_per_chunk() == {"sfp": 4, "diffusion": 100, "flow_chunk": 10,
                                            "regression": 1}[policy.config.method]
-    path = save_policy(tmp_path / "p.safetensors", policy,
-                       {"robot": {"arm_joints": list(ARM_JOINTS)}, "dataset": {}})
+    path = save_policy(tmp_path / "p.safetensors", policy, _meta(data, name))
     loaded = load_policy(path)
     loaded.policy.reset(seed=3)
     loaded.policy.begin_chunk(batch.obs_state[:1],
@@ -153,16 +164,16 @@ def test_sfp_streams_one_forward_per_action_and_starts_at_the_given_state(monkey
 
 
 def test_ddim_runs_the_ddpm_checkpoint_with_ten_steps(tmp_path):
-    policy, _ = _policy("dp_ddpm")
-    path = save_policy(tmp_path / "dp.safetensors", policy, {})
+    policy, data = _policy("dp_ddpm")
+    path = save_policy(tmp_path / "dp.safetensors", policy, _meta(data, "dp_ddpm"))
     ddim = load_policy(path, params=VARIANTS["dp_ddim"].exec_params).policy
     assert ddim.forwards_per_chunk() == 10 and policy.forwards_per_chunk() == 100
     assert trained_variants(["dp_ddim", "dp_ddpm", "sfp_state"]) == ["dp_ddpm", "sfp_state"]
 
 
 def test_loading_rejects_unknown_parameters_and_shape_mismatches(tmp_path):
-    policy, _ = _policy("sfp_state")
-    path = save_policy(tmp_path / "p.safetensors", policy, {})
+    policy, data = _policy("sfp_state")
+    path = save_policy(tmp_path / "p.safetensors", policy, _meta(data, "sfp_state"))
     with pytest.raises(CheckpointError, match="unknown sfp parameters"):
         load_policy(path, params={"sigma": 1.0})
     checkpoint = load_checkpoint(path)

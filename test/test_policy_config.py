@@ -4,19 +4,34 @@ import pytest
 from sfp_ros.core.checkpoint import load_checkpoint
 from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
 from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
+from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 from sfp_ros.robot.fr3 import ARM_JOINTS
 
-META = {"robot": {"arm_joints": list(ARM_JOINTS), "gripper_joint": "fr3_finger_joint1",
+
+def meta(method: str = "sfp") -> CheckpointMeta:
+    return CheckpointMeta.from_dict({
+        "robot": {"arm_joints": list(ARM_JOINTS), "gripper_joint": "fr3_finger_joint1",
                   "control_hz": 10.0, "obs_dim": 11, "features_dim": 3, "image_shape": None},
-        "dataset": {"features": True, "image": False}}
+        "dataset": {"features": True, "image": False, "obs_horizon": 2, "t_pred": 16,
+                    "target": "state"},
+        "policy": {"method": method, "action_dim": 8, "t_chunk": 8}})
 
 
 def test_defaults_match_the_shipped_checkpoint_and_faster_rates_become_substeps():
+    shipped = CheckpointMeta.from_dict(load_checkpoint(SHIPPED_CHECKPOINT).config)
+    assert check_checkpoint_matches(shipped, PolicyNodeConfig()) == 1
+    assert check_checkpoint_matches(shipped, PolicyNodeConfig(control_rate=50.0)) == 5
+    assert check_checkpoint_matches(meta(), PolicyNodeConfig(control_rate=1000.0)) == 100
+
+
+def test_the_typed_contract_reads_what_train_writes_and_refuses_an_incomplete_one():
     shipped = load_checkpoint(SHIPPED_CHECKPOINT).config
-    method = shipped["policy"]["method"]
-    assert check_checkpoint_matches(shipped, method, PolicyNodeConfig()) == 1
-    assert check_checkpoint_matches(shipped, method, PolicyNodeConfig(control_rate=50.0)) == 5
-    assert check_checkpoint_matches(META, "sfp", PolicyNodeConfig(control_rate=1000.0)) == 100
+    typed = CheckpointMeta.from_dict(shipped)
+    assert typed.arm_joints == ARM_JOINTS and typed.image_shape == (4, 96, 96)
+    assert typed.t_chunk == 8 and typed.observed_features is None and typed.image_channels == 4
+    assert CheckpointMeta.from_dict({**shipped, **typed.to_dict()}) == typed  # round trip
+    with pytest.raises(ValueError, match="incomplete"):
+        CheckpointMeta.from_dict({"robot": shipped["robot"]})
 
 
 @pytest.mark.parametrize("config, method, message", [
@@ -28,7 +43,7 @@ def test_defaults_match_the_shipped_checkpoint_and_faster_rates_become_substeps(
 ])
 def test_mismatches_are_refused_with_the_reason(config, method, message):
     with pytest.raises(ValueError, match=message):
-        check_checkpoint_matches(META, method, config)
+        check_checkpoint_matches(meta(method), config)
 
 
 @pytest.mark.parametrize("kwargs, message", [

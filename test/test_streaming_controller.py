@@ -50,10 +50,10 @@ class Arm:
 
 
 def _controller(loaded, rate=RATE, **kwargs):
-    meta = loaded.metadata
-    rule = FR3ObservationRule(meta["robot"]["features_dim"], None)
+    meta = loaded.meta
+    rule = FR3ObservationRule(meta.observed_features, None)
     config = ControlConfig(control_rate=rate, substeps=int(rate / 10.0), **kwargs)
-    return StreamingController(loaded.policy, meta["dataset"], rule, config, default_limits())
+    return StreamingController(loaded.policy, meta, rule, config, default_limits())
 
 
 def _stream(arm, ticks):
@@ -91,10 +91,10 @@ def test_silence_holds_at_once_brakes_smoothly_and_re_arms_after_valid_ticks(loa
 def test_camera_frames_have_their_own_stale_timeout(loaded):
     """Frames come at 15-30 Hz: a strict joint-state timeout (0.1 s) does not hold on every
     frame gap; a camera silent past image_stale_timeout (0.3 s) does."""
-    meta = loaded.metadata
-    rule = FR3ObservationRule(meta["robot"]["features_dim"], (8, 8))
+    meta = loaded.meta
+    rule = FR3ObservationRule(meta.observed_features, (8, 8))
     config = ControlConfig(control_rate=RATE, stale_timeout=0.1, image_stale_timeout=0.3)
-    controller = StreamingController(loaded.policy, meta["dataset"], rule, config,
+    controller = StreamingController(loaded.policy, meta, rule, config,
                                      default_limits())
     arm = Arm(controller)
     frame = np.zeros((8, 8, 3), np.uint8)
@@ -234,9 +234,9 @@ def _check_limits(setpoints, rate):
 def _still_arm_stream(loaded, mode, ticks=16):
     """Setpoints (no filter) while the readings stay at the start pose: the command drifts
     away from the measured state, the lag a slow arm would show."""
-    meta = loaded.metadata
-    rule = FR3ObservationRule(meta["robot"]["features_dim"], None)
-    controller = StreamingController(loaded.policy, meta["dataset"], rule,
+    meta = loaded.meta
+    rule = FR3ObservationRule(meta.observed_features, None)
+    controller = StreamingController(loaded.policy, meta, rule,
                                      ControlConfig(control_rate=RATE, chunk_start=mode), None)
     controller.reset(0)
     joints, out = np.concatenate([START_POSE, [FINGER_MAX]]), []
@@ -281,9 +281,9 @@ def test_planning_ahead_encodes_on_a_worker_and_changes_nothing_for_steady_input
     loaded.policy.encode = spy
     try:
         for plan_ahead in (0.0, 0.005):
-            meta = loaded.metadata  # no filter: the still arm never counts as lagging
+            meta = loaded.meta  # no filter: the still arm never counts as lagging
             controller = StreamingController(
-                loaded.policy, meta["dataset"], FR3ObservationRule(3, None),
+                loaded.policy, meta, FR3ObservationRule(meta.observed_features, None),
                 ControlConfig(control_rate=100.0, substeps=10, plan_ahead=plan_ahead), None)
             assert controller.config.lead_ticks == (1 if plan_ahead else 0)
             controller.reset(0)

@@ -65,15 +65,15 @@ def test_shipped_camera_checkpoints_succeed_on_unseen_scenes_from_pixels_and_joi
     from sfp_ros.demo import DEMO_SEED
     from sfp_ros.evaluation.evaluate import check_unseen
     loaded = load_policy(checkpoint)
-    meta = loaded.metadata
-    assert meta["task"] == task
-    assert meta["dataset"]["features"] is False and meta["dataset"]["depth"] is True
-    assert meta["robot"]["image_shape"] == [4, 96, 96]
-    assert meta["robot"]["camera_frame"] == [96, 128]  # rendered 4:3, as a D435 streams
+    meta = loaded.meta
+    assert meta.task == task
+    assert meta.uses_features is False and meta.depth is True
+    assert meta.image_shape == (4, 96, 96)
+    assert meta.camera_frame == (96, 128)  # rendered 4:3, as a D435 streams
     check_unseen(meta, range(DEMO_SEED, DEMO_SEED + 100), checkpoint)
     env = make_task_env(task, control_hz=10.0, image_shape=(96, 96),
                         camera_frame=(96, 128), depth=True,
-                        trained_k=meta["robot"]["camera_k"])
+                        trained_k=meta.camera_k)
     assert "features" not in env.observation_rule.names
     results = [run_policy_episode(env, loaded.policy, meta, 50_000 + i)
                for i in range(episodes)]
@@ -91,10 +91,10 @@ def test_shipped_camera_policy_reaches_through_another_d435_lens(lens):
     policy_node warps it with camera_info: reach succeeds as often as through the nominal
     lens (the 50-episode rows: docs/results.md)."""
     loaded = load_policy(SHIPPED_CHECKPOINT)
-    meta = loaded.metadata
+    meta = loaded.meta
     frame = (720, 1280) if lens == "1280x720" else (480, 640)
     env = make_task_env("reach", 10.0, image_shape=(96, 96), camera_frame=frame, depth=True,
-                        trained_k=meta["robot"]["camera_k"], lens=LENSES[lens])
+                        trained_k=meta.camera_k, lens=LENSES[lens])
     results = [run_policy_episode(env, loaded.policy, meta, 51_000 + i) for i in range(10)]
     env.close()
     assert sum(r.success for r in results) >= 8
@@ -106,12 +106,12 @@ def test_privileged_checkpoint_reaches_unseen_goals_in_closed_loop():
     loaded = load_policy(PRIVILEGED_CHECKPOINT)
     assert loaded.metadata["training"]["train_episodes"] >= 90  # trained by this pipeline
     assert loaded.metadata["training"]["episode_seeds"] == list(range(100))
-    check_unseen(loaded.metadata, range(DEMO_SEED, DEMO_SEED + 100), PRIVILEGED_CHECKPOINT)
+    check_unseen(loaded.meta, range(DEMO_SEED, DEMO_SEED + 100), PRIVILEGED_CHECKPOINT)
     with pytest.raises(ValueError, match="trained on episode seeds"):
-        check_unseen(loaded.metadata, range(0, 10), PRIVILEGED_CHECKPOINT)  # the old demo
+        check_unseen(loaded.meta, range(0, 10), PRIVILEGED_CHECKPOINT)  # the old demo
     env = make_task_env("reach", control_hz=10.0,
-                        features_dim=loaded.metadata["robot"]["features_dim"])
-    results = [run_policy_episode(env, loaded.policy, loaded.metadata, 50_000 + i)
+                        features_dim=loaded.meta.observed_features)
+    results = [run_policy_episode(env, loaded.policy, loaded.meta, 50_000 + i)
                for i in range(20)]
     assert sum(r.success for r in results) >= 19
 
@@ -121,9 +121,9 @@ def test_evaluation_runs_the_node_controller_with_euler_substeps():
     StreamingController policy_node steps."""
     loaded = load_policy(PRIVILEGED_CHECKPOINT)
     env = make_task_env("reach", control_hz=100.0,
-                        features_dim=loaded.metadata["robot"]["features_dim"])
+                        features_dim=loaded.meta.observed_features)
     control = ControlConfig(control_rate=100.0, substeps=10)
-    results = [run_policy_episode(env, loaded.policy, loaded.metadata, 50_100 + i, control)
+    results = [run_policy_episode(env, loaded.policy, loaded.meta, 50_100 + i, control)
                for i in range(5)]
     assert sum(r.success for r in results) >= 4
     assert loaded.policy.forwards_per_chunk() == 80  # 8 actions x 10 sub-steps
@@ -159,7 +159,7 @@ def test_an_arm_that_cannot_follow_ends_its_episode_as_a_failure_not_the_evaluat
     evaluation counts a failed, blocked episode and goes on."""
     loaded = load_policy(PRIVILEGED_CHECKPOINT)
     env = make_task_env("reach", control_hz=10.0,
-                        features_dim=loaded.metadata["robot"]["features_dim"])
+                        features_dim=loaded.meta.observed_features)
     step = env.step
 
     def blocked_step(action):  # from the 5th step the arm reads 0.5 rad off its setpoint
@@ -169,7 +169,7 @@ def test_an_arm_that_cannot_follow_ends_its_episode_as_a_failure_not_the_evaluat
                 np.r_[0.5, np.zeros(7)]
         return result
     env.step = blocked_step
-    result = run_policy_episode(env, loaded.policy, loaded.metadata, 50_200)
+    result = run_policy_episode(env, loaded.policy, loaded.meta, 50_200)
     env.close()
     assert not result.success and 5 <= result.steps <= 7  # ended at the hold, not timed out
     assert "moved externally" in result.info["blocked"]

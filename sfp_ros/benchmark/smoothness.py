@@ -18,9 +18,9 @@ def smoothness_run(rate: float, seconds: float) -> dict[str, Any]:
     from sfp_ros.evaluation.stream_metrics import reflexes, servo_stream, smoothness
     from sfp_ros.tasks.fr3_sim import FR3TaskEnv
     loaded = shipped()
-    meta = loaded.metadata
-    env = FR3TaskEnv("reach", rate, None, meta["robot"]["features_dim"])
-    per = int(round(rate / 10.0))
+    meta = loaded.meta
+    env = FR3TaskEnv("reach", rate, None, meta.observed_features)
+    per = meta.substeps(rate)  # control ticks per demo step
     streams: dict[str, list[np.ndarray]] = {"substepped": [], "interpolated": []}
     reached = {kind: 0 for kind in streams}
     with torch.inference_mode():
@@ -28,8 +28,9 @@ def smoothness_run(rate: float, seconds: float) -> dict[str, Any]:
             for kind in streams:
                 control_rate = rate if kind == "substepped" else 10.0
                 controller = StreamingController(
-                    loaded.policy, meta["dataset"], env.observation_rule,
-                    ControlConfig(control_rate=control_rate, substeps=int(control_rate / 10)),
+                    loaded.policy, meta, env.observation_rule,
+                    ControlConfig(control_rate=control_rate,
+                                  substeps=meta.substeps(control_rate)),
                     env.limits)
                 result = env.reset(seed)
                 controller.reset(seed)
@@ -77,8 +78,8 @@ def lagging_arm_boundaries() -> dict[str, Any]:
     out = {}
     joints = np.concatenate([START_POSE, [FINGER_MAX]])
     for mode in ("measured", "blend"):
-        controller = StreamingController(loaded.policy, loaded.metadata["dataset"],
-                                         FR3ObservationRule(3, None),
+        controller = StreamingController(loaded.policy, loaded.meta,
+                                         FR3ObservationRule(loaded.meta.observed_features, None),
                                          ControlConfig(chunk_start=mode), None)
         controller.reset(0)
         stream = []
@@ -88,5 +89,5 @@ def lagging_arm_boundaries() -> dict[str, Any]:
                 controller.update("joint_states", joints, now, now)
                 controller.update("features", FEATURES, now, now)
                 stream.append(controller.tick(now).setpoint[:7])
-        out[mode] = boundary_steps(np.array(stream), 8)
+        out[mode] = boundary_steps(np.array(stream), loaded.meta.t_chunk)
     return out

@@ -20,10 +20,11 @@ def controller_ticks(rate: float, seconds: float) -> dict[str, Any]:
     from sfp_ros.control.deadline import SPIN_WAIT
     from sfp_ros.robot.fr3 import FINGER_MAX, FR3ObservationRule, START_POSE, default_limits
     loaded = shipped()
-    meta = loaded.metadata
-    config = ControlConfig(control_rate=rate, substeps=int(round(rate / 10.0)))
-    controller = StreamingController(loaded.policy, meta["dataset"],
-                                     FR3ObservationRule(3, None), config, default_limits())
+    meta = loaded.meta
+    config = ControlConfig(control_rate=rate, substeps=meta.substeps(rate))
+    controller = StreamingController(loaded.policy, meta,
+                                     FR3ObservationRule(meta.observed_features, None), config,
+                                     default_limits())
     controller.reset(0)
     controller.filter = timed = _TimedFilter(controller.filter)
     per_chunk = loaded.policy.config.t_chunk * config.substeps

@@ -26,26 +26,14 @@ import time
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any, Protocol
 
 import numpy as np
 import torch
 
 from sfp_ros.core.safety import SafetyFilter, SafetyLimits
 from sfp_ros.policy.base import Policy
-
-
-class ObservationRule(Protocol):
-    """A robot's inputs -> the policy's observation (see sfp_ros.robot.fr3)."""
-
-    names: tuple[str, ...]
-    tracked_dims: int
-
-    def check(self, name: str, value: np.ndarray, previous: np.ndarray | None,
-              dt: float) -> str: ...
-
-    def compose(self, values: dict[str, np.ndarray], command: np.ndarray | None
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+from sfp_ros.robot.checkpoint_meta import CheckpointMeta
+from sfp_ros.robot.observation_rule import ObservationRule
 
 
 @dataclass(frozen=True)
@@ -103,19 +91,6 @@ class ControlConfig:
         if self.substeps == 1:
             return 0
         return min(self.substeps - 1, math.ceil(self.plan_ahead * self.control_rate - 1e-9))
-
-
-def euler_substeps(control_rate: float, demo_hz: float, method: str) -> int:
-    """Euler sub-steps per demo action at control_rate; ValueError unless control_rate is an
-    integer multiple of the demo rate (and only SFP can run faster than it)."""
-    ratio = control_rate / demo_hz
-    substeps = int(round(ratio))
-    if substeps < 1 or abs(ratio - substeps) > 1e-6:
-        raise ValueError(f"control_rate {control_rate:g} Hz must be an integer multiple "
-                         f"of the demo rate {demo_hz:g} Hz")
-    if substeps > 1 and method != "sfp":
-        raise ValueError("only SFP can run faster than the demo rate (as Euler sub-steps)")
-    return substeps
 
 
 @dataclass
@@ -207,10 +182,10 @@ class ObservationHistory:
 class StreamingController:
     """Inputs in (update / reject), one setpoint or hold out per tick()."""
 
-    def __init__(self, policy: Policy, dataset: dict[str, Any], rule: ObservationRule,
+    def __init__(self, policy: Policy, meta: CheckpointMeta, rule: ObservationRule,
                  config: ControlConfig, limits: SafetyLimits | None) -> None:
         self.policy = policy
-        self.dataset = dataset
+        self.meta = meta
         self.rule = rule
         self.config = config
         self.filter = None if limits is None else SafetyFilter(limits, 1.0 / config.control_rate)
@@ -362,7 +337,7 @@ class StreamingController:
     def _next_action(self, state: np.ndarray) -> np.ndarray:
         policy = self.policy
         if policy.chunk_done:
-            state_start = self.dataset["target"] == "state"
+            state_start = self.meta.target == "state"
             start = torch.as_tensor(state if state_start else self.command,
                                     dtype=torch.float32, device=policy.device).unsqueeze(0)
             self._offset = self.command - state if state_start and \
@@ -417,7 +392,7 @@ class StreamingController:
             self.filter.reset(start)
             start = self.filter.setpoint
         self.command = start
-        self.history = ObservationHistory(self.dataset["obs_horizon"], self.dataset["image"])
+        self.history = ObservationHistory(self.meta.obs_horizon, self.meta.uses_image)
         self.policy.clear_chunk()
         self._tick_index, self._plan = 0, None
         self.holding, self.reason = False, ""

@@ -24,10 +24,11 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from sfp_ros.control.streaming import ControlConfig, euler_substeps
+from sfp_ros.control.streaming import ControlConfig
 from sfp_ros.core.checkpoint import load_checkpoint
 from sfp_ros.policy.io import load_policy
 from sfp_ros.robot.camera import parse_size
+from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 from sfp_ros.evaluation.rollout import EpisodeResult, run_policy_episode
 from sfp_ros.policy.variants import VARIANTS, variant
 from sfp_ros.tasks import make_task_env
@@ -91,9 +92,9 @@ def save_video(frames: list[np.ndarray], path: Path, fps: float) -> None:
     imageio.mimwrite(path, frames, fps=fps, macro_block_size=1)
 
 
-def check_unseen(metadata: dict, seeds: range, path: Path) -> None:
-    """ValueError if an episode seed was trained or validated on (checkpoint metadata)."""
-    trained = set(metadata.get("training", {}).get("episode_seeds") or [])
+def check_unseen(meta: CheckpointMeta, seeds: range, path: Path) -> None:
+    """ValueError if an episode seed was trained or validated on."""
+    trained = set(meta.episode_seeds)
     overlap = sorted(trained & set(seeds))
     if overlap:
         raise ValueError(f"{path} was trained on episode seeds {overlap[:5]}"
@@ -102,11 +103,11 @@ def check_unseen(metadata: dict, seeds: range, path: Path) -> None:
                          "--allow-seed-overlap")
 
 
-def check_evaluable(meta: dict, task: str, path: Path, seeds: range,
+def check_evaluable(meta: CheckpointMeta, task: str, path: Path, seeds: range,
                     allow_seed_overlap: bool) -> None:
     """ValueError unless the checkpoint was trained on ``task`` and never saw ``seeds``."""
-    if meta.get("task") not in (task, "unknown"):
-        raise ValueError(f"{path} was trained on {meta.get('task')!r}, not {task!r}")
+    if meta.task not in (task, "unknown"):
+        raise ValueError(f"{path} was trained on {meta.task!r}, not {task!r}")
     if not allow_seed_overlap:
         check_unseen(meta, seeds, path)
 
@@ -138,27 +139,22 @@ def evaluate_checkpoint(task: str, path: Path, name: str, episodes: int, seed: i
     timed as the bridge times it (camera_timing, default the D435 model) and warped from
     the rendered lens (another unit's: lens) into the trained one as policy_node warps it."""
     loaded = load_policy(path, params=exec_params)
-    meta = loaded.metadata
+    meta = loaded.meta
     check_evaluable(meta, task, path, range(seed, seed + episodes), allow_seed_overlap)
-    robot = meta["robot"]
-    image_shape = robot["image_shape"]
-    demo_hz = robot["control_hz"]
-    hz = control_rate or demo_hz
-    substeps = euler_substeps(hz, demo_hz, loaded.policy.config.method)
-    features = robot.get("features_dim") if meta["dataset"]["features"] else None
-    shape = tuple(image_shape[1:]) if image_shape else None
+    hz = control_rate or meta.demo_hz
+    shape, features = meta.image_size, meta.observed_features
     # rendered as recorded (or as asked: another resolution of the same lens), fitted as on
     # the robot
-    frame = camera_frame or robot.get("camera_frame")
+    frame = camera_frame or meta.camera_frame
     timing = camera_timing or CameraTiming()
-    env = make_task_env(task, hz, shape, features, camera_timing=timing,
-                        camera_frame=tuple(frame) if frame else None,
-                        depth=bool(image_shape) and image_shape[0] == 4,
-                        trained_k=robot.get("camera_k") if shape else None, lens=lens)
+    env = make_task_env(task, hz, shape, features, camera_timing=timing, camera_frame=frame,
+                        depth=meta.image_channels == 4,
+                        trained_k=meta.camera_k if shape else None, lens=lens)
     # state policies render only the filmed episodes, in an env of their own
-    film_env = env if image_shape or not video else make_task_env(
+    film_env = env if shape or not video else make_task_env(
         task, hz, shape, features, video_size, camera_timing=timing)
-    control = ControlConfig(control_rate=hz, substeps=substeps, chunk_start=chunk_start)
+    control = ControlConfig(control_rate=hz, substeps=meta.substeps(hz),
+                            chunk_start=chunk_start)
     results = []
     with torch.inference_mode():
         for i in tqdm(range(episodes), desc=f"{task}/{name}", leave=False):
@@ -173,8 +169,8 @@ def evaluate_checkpoint(task: str, path: Path, name: str, episodes: int, seed: i
         film_env.close()
     summary = summarize(results, loaded.policy.forwards_per_chunk())
     summary.update(task=task, variant=name, checkpoint=str(path), control_hz=hz,
-                   observation=observation_kind(meta),
-                   train_seconds=meta["training"]["seconds"], chunk_start=chunk_start)
+                   observation=observation_kind(meta), train_seconds=meta.train_seconds,
+                   chunk_start=chunk_start)
     return summary
 
 
@@ -186,10 +182,10 @@ def evaluate_over_dds(task: str, path: Path, name: str, episodes: int, seed: int
     and policy_node with this checkpoint, over DDS on this machine."""
     from sfp_ros.evaluation.dds import run_dds_episodes
     loaded = load_policy(path)
-    meta = loaded.metadata
+    meta = loaded.meta
     check_evaluable(meta, task, path, range(seed, seed + episodes), allow_seed_overlap)
     timing = camera_timing or CameraTiming()
-    hz = control_rate or meta["robot"]["control_hz"]
+    hz = control_rate or meta.demo_hz
     results, diagnostics, codes, _ = run_dds_episodes(
         task, path, episodes, seed, logs, control_rate=hz,
         bridge_params={"camera_rate": timing.rate, "camera_latency": timing.latency},
@@ -216,16 +212,16 @@ def evaluate_over_dds(task: str, path: Path, name: str, episodes: int, seed: int
         "would_be_reflexes": bridge.get("reflexes"), "exit_codes": codes,
         "task": task, "variant": f"{name} over DDS", "transport": "dds",
         "checkpoint": str(path), "control_hz": hz, "observation": observation_kind(meta),
-        "train_seconds": meta["training"]["seconds"]}
+        "train_seconds": meta.train_seconds}
 
 
-def observation_kind(meta: dict) -> str:
+def observation_kind(meta: CheckpointMeta) -> str:
     """What a policy sees, as the results table names it (task features are privileged:
     only the simulator has them)."""
-    dataset, shape = meta["dataset"], meta["robot"]["image_shape"]
-    seen = [("camera colour + depth" if shape[0] == 4 else "camera colour")] if shape else []
-    seen.append("privileged state" if dataset["features"] else "joint state")
-    trained = " (object pose as a training target)" if dataset.get("aux_features") else ""
+    seen = [("camera colour + depth" if meta.image_channels == 4 else "camera colour")] \
+        if meta.uses_image else []
+    seen.append("privileged state" if meta.uses_features else "joint state")
+    trained = " (object pose as a training target)" if meta.aux_features else ""
     return ", ".join(seen) + trained
 
 
@@ -274,7 +270,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     if args.checkpoint is not None:
-        name = str(load_checkpoint(args.checkpoint).config.get("variant", "policy"))
+        name = CheckpointMeta.from_dict(load_checkpoint(args.checkpoint).config).variant
         jobs = [(name, args.checkpoint, {})]
     else:
         jobs = []

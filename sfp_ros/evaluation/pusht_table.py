@@ -59,9 +59,8 @@ def evaluated(path: Path, name: str, episodes: int, exec_params: dict) -> dict:
     return summary
 
 
-def train_command(meta: dict) -> str:
+def train_command(training: dict) -> str:
     """The `train` command line that made a checkpoint (its non-default settings)."""
-    training = meta["training"]
     defaults = {f.name: f.default for f in fields(TrainConfig)}
     parts = ["train"]
     for name in ("data", "out", "variant"):
@@ -83,18 +82,18 @@ def row(runs: Path, kind: str, name: str, snapshots: int, episodes: int) -> dict
         summary = evaluated(path, name, episodes, spec.exec_params)
         scores.append(summary["score_mean"])
         rates.append(summary["success_rate"])
-        meta = load_policy(path).metadata["training"]
-        steps.append(int(meta.get("step", meta["steps"])))
+        training = load_policy(path).meta.training
+        steps.append(int(training.get("step", training["steps"])))
     best = int(np.argmax(scores))
     final = json.loads((folder / f"eval_{name}_policy_{episodes}.json").read_text())
-    meta = load_policy(folder / "policy.safetensors").metadata
+    meta = load_policy(folder / "policy.safetensors").meta
     return {"observation": kind, "variant": name, "target": spec.target,
             "score_mean_of_last": float(np.mean(scores)), "score_best": scores[best],
             "best_step": steps[best], "steps": steps, "scores": scores,
             "success_rates": rates, "final_score_ci95": final["score_ci95"],
             "final_success_rate": final["success_rate"],
             "final_success_ci95": final["success_ci95"],
-            "train_seconds": meta["training"]["seconds"], "command": train_command(meta),
+            "train_seconds": meta.train_seconds, "command": train_command(meta.training),
             "folder": str(folder)}
 
 

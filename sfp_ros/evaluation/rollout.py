@@ -12,6 +12,7 @@ import numpy as np
 
 from sfp_ros.control.streaming import ControlConfig, StreamingController
 from sfp_ros.policy.base import Policy
+from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 from sfp_ros.tasks.base import TaskEnv
 
 
@@ -36,13 +37,13 @@ class EpisodeResult:
     setpoints: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
 
 
-def run_policy_episode(env: TaskEnv, policy: Policy, metadata: dict, seed: int,
+def run_policy_episode(env: TaskEnv, policy: Policy, meta: CheckpointMeta, seed: int,
                        control: ControlConfig | None = None,
                        record_video: bool = False) -> EpisodeResult:
     """One seeded episode through the streaming controller policy_node runs (sub-steps,
     safety filter, chunk restarts included); success as soon as the task reports it."""
     control = control or ControlConfig(control_rate=env.control_hz)
-    controller = StreamingController(policy, metadata["dataset"], env.observation_rule,
+    controller = StreamingController(policy, meta, env.observation_rule,
                                      control, env.limits)
     result = env.reset(seed)
     controller.reset(seed)

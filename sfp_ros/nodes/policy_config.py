@@ -7,10 +7,11 @@ from pathlib import Path
 from typing import Any
 
 from sfp_ros.control.deadline import SPIN_WAIT
-from sfp_ros.control.streaming import ControlConfig, euler_substeps
+from sfp_ros.control.streaming import ControlConfig
 from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
 from sfp_ros.core.safety import SafetyLimits
 from sfp_ros.robot import topics
+from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, ROBOT_STATE_TOPIC, default_limits
 
 OUTPUTS = ("joint_trajectory", "forward_command")
@@ -141,23 +142,19 @@ class PolicyNodeConfig:
         return {f.name: getattr(default, f.name) for f in fields(cls)}
 
 
-def check_checkpoint_matches(metadata: dict[str, Any], method: str,
-                             config: PolicyNodeConfig) -> int:
+def check_checkpoint_matches(meta: CheckpointMeta, config: PolicyNodeConfig) -> int:
     """Refuse a checkpoint made for another robot or rate; returns Euler sub-steps per tick.
 
     Raises ValueError naming the mismatch (joint names, control rate, observation layout).
     """
-    robot = metadata.get("robot")
-    if not isinstance(robot, dict):
-        raise ValueError("checkpoint has no robot metadata")
-    if list(robot.get("arm_joints", [])) != list(config.arm_joints):
-        raise ValueError(f"checkpoint was trained for joints {robot.get('arm_joints')}, "
+    if meta.arm_joints is None or list(meta.arm_joints) != list(config.arm_joints):
+        raise ValueError(f"checkpoint was trained for joints {meta.arm_joints}, "
                          f"this robot has {config.arm_joints}")
-    if robot.get("gripper_joint") != config.gripper_joint:
-        raise ValueError(f"checkpoint gripper joint {robot.get('gripper_joint')!r} != "
+    if meta.gripper_joint != config.gripper_joint:
+        raise ValueError(f"checkpoint gripper joint {meta.gripper_joint!r} != "
                          f"{config.gripper_joint!r}")
-    substeps = euler_substeps(config.control_rate, float(robot["control_hz"]), method)
-    expected = 8 + (robot["features_dim"] if metadata["dataset"]["features"] else 0)
-    if robot["obs_dim"] != expected:
-        raise ValueError(f"checkpoint observation size {robot['obs_dim']} != {expected}")
+    substeps = meta.substeps(config.control_rate)
+    expected = len(config.arm_joints) + 1 + (meta.observed_features or 0)
+    if meta.obs_dim != expected:
+        raise ValueError(f"checkpoint observation size {meta.obs_dim} != {expected}")
     return substeps

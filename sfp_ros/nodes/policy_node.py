@@ -96,14 +96,11 @@ class PolicyNode(LifecycleNode):
             c = self.config
             torch.set_num_threads(c.num_threads)
             self.loaded = load_policy(c.checkpoint_path, c.device)
-            meta = self.loaded.metadata
-            substeps = check_checkpoint_matches(meta, self.loaded.policy.config.method, c)
-            robot, dataset = meta["robot"], meta["dataset"]
-            rule = FR3ObservationRule(robot["features_dim"] if dataset["features"] else None,
-                                      tuple(robot["image_shape"][1:]) if dataset["image"]
-                                      else None,
-                                      robot["image_shape"][0] if dataset["image"] else 3)
-            self.controller = StreamingController(self.loaded.policy, dataset, rule,
+            meta = self.loaded.meta
+            substeps = check_checkpoint_matches(meta, c)
+            rule = FR3ObservationRule(meta.observed_features, meta.image_size,
+                                      meta.image_channels)
+            self.controller = StreamingController(self.loaded.policy, meta, rule,
                                                   c.control(substeps), c.limits())
             warmup_ms = self._warm_up()
         except (ValueError, CheckpointError) as error:
@@ -118,7 +115,7 @@ class PolicyNode(LifecycleNode):
         if "image" in rule.names:
             self._subs.append(self.create_subscription(Image, c.image_topic, self._on_image,
                                                        qos_profile_sensor_data))
-            self._camera_k = robot.get("camera_k")  # of the network's input, if recorded
+            self._camera_k = meta.camera_k  # of the network's input, if recorded
             self._camera = CameraInput(rule.image_shape, rule.channels == 4, self._camera_k)
             self._camera_lens = None
             self._image_delay_ms: deque[float] = deque(maxlen=300)
@@ -141,8 +138,8 @@ class PolicyNode(LifecycleNode):
         self._gripper_msg = Float64()
         self._gripper_every = substeps  # the gripper is commanded at the demo rate
         self.get_logger().info(
-            f"loaded {c.checkpoint_path.name}: {meta.get('variant')} trained on "
-            f"{meta.get('task')}, {dataset['target']} imitation, inputs {list(rule.names)}; "
+            f"loaded {c.checkpoint_path.name}: {meta.variant} trained on "
+            f"{meta.task}, {meta.target} imitation, inputs {list(rule.names)}; "
             f"{c.control_rate:g} Hz, {substeps} Euler step(s) per demo action; "
             f"warm-up {warmup_ms:.0f} ms")
         return TransitionCallbackReturn.SUCCESS
@@ -182,14 +179,13 @@ class PolicyNode(LifecycleNode):
         """One throw-away chunk start + action, so torch's lazy initialisation (hundreds of
         ms on the first call) is paid at configure, not on the first real setpoint. Also
         refuses weights that produce non-finite actions (NaN / Inf in the checkpoint)."""
-        policy, robot = self.loaded.policy, self.loaded.metadata["robot"]
-        dataset = self.loaded.metadata["dataset"]
-        device, horizon = policy.device, dataset["obs_horizon"]
+        policy, meta = self.loaded.policy, self.loaded.meta
+        device, horizon = policy.device, meta.obs_horizon
         start = time.perf_counter()
-        obs = torch.zeros((1, horizon, robot["obs_dim"]), device=device)
+        obs = torch.zeros((1, horizon, meta.obs_dim), device=device)
         image = None
-        if dataset["image"]:
-            image = torch.zeros((1, horizon, *robot["image_shape"]), dtype=torch.uint8,
+        if meta.uses_image:
+            image = torch.zeros((1, horizon, *meta.image_shape), dtype=torch.uint8,
                                 device=device)
         policy.reset(self.config.seed)
         with torch.inference_mode():

@@ -17,6 +17,7 @@ from sfp_ros.core.checkpoint import (CheckpointError, load_checkpoint, load_modu
                                      save_checkpoint)
 from sfp_ros.core.normalizer import MinMaxNormalizer
 from sfp_ros.policy.base import Policy, PolicyConfig
+from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 
 # imported when a checkpoint of that method is built: an SFP node never loads diffusers
 # (seconds of import, torch._dynamo included)
@@ -39,14 +40,19 @@ def build_policy(config: PolicyConfig, obs_normalizer: MinMaxNormalizer,
 
 @dataclass(frozen=True)
 class LoadedPolicy:
-    """policy (eval mode) and the checkpoint's metadata (robot, dataset, task, training)."""
+    """policy (eval mode), the checkpoint's typed contract (meta) and its metadata as
+    stored (robot, dataset, task, training sections)."""
 
     policy: Policy
+    meta: CheckpointMeta
     metadata: dict[str, Any]
 
 
 def save_policy(path: str | Path, policy: Policy, metadata: dict[str, Any]) -> Path:
+    """The policy with its contract (CheckpointMeta.to_dict() + training), checked first: a
+    checkpoint no one could load is never written."""
     config = {"policy": policy.config.to_dict(), **metadata}
+    CheckpointMeta.from_dict(config)
     sections = {
         "model": policy.state_dict(),
         "obs_normalizer": policy.obs_normalizer.state_dict(),
@@ -69,6 +75,10 @@ def load_policy(path: str | Path, device: str | torch.device = "cpu",
         policy = build_policy(config, obs_norm, act_norm)
     except (KeyError, TypeError, ValueError) as error:
         raise CheckpointError(f"{path}: invalid policy config: {error}") from error
+    try:
+        meta = CheckpointMeta.from_dict({**config_dict, "policy": policy_dict})
+    except ValueError as error:
+        raise CheckpointError(f"{path}: {error}") from error
     load_module_state(policy, checkpoint.section("model"), f"{path} model")
     policy.to(device).eval()
-    return LoadedPolicy(policy=policy, metadata=config_dict)
+    return LoadedPolicy(policy=policy, meta=meta, metadata=config_dict)

@@ -38,6 +38,7 @@ from sfp_ros.policy.variants import variant
 from sfp_ros.recording.episode import describe, read_folder
 from sfp_ros.recording.pusht_zarr import is_zarr, read_pusht_zarr
 from sfp_ros.robot.camera import parse_size
+from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS
 
 
@@ -181,9 +182,7 @@ def train(config: TrainConfig) -> Path:
     torch.manual_seed(config.seed + 1000 * rank)  # per-rank batch and noise streams
     sampler = torch.Generator().manual_seed(config.seed + 1000 * rank)
     per_rank = config.batch_size // world
-    described = {"robot": robot_metadata(config, data, episodes, fr3), "dataset": asdict(dcfg),
-                 "task": episodes[0].metadata.get("task", "unknown"),
-                 "variant": config.variant}
+    described = checkpoint_meta(config, spec.method, dcfg, data, episodes, fr3).to_dict()
     losses: list[float] = []
     aux_losses: list[float] = []
     start = time.perf_counter()
@@ -193,8 +192,8 @@ def train(config: TrainConfig) -> Path:
         if rank == 0 and config.save_every and step and step % config.save_every == 0:
             save_policy(Path(config.out) / "snapshots" / f"step_{step:06d}.safetensors",
                         ema.module, {**described, "training": {
-                            **asdict(config), "seconds": time.perf_counter() - start,
-                            "step": step, "episode_seeds": episode_seeds(episodes)}})
+                            **described["training"], **asdict(config), "step": step,
+                            "seconds": time.perf_counter() - start}})
         index = torch.randint(len(data), (per_rank,), generator=sampler)
         loss = model(data.batch(index).to(device))
         optimizer.zero_grad(set_to_none=True)
@@ -231,11 +230,11 @@ def train(config: TrainConfig) -> Path:
         val_loss = _validation_loss(ema_policy, val, device) if val else None
         metadata = {
             **described,
-            "training": {**asdict(config), "world_size": world, "seconds": seconds,
+            "training": {**described["training"], **asdict(config), "world_size": world,
+                         "seconds": seconds,
                          "rank_weight_spread": rank_spread,
                          "final_loss": float(np.mean(losses[-50:])), "val_loss": val_loss,
-                         "train_windows": len(data), "train_episodes": len(train_eps),
-                         "episode_seeds": episode_seeds(episodes)},
+                         "train_windows": len(data), "train_episodes": len(train_eps)},
         }
         if aux_losses:
             metadata["training"].update(aux_final_loss=float(np.mean(aux_losses[-50:])),
@@ -250,22 +249,27 @@ def train(config: TrainConfig) -> Path:
     return path
 
 
-def robot_metadata(config: TrainConfig, data: WindowDataset, episodes: list[EpisodeArrays],
-                   fr3: bool) -> dict[str, Any]:
-    """What a checkpoint's user checks against its robot: rates, observation layout, camera."""
-    # obs = task features, then the action-space state (FR3: joints + gripper)
-    robot = {"control_hz": float(episodes[0].metadata.get("control_hz", 10.0)),
-             "obs_dim": data.obs_dim, "features_dim": data.obs_dim - data.action_dim,
-             "image_shape": list(data.image_shape) if data.image_shape else None}
-    if fr3:  # what policy_node checks against the robot it drives
-        robot.update(arm_joints=list(ARM_JOINTS), gripper_joint=FINGER_JOINTS[0])
-    if config.image:
-        robot.update(camera_k=camera_intrinsics(episodes),
-                     camera_frame=episodes[0].metadata.get("camera_frame"))
-        timing = episodes[0].metadata.get("camera_timing")
-        if timing:  # the simulated camera's rate and latency: the evaluation's too
-            robot["camera_timing"] = timing
-    return robot
+def checkpoint_meta(config: TrainConfig, method: str, dcfg: DatasetConfig,
+                    data: WindowDataset, episodes: list[EpisodeArrays],
+                    fr3: bool) -> CheckpointMeta:
+    """What the checkpoint promises its users: rates, observation layout, camera, seeds."""
+    first = episodes[0].metadata
+    frame = first.get("camera_frame") if config.image else None
+    return CheckpointMeta(
+        task=str(first.get("task", "unknown")), variant=config.variant, method=method,
+        t_chunk=config.t_chunk, demo_hz=float(first.get("control_hz", 10.0)),
+        # obs = task features, then the action-space state (FR3: joints + gripper)
+        obs_dim=data.obs_dim, features_dim=data.obs_dim - data.action_dim,
+        image_shape=data.image_shape, obs_horizon=dcfg.obs_horizon, t_pred=dcfg.t_pred,
+        target=dcfg.target, uses_image=dcfg.image, uses_features=dcfg.features,
+        aux_features=dcfg.aux_features, depth=dcfg.depth,
+        arm_joints=ARM_JOINTS if fr3 else None,  # what policy_node checks on the robot
+        gripper_joint=FINGER_JOINTS[0] if fr3 else None,
+        camera_k=camera_intrinsics(episodes) if config.image else None,
+        camera_frame=tuple(frame) if frame else None,
+        # the simulated camera's rate and latency: the evaluation's too
+        camera_timing=first.get("camera_timing") if config.image else None,
+        episode_seeds=tuple(episode_seeds(episodes)), dataset=asdict(dcfg))
 
 
 def camera_intrinsics(episodes: list[EpisodeArrays]) -> list[list[float]] | None:

@@ -6,8 +6,8 @@ from typing import Protocol
 
 import numpy as np
 
-from sfp_ros.control.streaming import ObservationRule
 from sfp_ros.core.safety import SafetyLimits
+from sfp_ros.robot.observation_rule import ObservationRule
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,140 @@
+"""What a checkpoint promises the robot it drives: one typed contract, written by `train` and
+read by the node, the evaluation and the benchmark through `CheckpointMeta.from_dict`.
+
+On disk (the safetensors header, beside the policy's own config) it keeps the sections it has
+always had: robot (rates, observation layout, camera), dataset (windows), task, variant and
+training (the run's settings, its cost, the episode seeds it saw).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+DEFAULT_CHUNK = 8  # T_chunk of checkpoints written before the policy config carried it
+
+
+def euler_substeps(control_rate: float, demo_hz: float, method: str) -> int:
+    """Euler sub-steps per demo action at control_rate; ValueError unless control_rate is an
+    integer multiple of the demo rate (and only SFP can run faster than it)."""
+    ratio = control_rate / demo_hz
+    substeps = int(round(ratio))
+    if substeps < 1 or abs(ratio - substeps) > 1e-6:
+        raise ValueError(f"control_rate {control_rate:g} Hz must be an integer multiple "
+                         f"of the demo rate {demo_hz:g} Hz")
+    if substeps > 1 and method != "sfp":
+        raise ValueError("only SFP can run faster than the demo rate (as Euler sub-steps)")
+    return substeps
+
+
+@dataclass(frozen=True)
+class CheckpointMeta:
+    """Attributes:
+        task, variant: what it was trained on and as which method variant.
+        method: the policy class ("sfp", "diffusion", ...); t_chunk: actions per chunk.
+        demo_hz: control steps per second of the demonstrations (the policy's action rate).
+        obs_dim: observation size = features_dim task features + the action-space state.
+        image_shape: (C, h, w) of the network's image input, or None.
+        obs_horizon, t_pred, target: the training windows (target "state" or "action").
+        uses_image, uses_features, aux_features, depth: what the observation holds.
+        arm_joints, gripper_joint: the robot's joint names (None: not an FR3 checkpoint).
+        camera_k: the camera matrix of the network's input; camera_frame: (h, w) recorded;
+        camera_timing: the simulated camera's {"rate", "latency"} (None: a real camera's).
+        episode_seeds: simulator seeds trained or validated on (evaluations must avoid them).
+        train_seconds: training wall time; training: the run's whole record.
+    """
+
+    task: str
+    variant: str
+    method: str
+    t_chunk: int
+    demo_hz: float
+    obs_dim: int
+    features_dim: int
+    image_shape: tuple[int, int, int] | None
+    obs_horizon: int
+    t_pred: int
+    target: str
+    uses_image: bool
+    uses_features: bool
+    aux_features: bool = False
+    depth: bool = False
+    arm_joints: tuple[str, ...] | None = None
+    gripper_joint: str | None = None
+    camera_k: list[list[float]] | None = None
+    camera_frame: tuple[int, int] | None = None
+    camera_timing: dict[str, float] | None = None
+    episode_seeds: tuple[int, ...] = ()
+    train_seconds: float = float("nan")
+    training: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    dataset: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    @classmethod
+    def from_dict(cls, metadata: dict[str, Any]) -> "CheckpointMeta":
+        """The one reader of a checkpoint's metadata; ValueError naming what is missing."""
+        try:
+            robot, dataset = metadata["robot"], metadata["dataset"]
+            policy = metadata.get("policy", {})
+            training = metadata.get("training", {})
+            action_dim = int(policy.get("action_dim", 8))
+            image_shape = robot.get("image_shape")
+            frame = robot.get("camera_frame")
+            return cls(
+                task=str(metadata.get("task", "unknown")),
+                variant=str(metadata.get("variant", "policy")),
+                method=str(policy.get("method", "sfp")),
+                t_chunk=int(policy.get("t_chunk", DEFAULT_CHUNK)),
+                demo_hz=float(robot["control_hz"]), obs_dim=int(robot["obs_dim"]),
+                features_dim=int(robot.get("features_dim", int(robot["obs_dim"]) - action_dim)),
+                image_shape=tuple(int(v) for v in image_shape) if image_shape else None,
+                obs_horizon=int(dataset["obs_horizon"]), t_pred=int(dataset["t_pred"]),
+                target=str(dataset["target"]), uses_image=bool(dataset["image"]),
+                uses_features=bool(dataset["features"]),
+                aux_features=bool(dataset.get("aux_features", False)),
+                depth=bool(dataset.get("depth", False)),
+                arm_joints=tuple(robot["arm_joints"]) if robot.get("arm_joints") else None,
+                gripper_joint=robot.get("gripper_joint"),
+                camera_k=robot.get("camera_k"),
+                camera_frame=tuple(int(v) for v in frame) if frame else None,
+                camera_timing=robot.get("camera_timing"),
+                episode_seeds=tuple(int(s) for s in training.get("episode_seeds") or ()),
+                train_seconds=float(training.get("seconds", float("nan"))),
+                training=dict(training), dataset=dict(dataset))
+        except (KeyError, TypeError, ValueError) as error:
+            raise ValueError(f"checkpoint metadata incomplete or malformed: {error!r}") \
+                from error
+
+    def to_dict(self) -> dict[str, Any]:
+        """The sections written into the checkpoint (the policy writes its own config)."""
+        robot: dict[str, Any] = {
+            "control_hz": self.demo_hz, "obs_dim": self.obs_dim,
+            "features_dim": self.features_dim,
+            "image_shape": list(self.image_shape) if self.image_shape else None}
+        if self.arm_joints is not None:
+            robot.update(arm_joints=list(self.arm_joints), gripper_joint=self.gripper_joint)
+        if self.uses_image:
+            robot.update(camera_k=self.camera_k,
+                         camera_frame=list(self.camera_frame) if self.camera_frame else None)
+            if self.camera_timing:
+                robot["camera_timing"] = dict(self.camera_timing)
+        return {"robot": robot, "dataset": dict(self.dataset), "task": self.task,
+                "variant": self.variant,
+                "training": {**self.training, "episode_seeds": list(self.episode_seeds)}}
+
+    @property
+    def observed_features(self) -> int | None:
+        """Task features in the observation (None: the policy sees none)."""
+        return self.features_dim if self.uses_features else None
+
+    @property
+    def image_size(self) -> tuple[int, int] | None:
+        """(h, w) of the network's image input."""
+        return None if self.image_shape is None else self.image_shape[1:]
+
+    @property
+    def image_channels(self) -> int:
+        """3 (colour) or 4 (colour + aligned depth)."""
+        return self.image_shape[0] if self.image_shape else 3
+
+    def substeps(self, control_rate: float) -> int:
+        """Euler sub-steps per demo action at control_rate (see euler_substeps)."""
+        return euler_substeps(control_rate, self.demo_hz, self.method)
