@@ -3,7 +3,7 @@
 # Policy's 206 human demonstrations (read where they lie, ../shared/data/pusht, or $PUSHT_DATA)
 # and scored on the paper's protocol (test seeds 100000-100049, <= 300 steps, best
 # clip(coverage / 0.95)); two trainings at a time, one thread each, on 2 cores.
-#   bash scripts/benchmark_pusht.sh      (state rows ~1 h, image rows ~? h on 2 CPU cores)
+#   bash scripts/benchmark_pusht.sh      (state rows ~1 h, image rows ~1 h on 2 CPU cores)
 # Finished trainings and evaluations are skipped on a re-run (delete out/pusht to start over).
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/env.sh"
@@ -11,9 +11,11 @@ cd "$ROOT"
 DATA=${PUSHT_DATA:-$ROOT/../shared/data/pusht/pusht_cchi_v7_replay.zarr}
 OUT=${OUT:-out/pusht}
 STATE_STEPS=${STATE_STEPS:-40000}
-IMAGE_STEPS=${IMAGE_STEPS:-8000}
+IMAGE_STEPS=${IMAGE_STEPS:-6000}
 STATE_ROWS=${STATE_ROWS:-"sfp_state dp_ddpm sfp_action sfp_k0 flow_chunk regression"}
-IMAGE_ROWS=${IMAGE_ROWS:-"sfp_state dp_ddpm"}
+# image rows: SFP by action imitation, the better of the two on state input here (the
+# pusher lags its PD target, so imitating measured positions commands it too late)
+IMAGE_ROWS=${IMAGE_ROWS:-"sfp_action dp_ddpm"}
 exe() { "$ROOT/install/sfp_ros/lib/sfp_ros/$1" "${@:2}"; }
 
 train_row() {  # kind variant steps [train args]

@@ -34,7 +34,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from sfp_ros.ros.conversions import array_to_image, duration_to_seconds, stamp_seconds
 from sfp_ros.robot import topics
-from sfp_ros.robot.fr3 import ERROR_RECOVERY_ACTION, FINGER_MAX, ROBOT_STATE_TOPIC
+from sfp_ros.robot.fr3 import FINGER_MAX
 from sim_bridge.realsense import CameraConfig, CameraFrame
 from sim_bridge.camera_timing import CameraTiming
 from sim_bridge.render_worker import RenderWorker
@@ -231,14 +231,14 @@ class SimBridge(Node):
         except ImportError:
             return None
         from rclpy.action import ActionServer
-        self._recovery_server = ActionServer(self, ErrorRecovery, ERROR_RECOVERY_ACTION,
+        self._recovery_server = ActionServer(self, ErrorRecovery, topics.ERROR_RECOVERY_ACTION,
                                              execute_callback=self._execute_recovery)
         self._robot_state_msg = FrankaRobotState()
         self._robot_state_msg.measured_joint_state.name = list(self.env.joint_names[:7])
         self._robot_modes = {"idle": FrankaRobotState.ROBOT_MODE_IDLE,
                              "move": FrankaRobotState.ROBOT_MODE_MOVE,
                              "reflex": FrankaRobotState.ROBOT_MODE_REFLEX}
-        return self.create_publisher(FrankaRobotState, ROBOT_STATE_TOPIC, 10)
+        return self.create_publisher(FrankaRobotState, topics.ROBOT_STATE, 10)
 
     async def _execute_recovery(self, handle):
         """Runs in the executor; the sim loop recovers the robot and completes the future."""
@@ -260,7 +260,7 @@ class SimBridge(Node):
         """The robot's reaction to a reflex: the arm is stopped and held where it is."""
         self.arm.hold(self.env.arm_positions)
         self.get_logger().error(f"reflex ({kind}): the arm stopped; commands are ignored "
-                                f"until error recovery ({ERROR_RECOVERY_ACTION})")
+                                f"until error recovery ({topics.ERROR_RECOVERY_ACTION})")
 
     def _on_gripper(self, msg: Float64) -> None:
         if not (np.isfinite(msg.data) and 0.0 <= msg.data <= 1.0):

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from sfp_ros.robot.fr3 import GRASP_FORCE
+
 MAX_WIDTH = 0.08  # m, Franka Hand stroke
 
 
@@ -48,7 +50,7 @@ class GripperAdapter:
     goal per change of /sfp/gripper_command and reports every result."""
 
     def __init__(self, node, actions, namespace: str = "/franka_gripper",
-                 speed: float = 0.1, force: float = 70.0, epsilon: float = 0.08) -> None:
+                 speed: float = 0.1, force: float = GRASP_FORCE, epsilon: float = 0.08) -> None:
         from rclpy.action import ActionClient
         from std_msgs.msg import Float64
         self.node, self.actions = node, actions
@@ -114,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     rclpy.init(args=argv)
     node = rclpy.create_node("sfp_gripper_adapter")
-    for name, value in (("namespace", "/franka_gripper"), ("speed", 0.1), ("force", 70.0),
+    for name, value in (("namespace", "/franka_gripper"), ("speed", 0.1), ("force", GRASP_FORCE),
                         ("server_timeout", 30.0)):
         node.declare_parameter(name, value)
     p = {n: node.get_parameter(n).value for n in ("namespace", "speed", "force",

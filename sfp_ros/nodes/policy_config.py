@@ -12,7 +12,7 @@ from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
 from sfp_ros.core.safety import SafetyLimits
 from sfp_ros.robot import topics
 from sfp_ros.robot.checkpoint_meta import CheckpointMeta
-from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, ROBOT_STATE_TOPIC, default_limits
+from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, default_limits
 
 OUTPUTS = ("joint_trajectory", "forward_command")
 TRAJECTORY_STAMPS = ("zero", "now")
@@ -77,7 +77,7 @@ class PolicyNodeConfig:
     camera_info_topic: str = topics.CAMERA_INFO
     depth_topic: str = topics.DEPTH
     features_topic: str = topics.FEATURES
-    robot_state_topic: str = ROBOT_STATE_TOPIC
+    robot_state_topic: str = topics.ROBOT_STATE
     arm_joints: list[str] = field(default_factory=lambda: list(ARM_JOINTS))
     gripper_joint: str = FINGER_JOINTS[0]
     stale_timeout: float = 0.25

@@ -44,8 +44,9 @@ from sfp_ros.ros.conversions import (depth_to_array, image_to_array, positions_b
                                        stamp_seconds, trajectory_message)
 from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
 from sfp_ros.policy.io import LoadedPolicy, load_policy
+from sfp_ros.robot import topics
 from sfp_ros.robot.camera import CameraInput
-from sfp_ros.robot.fr3 import ERROR_RECOVERY_ACTION, FR3ObservationRule
+from sfp_ros.robot.fr3 import FR3ObservationRule
 
 ERROR_PERIOD = 1.0  # s between repeats of the same error
 
@@ -166,7 +167,7 @@ class PolicyNode(LifecycleNode):
         mode = msg.robot_mode
         fault = "" if mode in self._running else (
             f"robot in {self._modes.get(mode, mode)} mode ({self.config.robot_state_topic}): "
-            f"it stopped the arm; recover it ({ERROR_RECOVERY_ACTION}), streaming then "
+            f"it stopped the arm; recover it ({topics.ERROR_RECOVERY_ACTION}), streaming then "
             "re-arms from the measured pose")
         if fault != self._robot_fault:
             if not fault:

@@ -26,30 +26,15 @@ DH = (
 )
 FLANGE_D = 0.107
 TCP_OFFSET = 0.1034  # fingertip centre beyond the flange
-HAND_YAW = -math.pi / 4
 
 Q_MIN = np.array([-2.7437, -1.7837, -2.9007, -3.0421, -2.8065, 0.5445, -3.0159])
 Q_MAX = np.array([2.7437, 1.7837, 2.9007, -0.1518, 2.8065, 4.5169, 3.0159])
 DQ_MAX = np.array([2.62, 2.62, 2.62, 2.62, 5.26, 4.18, 5.26])
 DDQ_MAX = np.full(7, 10.0)
 DDDQ_MAX = np.full(7, 5000.0)
-TAU_MAX = np.array([87.0, 87, 87, 87, 12, 12, 12])
-
-LINK_MASSES = (2.92747, 2.93554, 2.2449, 2.6156, 2.32712, 1.81704, 0.627143)
-BASE_MASS = 2.3966
-HAND_MASS = 0.73
-ARMATURE = (0.195, 0.195, 0.195, 0.195, 0.074, 0.074, 0.074)
-FRICTION_LOSS = (1.137, 1.137, 1.137, 1.137, 0.763, 0.44, 0.248)
-DAMPING = 0.21
-KP = (4500, 4500, 3500, 3500, 2000, 2000, 2000)
-KV = (450, 450, 350, 350, 200, 200, 200)
 
 FINGER_MAX = 0.04  # m per finger, width = 2 * finger position
-# franka_ros2 jazzy: franka_robot_state_broadcaster's state (franka_msgs/FrankaRobotState,
-# robot_mode) and franka_hardware's ActionServer (franka_msgs/action/ErrorRecovery)
-ROBOT_STATE_TOPIC = "/franka_robot_state_broadcaster/robot_state"
-ERROR_RECOVERY_ACTION = "/action_server/error_recovery"
-GRASP_FORCE = 70.0
+GRASP_FORCE = 70.0  # N, franka_gripper's grasp goal (the gripper's continuous force)
 
 START_POSE = np.array([0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4])
 
