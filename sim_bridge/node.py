@@ -141,7 +141,7 @@ class SimBridge(Node):
         self.pub_depth = self.create_publisher(Image, topics.DEPTH, 5)
         self.pub_info = self.create_publisher(CameraInfo, topics.CAMERA_INFO, 5)
         self.pub_depth_info = self.create_publisher(CameraInfo, topics.DEPTH_INFO, 5)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.pub_clock = self.create_publisher(Clock, "/clock", 10) if c.publish_clock else None
         self.create_subscription(JointTrajectory, c.trajectory_topic, self._on_trajectory, 10)
         self.create_subscription(Float64MultiArray, c.forward_topic, self._on_forward, 10)
@@ -150,8 +150,8 @@ class SimBridge(Node):
         self._gripper_goal = None
         self.gripper_results: Counter[str] = Counter()
         self.gripper_actions = self._create_gripper_servers()
-        self.create_service(Trigger, "/sim/reset", self._on_reset)
-        self.create_service(Trigger, "/sim/inject_reflex", self._on_inject_reflex)
+        self.create_service(Trigger, topics.SIM_RESET, self._on_reset)
+        self.create_service(Trigger, topics.SIM_INJECT_REFLEX, self._on_inject_reflex)
         self.pub_robot_state = self._create_robot_state()
         camera_text = f"{c.camera_width}x{c.camera_height} at {c.camera_rate:g} Hz" \
             if camera else "off"

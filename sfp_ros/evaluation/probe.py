@@ -57,12 +57,12 @@ class TopicProbe:
         n.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100)
         n.create_subscription(Image, topics.COLOR, self._on_frame, 10)
         n.create_subscription(Bool, topics.SUCCESS, self._on_success, 10)
-        n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 20)
+        n.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, 20)
         # /rosout is transient local: lines logged before discovery matched arrive too
         n.create_subscription(Log, "/rosout", self._on_log, QoSProfile(
             depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self.lifecycle = n.create_client(ChangeState, "/policy_node/change_state")
-        self.reset_client = n.create_client(Trigger, "/sim/reset")
+        self.lifecycle = n.create_client(ChangeState, topics.POLICY_LIFECYCLE)
+        self.reset_client = n.create_client(Trigger, topics.SIM_RESET)
         self._executor = SingleThreadedExecutor()
         self._executor.add_node(n)
         self._stop = False

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from sfp_ros.robot import topics
 from sfp_ros.robot.fr3 import GRASP_FORCE
 
 MAX_WIDTH = 0.08  # m, Franka Hand stroke
@@ -60,7 +61,7 @@ class GripperAdapter:
             for name in ("homing", "move", "grasp")}
         self.namespace = namespace
         self.decider = GripperDecider()
-        node.create_subscription(Float64, "/sfp/gripper_command", self._on_command, 10)
+        node.create_subscription(Float64, topics.GRIPPER, self._on_command, 10)
 
     def wait_for_servers(self, timeout: float) -> list[str]:
         """Names of the action servers that did not appear within timeout (s)."""

@@ -31,14 +31,9 @@ class PolicyNodeConfig:
         trajectory_stamp: "zero" (the JTC starts each trajectory on receipt: a clock offset
             between this PC and the controller's cannot reject it) or "now" (this node's
             clock is the start time; the JTC rejects a trajectory that ends in its past).
-        stale_timeout: an input that arrived longer ago than this (s) holds the robot.
-        image_stale_timeout: the same for camera frames (15-30 Hz, slower than joint states).
-        max_stamp_offset: a message stamped further than this (s) from the node's clock is
-            invalid (stale, or clocks not synchronised).
-        max_tracking_error: the arm this far (rad) from the last setpoint was moved by
-            someone else (or the sim was reset): hold and re-arm from the measured state.
-        rearm_ticks: valid ticks in a row before streaming resumes after a fault.
-        chunk_start, plan_ahead: chunk restarts (see ControlConfig).
+        stale_timeout, image_stale_timeout, max_stamp_offset, max_tracking_error,
+            rearm_ticks, chunk_start, plan_ahead: the streaming controller's (ControlConfig's
+            fields, defaults and documentation; control() passes them on by name).
         timing: "deadline" (ticks at absolute steady-clock deadlines, messages handled in
             between in the same thread) or "timer" (an rclpy timer; always on sim time,
             where /clock drives the ticks).
@@ -80,13 +75,13 @@ class PolicyNodeConfig:
     robot_state_topic: str = topics.ROBOT_STATE
     arm_joints: list[str] = field(default_factory=lambda: list(ARM_JOINTS))
     gripper_joint: str = FINGER_JOINTS[0]
-    stale_timeout: float = 0.25
-    image_stale_timeout: float = 0.25
-    max_stamp_offset: float = 0.5
-    max_tracking_error: float = 0.3
-    rearm_ticks: int = 3
-    chunk_start: str = "blend"
-    plan_ahead: float = 0.005
+    stale_timeout: float = ControlConfig.stale_timeout
+    image_stale_timeout: float = ControlConfig.image_stale_timeout
+    max_stamp_offset: float = ControlConfig.max_stamp_offset
+    max_tracking_error: float = ControlConfig.max_tracking_error
+    rearm_ticks: int = ControlConfig.rearm_ticks
+    chunk_start: str = ControlConfig.chunk_start
+    plan_ahead: float = ControlConfig.plan_ahead
     timing: str = "deadline"
     spin_wait: float = SPIN_WAIT
     realtime_priority: int = 20
@@ -127,10 +122,10 @@ class PolicyNodeConfig:
                               self.acceleration_scale, self.jerk_scale)
 
     def control(self, substeps: int) -> ControlConfig:
-        return ControlConfig(self.control_rate, substeps, self.stale_timeout,
-                             self.image_stale_timeout, self.max_stamp_offset,
-                             self.max_tracking_error, self.rearm_ticks, self.chunk_start,
-                             self.plan_ahead)
+        """The streaming controller's config: its fields taken from here by name."""
+        shared = {f.name: getattr(self, f.name) for f in fields(ControlConfig)
+                  if f.name != "substeps"}
+        return ControlConfig(substeps=substeps, **shared)
 
     @property
     def checkpoint_path(self) -> Path:

@@ -69,7 +69,7 @@ class PolicyNode(LifecycleNode):
         self._last_error = ("", -np.inf)
         self._last_tick = -np.inf
         self._guard_change_state()
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics,
                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
 

@@ -10,6 +10,10 @@ DEPTH = "/camera/camera/aligned_depth_to_color/image_raw"
 CAMERA_INFO = "/camera/camera/color/camera_info"
 DEPTH_INFO = "/camera/camera/aligned_depth_to_color/camera_info"
 OPTICAL_FRAME = "camera_color_optical_frame"
+DIAGNOSTICS = "/diagnostics"
+SIM_RESET = "/sim/reset"  # std_srvs/Trigger: the bridge's next episode
+SIM_INJECT_REFLEX = "/sim/inject_reflex"  # std_srvs/Trigger: a collision reflex, rehearsed
+POLICY_LIFECYCLE = "/policy_node/change_state"
 # franka_ros2 jazzy: franka_robot_state_broadcaster's state (franka_msgs/FrankaRobotState,
 # robot_mode) and franka_hardware's ActionServer (franka_msgs/action/ErrorRecovery)
 ROBOT_STATE = "/franka_robot_state_broadcaster/robot_state"
