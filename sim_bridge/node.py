@@ -15,9 +15,9 @@ from __future__ import annotations
 import signal
 import sys
 import time
-from collections import Counter, deque
+from collections import deque
 from functools import partial
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import rclpy
@@ -34,14 +34,13 @@ from trajectory_msgs.msg import JointTrajectory
 
 from sfp_ros.ros.conversions import array_to_image, duration_to_seconds, stamp_seconds
 from sfp_ros.robot import topics
-from sfp_ros.robot.fr3 import FINGER_MAX
 from sim_bridge.realsense import CameraConfig, CameraFrame
 from sim_bridge.camera_timing import CameraTiming
 from sim_bridge.render_worker import RenderWorker
 from sim_bridge.env import EnvConfig, FR3Env
-from sim_bridge.controllers import ArmReference, GripperRamp, validate_trajectory
-from sim_bridge.reflex import INTERFACE_KINDS, ReflexMonitor
-from sim_bridge.robot_mode import RobotMode
+from sim_bridge.controllers import validate_trajectory
+from sim_bridge.core import BridgeCore, CoreConfig, GripperGoal
+from sim_bridge.reflex import INTERFACE_KINDS
 
 
 @dataclass(frozen=True)
@@ -94,6 +93,16 @@ class BridgeConfig:
             raise ValueError("reset_settle_time must be >= 0")
 
 
+def gripper_goal(name: str, request, token) -> GripperGoal:
+    """A franka_gripper Homing / Move / Grasp goal as the core's."""
+    if name == "homing":
+        return GripperGoal(name, token)
+    if name == "move":
+        return GripperGoal(name, token, float(request.width), float(request.speed))
+    return GripperGoal(name, token, float(request.width), float(request.speed),
+                       float(request.epsilon.inner), float(request.epsilon.outer))
+
+
 class SimBridge(Node):
     def __init__(self) -> None:
         super().__init__("sim_bridge")
@@ -118,21 +127,13 @@ class SimBridge(Node):
         self.frames_published = 0
         self.frames_late = 0  # rendered after their publication time
         self._frame_delay_ms: deque[float] = deque(maxlen=300)  # exposure -> published
-        self.rejected: Counter[str] = Counter()
-        self.reflexes = ReflexMonitor()
-        self.robot = RobotMode(c.abort_on_reflex)
-        self.accepted = 0
-        self.episode = 0
+        self.core = BridgeCore(self.env, CoreConfig(
+            seed=c.seed, physics_hz=c.physics_hz, command_timeout=c.command_timeout,
+            gripper_segment_time=c.gripper_segment_time, reset_settle_time=c.reset_settle_time,
+            abort_on_reflex=c.abort_on_reflex, trajectory_interface=c.trajectory_interface))
         self._reset_requested = False
-        self._clock_offset = 0.0  # sim time of earlier episodes: the clock never goes back
-        self._settled_at = -np.inf  # arm commands before this (s) belong to the old episode
-        self.ignored_after_reset = 0
-        self._last_command_time = -np.inf
-        self._holding = False
         self._pending: list[tuple[str, object]] = []  # (kind, command) from the executor
         self._ros_offset = 0.0  # ROS clock - bridge time (0 on /clock)
-        self.observation = self.env.reset(c.seed)
-        self._start_episode()
 
         self.pub_joints = self.create_publisher(JointState, c.joint_states_topic, 10)
         self.pub_features = self.create_publisher(Float64MultiArray, topics.FEATURES, 10)
@@ -147,8 +148,6 @@ class SimBridge(Node):
         self.create_subscription(Float64MultiArray, c.forward_topic, self._on_forward, 10)
         if c.gripper_topic:  # the sim's shortcut; a real FR3 only has the franka_gripper actions
             self.create_subscription(Float64, c.gripper_topic, self._on_gripper, 10)
-        self._gripper_goal = None
-        self.gripper_results: Counter[str] = Counter()
         self.gripper_actions = self._create_gripper_servers()
         self.create_service(Trigger, topics.SIM_RESET, self._on_reset)
         self.create_service(Trigger, topics.SIM_INJECT_REFLEX, self._on_inject_reflex)
@@ -160,13 +159,11 @@ class SimBridge(Node):
             f"{camera_text}, real-time factor {c.real_time_factor:g}")
 
     # ---- commands (executor thread) -------------------------------------------------------
-    def _start_episode(self) -> None:
-        self.arm = ArmReference(self.observation.joint_positions[:7])
-        self.gripper = GripperRamp(self.observation.gripper)
-        self.reflexes.reset(self.observation.joint_positions[:7])
-
     def _reject(self, reason: str) -> None:
-        self.rejected[reason.split(":")[0]] += 1
+        self.core.reject(reason)
+        self._log_rejection(reason)
+
+    def _log_rejection(self, reason: str) -> None:
         self.get_logger().error(f"rejected command: {reason}", throttle_duration_sec=1.0)
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
@@ -256,9 +253,7 @@ class SimBridge(Node):
         response.success, response.message = True, "reflex injected: the arm stops"
         return response
 
-    def _stop_arm(self, kind: str) -> None:
-        """The robot's reaction to a reflex: the arm is stopped and held where it is."""
-        self.arm.hold(self.env.arm_positions)
+    def _log_stop(self, kind: str) -> None:
         self.get_logger().error(f"reflex ({kind}): the arm stopped; commands are ignored "
                                 f"until error recovery ({topics.ERROR_RECOVERY_ACTION})")
 
@@ -271,114 +266,40 @@ class SimBridge(Node):
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
         self._reset_requested = True
         response.success = True
-        next_episode = self.episode + 1
+        next_episode = self.core.episode + 1
         progress = self.env.task.progress(self.env.model, self.env.data)
         response.message = (f"episode {next_episode} (seed {self.config.seed + next_episode})"
-                            f"; episode {self.episode} ended: {progress}")
+                            f"; episode {self.core.episode} ended: {progress}")
         return response
 
     # ---- simulation (main thread) ---------------------------------------------------------
     def _time(self) -> float:
-        """Bridge time: monotonic over episodes (stamps, /clock, pacing, diagnostics)."""
-        return self._clock_offset + self.env.data.time
+        return self.core.time()
 
     def _apply_pending(self, t: float) -> None:
         pending, self._pending = self._pending, []
         if self._reset_requested:
             self._reset_requested = False
-            self.episode += 1
-            self._clock_offset = t
-            self.observation = self.env.reset(self.config.seed + self.episode)
-            self._start_episode()
-            self.robot.recover()  # a new episode on a recovered robot
-            self._last_command_time, self._holding = -np.inf, False
-            # commands in flight were computed for the old pose: not a motion to follow
-            self._settled_at = t + self.config.reset_settle_time
-            self.get_logger().info(f"reset: episode {self.episode}")
+            self.core.reset()
+            self.get_logger().info(f"reset: episode {self.core.episode}")
             return
         for kind, command in pending:
-            if kind == "gripper":
-                self.gripper.retarget(t, command, self.config.gripper_segment_time)
-                continue
             if kind == "gripper_goal":
-                self._start_gripper_goal(t, *command)
-                continue
-            if kind == "inject_reflex":
-                if self.robot.abort("collision"):
-                    self._stop_arm("collision, injected")
-                continue
-            if kind == "recover":
-                self.robot.recover()
-                self.arm.hold(self.env.arm_positions)
-                self.reflexes.reset(self.env.arm_positions)
+                name, handle, done = command
+                for future, ok, error in self.core.start_gripper_goal(
+                        t, gripper_goal(name, handle.request, done)):
+                    future.set_result((ok, error))
+            elif kind == "inject_reflex":
+                if self.core.inject_reflex():
+                    self._log_stop("collision, injected")
+            elif kind == "recover":
+                self.core.recover()
                 self.get_logger().info("error recovery: the robot is idle again")
                 command.set_result(True)
-                continue
-            if self.robot.refusal():
-                self._reject(self.robot.refusal())
-                continue
-            if t < self._settled_at:
-                self.ignored_after_reset += 1
-                continue
-            if t - self._last_command_time >= self.config.command_timeout:
-                self.reflexes.reset(self.arm.at(t))  # a new motion, from rest
-            if kind == "trajectory":
-                try:  # header stamps are on the ROS clock
-                    stamp = command.stamp - self._ros_offset if command.stamp else 0.0
-                    self.arm.follow(replace(command, stamp=stamp),
-                                    self.observation.joint_positions[:7], t)
-                except ValueError as error:
-                    self._reject(f"rejected trajectory: {error}")
-                    continue
             else:
-                self.arm.write(command)
-            self._last_command_time = t
-            self.accepted += 1
-            self._holding = False
-            self.robot.commanded()
-
-    def _start_gripper_goal(self, t: float, name: str, handle, done) -> None:
-        if self._gripper_goal is not None:  # franka_gripper aborts the running goal
-            self._gripper_goal[2].set_result((False, "preempted by a new goal"))
-        goal = handle.request
-        width = 2 * FINGER_MAX if name == "homing" else float(goal.width)
-        if not 0.0 <= width <= 2 * FINGER_MAX:
-            done.set_result((False, f"width {width} outside [0, {2 * FINGER_MAX}]"))
-            return
-        speed = 0.1 if name == "homing" else max(float(goal.speed), 1e-3)
-        opening = width / (2 * FINGER_MAX)
-        duration = max(abs(opening - self.gripper.at(t)) * 2 * FINGER_MAX / speed, 1e-3)
-        self.gripper.retarget(t, opening, duration)
-        self._gripper_goal = (name, goal, done, t + duration + 0.2)
-
-    def _update_gripper_goal(self, t: float) -> None:
-        """Complete the running gripper goal once the fingers had time to get there."""
-        if self._gripper_goal is None or t < self._gripper_goal[3]:
-            return
-        name, goal, done, _ = self._gripper_goal
-        self._gripper_goal = None
-        width = 2 * float(self.observation.joint_positions[7])
-        ok, error = True, ""
-        if name == "grasp":  # franka: success if the fingers stopped within epsilon
-            ok = goal.width - goal.epsilon.inner <= width <= goal.width + goal.epsilon.outer
-            error = "" if ok else f"grasp ended at width {width:.4f} m"
-        elif name == "move":
-            ok = abs(width - goal.width) < 0.005
-            error = "" if ok else f"blocked at width {width:.4f} m"
-        self.gripper_results[f"{name}.{'succeeded' if ok else 'failed'}"] += 1
-        done.set_result((ok, error))
-
-    def _servo_checks(self, q_reference: np.ndarray) -> None:
-        """libfranka's checks at the servo rate on what the hardware executes."""
-        interface = "position" if self.arm.controller == "forward_command" else \
-            self.config.trajectory_interface
-        found = self.reflexes.check(q_reference, 1.0 / self.config.physics_hz,
-                                    INTERFACE_KINDS[interface])
-        found += self.reflexes.check_measured(self.env.arm_velocities)
-        for kind in found:
-            self.get_logger().warn(f"would-be reflex: {kind}", throttle_duration_sec=1.0)
-            if self.robot.would_be_reflex(kind):
-                self._stop_arm(kind)
+                reason = self.core.command(kind, command, t, self._ros_offset)
+                if reason:
+                    self._log_rejection(reason)
 
     def _stamp(self, t: float) -> Time:
         if self.pub_clock is not None:
@@ -392,24 +313,23 @@ class SimBridge(Node):
         c = self.config
         stop = [] if stop is None else stop
         physics_steps = int(round(c.physics_hz / c.joint_state_rate))
-        dt = 1.0 / c.physics_hz
         wall0, sim0 = time.monotonic(), self._time()
         next_diag = 0.0
         while rclpy.ok() and not stop:
             self._apply_pending(self._time())
             t = self._time()
-            if not self._holding and t - self._last_command_time > c.command_timeout \
-                    and np.isfinite(self._last_command_time):
-                self._holding = True  # the controllers hold their last reference anyway
+            if self.core.timed_out(t):  # the controllers hold their last reference anyway
                 self.get_logger().warn("command timeout: holding the last setpoint")
             if self.pub_clock is None:
                 self._ros_offset = self.get_clock().now().nanoseconds * 1e-9 - t
-            for i in range(physics_steps):
-                q = self.arm.at(t + (i + 1) * dt)
-                self.env.physics_step(np.concatenate([q, [self.gripper.at(t + (i + 1) * dt)]]))
-                self._servo_checks(q)
-            self.observation = self.env.observe()
-            self._update_gripper_goal(self._time())
+            for kind, stopped in self.core.step(t, physics_steps):
+                self.get_logger().warn(f"would-be reflex: {kind}", throttle_duration_sec=1.0)
+                if stopped:
+                    self._log_stop(kind)
+            finished = self.core.finish_gripper_goal(self._time())
+            if finished is not None:
+                done, ok, error = finished
+                done.set_result((ok, error))
             now = self._time()
             if c.real_time_factor > 0:  # the state is published when its time has come
                 self._pace(executor, stop, wall0, sim0)
@@ -429,7 +349,7 @@ class SimBridge(Node):
         due = wall0 + (self._time() - sim0) / rtf
         while rclpy.ok() and not stop and (lag := due - time.monotonic()) > 0:
             if self.render is not None:
-                wall_time = sim0 + (time.monotonic() - wall0) * rtf - self._clock_offset
+                wall_time = sim0 + (time.monotonic() - wall0) * rtf - self.core.clock_offset
                 self._publish_due_frames(wall_time)
                 lag = min(lag, max(self.env.schedule.next_release() - wall_time, 0.0) / rtf)
             executor.spin_once(timeout_sec=lag)
@@ -438,21 +358,21 @@ class SimBridge(Node):
     def _on_exposure(self, data, t: float) -> None:
         """An exposure is due (physics thread): snapshot it for the render thread, tagged
         with its episode, time and stamp (the ROS time of the exposure)."""
-        bridge_t = self._clock_offset + t
+        bridge_t = self.core.clock_offset + t
         stamp = Time(nanoseconds=int(round(bridge_t * 1e9))) if self.pub_clock is not None \
             else Time(nanoseconds=int(round((self._ros_offset + bridge_t) * 1e9)))
-        self.render.submit(data, (self.episode, t, stamp.to_msg()))
+        self.render.submit(data, (self.core.episode, t, stamp.to_msg()))
 
     def _frame_rendered(self, frame: CameraFrame, tag) -> None:
         """Render thread: the frame waits for its publication time in the schedule (one
         rendered from the scene before a reset is dropped)."""
-        if tag[0] == self.episode:
+        if tag[0] == self.core.episode:
             self.env.schedule.hold(tag[1], (frame, tag))
 
     def _publish_due_frames(self, t: float) -> None:
         """Publish the frames whose publication time (episode time) is at or before t."""
         for exposure, (frame, (episode, _, stamp)) in self.env.schedule.released(t):
-            if episode != self.episode:
+            if episode != self.core.episode:
                 continue  # rendered from the scene before a reset
             delay = t - exposure
             self.frames_late += delay > self.env.schedule.timing.latency + 2e-3
@@ -463,7 +383,7 @@ class SimBridge(Node):
     def _publish(self, stamp) -> None:
         if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=stamp))
-        o = self.observation
+        o = self.core.observation
         msg = JointState()
         msg.header.stamp = stamp
         msg.name = list(self.env.joint_names)
@@ -478,9 +398,9 @@ class SimBridge(Node):
             state.measured_joint_state.header.stamp = stamp
             state.measured_joint_state.position = o.joint_positions[:7].tolist()
             state.measured_joint_state.velocity = o.joint_velocities[:7].tolist()
-            state.robot_mode = self._robot_modes[self.robot.mode]
+            state.robot_mode = self._robot_modes[self.core.robot.mode]
             for flag in state.current_errors.get_fields_and_field_types():
-                setattr(state.current_errors, flag, flag in self.robot.errors)
+                setattr(state.current_errors, flag, flag in self.core.robot.errors)
             self.pub_robot_state.publish(state)
         self.pub_success.publish(Bool(data=bool(o.success)))
 
@@ -506,18 +426,18 @@ class SimBridge(Node):
 
     def _publish_diagnostics(self, t: float, wall0: float, sim0: float) -> None:
         status = DiagnosticStatus(name="sim_bridge", hardware_id="fr3_sim")
-        total_rejected = sum(self.rejected.values())
-        status.level = DiagnosticStatus.WARN if self.reflexes.total or total_rejected \
+        total_rejected = sum(self.core.rejected.values())
+        status.level = DiagnosticStatus.WARN if self.core.reflexes.total or total_rejected \
             else DiagnosticStatus.OK
-        status.message = "holding (command timeout)" if self._holding else "running"
+        status.message = "holding (command timeout)" if self.core.holding else "running"
         rtf = (t - sim0) / max(1e-9, time.monotonic() - wall0)
         values = {"sim_time": f"{t:.3f}", "real_time_factor": f"{rtf:.3f}",
-                  "episode": str(self.episode), "success": str(self.observation.success),
-                  "commands_accepted": str(self.accepted),
+                  "episode": str(self.core.episode), "success": str(self.core.observation.success),
+                  "commands_accepted": str(self.core.accepted),
                   "commands_rejected": str(total_rejected),
-                  "ignored_after_reset": str(self.ignored_after_reset),
-                  "reflexes": str(self.reflexes.total),
-                  "robot_mode": self.robot.mode, "reflex_aborts": str(self.robot.aborts)}
+                  "ignored_after_reset": str(self.core.ignored_after_reset),
+                  "reflexes": str(self.core.reflexes.total),
+                  "robot_mode": self.core.robot.mode, "reflex_aborts": str(self.core.robot.aborts)}
         values["gripper_actions"] = str(self.gripper_actions)
         if self.render is not None:
             render_ms = np.array(self.render.render_s[-100:] or [0.0]) * 1e3
@@ -530,9 +450,9 @@ class SimBridge(Node):
                            "render_ms_max": f"{render_ms.max():.1f}",
                            "frame_delay_ms_p50": f"{np.percentile(delay, 50):.1f}",
                            "frame_delay_ms_max": f"{delay.max():.1f}"})
-        values.update({f"gripper.{k}": str(v) for k, v in self.gripper_results.items()})
-        values.update({f"rejected.{k}": str(v) for k, v in self.rejected.items()})
-        values.update({f"reflex.{k}": str(v) for k, v in self.reflexes.counts.items()})
+        values.update({f"gripper.{k}": str(v) for k, v in self.core.gripper_results.items()})
+        values.update({f"rejected.{k}": str(v) for k, v in self.core.rejected.items()})
+        values.update({f"reflex.{k}": str(v) for k, v in self.core.reflexes.counts.items()})
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self._stamp(t).to_msg()

@@ -1,0 +1,209 @@
+"""The bridge's rules without ROS: what the node wires to topics, services and actions.
+
+Episodes and their clock (monotonic over resets), which commands move the arm (robot mode,
+settling after a reset, a new motion after the command timeout), the gripper and
+franka_gripper's goal rules, and the libfranka-style checks at the servo rate on what the
+hardware executes. The node (sim_bridge.node) is parameters, message conversions and
+publishing; everything here is unit-tested without DDS (test/test_bridge_core.py).
+"""
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from sfp_ros.robot.fr3 import FINGER_MAX
+from sim_bridge.controllers import ArmReference, GripperRamp
+from sim_bridge.env import FR3Env
+from sim_bridge.reflex import INTERFACE_KINDS, ReflexMonitor
+from sim_bridge.robot_mode import RobotMode
+
+HOMING_SPEED = 0.1  # m/s, franka_gripper's homing
+GOAL_MARGIN = 0.2  # s after the fingers' planned arrival before a goal's result is read
+MOVE_TOLERANCE = 0.005  # m: a move goal that ends further from its width failed (blocked)
+
+
+@dataclass(frozen=True)
+class CoreConfig:
+    """The bridge parameters its rules read (sim_bridge.node.BridgeConfig has them all)."""
+
+    seed: int = 0
+    physics_hz: float = 1000.0
+    command_timeout: float = 0.5
+    gripper_segment_time: float = 0.1
+    reset_settle_time: float = 0.3
+    abort_on_reflex: bool = False
+    trajectory_interface: str = "effort"
+
+
+@dataclass(frozen=True)
+class GripperGoal:
+    """A franka_gripper goal: homing, move (width, speed) or grasp (width, speed, epsilon);
+    token: the caller's handle, handed back with its result."""
+
+    name: str
+    token: Any
+    width: float = 2 * FINGER_MAX
+    speed: float = HOMING_SPEED
+    epsilon_inner: float = 0.005
+    epsilon_outer: float = 0.005
+
+
+class BridgeCore:
+    """One simulated FR3 with its controllers, stepped and commanded by the node."""
+
+    def __init__(self, env: FR3Env, config: CoreConfig) -> None:
+        self.env, self.config = env, config
+        self.reflexes = ReflexMonitor()
+        self.robot = RobotMode(config.abort_on_reflex)
+        self.episode = 0
+        self.accepted = 0
+        self.ignored_after_reset = 0
+        self.rejected: Counter[str] = Counter()
+        self.gripper_results: Counter[str] = Counter()
+        self.holding = False  # no command for command_timeout: the references are held
+        self.clock_offset = 0.0  # sim time of earlier episodes: the clock never goes back
+        self._settled_at = -np.inf  # arm commands before this (s) belong to the old episode
+        self._last_command_time = -np.inf
+        self._goal: tuple[GripperGoal, float] | None = None  # running goal, result due at
+        self.observation = env.reset(config.seed)
+        self._start_episode()
+
+    def _start_episode(self) -> None:
+        self.arm = ArmReference(self.observation.joint_positions[:7])
+        self.gripper = GripperRamp(self.observation.gripper)
+        self.reflexes.reset(self.observation.joint_positions[:7])
+
+    def time(self) -> float:
+        """Bridge time (s): monotonic over episodes (stamps, /clock, pacing)."""
+        return self.clock_offset + self.env.data.time
+
+    def reset(self) -> None:
+        """The next episode (seed + episode), on a recovered robot; commands in flight were
+        computed for the old pose and are ignored for reset_settle_time."""
+        t = self.time()
+        self.episode += 1
+        self.clock_offset = t
+        self.observation = self.env.reset(self.config.seed + self.episode)
+        self._start_episode()
+        self.robot.recover()
+        self._last_command_time, self.holding = -np.inf, False
+        self._settled_at = t + self.config.reset_settle_time
+
+    def reject(self, reason: str) -> str:
+        """Count a refused command by the reason's first words; returns the reason."""
+        self.rejected[reason.split(":")[0]] += 1
+        return reason
+
+    def command(self, kind: str, command: Any, t: float, ros_offset: float = 0.0) -> str:
+        """Apply an arm command ("trajectory": a validated Trajectory stamped on the ROS
+        clock; "forward": 7 positions) or a gripper opening ("gripper", in [0, 1]) at
+        bridge time t; returns '' or why it was refused (counted in rejected)."""
+        if kind == "gripper":
+            self.gripper.retarget(t, float(command), self.config.gripper_segment_time)
+            return ""
+        if self.robot.refusal():
+            return self.reject(self.robot.refusal())
+        if t < self._settled_at:
+            self.ignored_after_reset += 1
+            return ""
+        if t - self._last_command_time >= self.config.command_timeout:
+            self.reflexes.reset(self.arm.at(t))  # a new motion, from rest
+        if kind == "trajectory":
+            stamp = command.stamp - ros_offset if command.stamp else 0.0
+            try:
+                self.arm.follow(replace(command, stamp=stamp),
+                                self.observation.joint_positions[:7], t)
+            except ValueError as error:
+                return self.reject(f"rejected trajectory: {error}")
+        else:
+            self.arm.write(np.asarray(command, dtype=np.float64))
+        self._last_command_time = t
+        self.accepted += 1
+        self.holding = False
+        self.robot.commanded()
+        return ""
+
+    def timed_out(self, t: float) -> bool:
+        """True once when command_timeout passes without a command (the references are
+        held: the controllers keep their last one)."""
+        if self.holding or not np.isfinite(self._last_command_time) or \
+                t - self._last_command_time <= self.config.command_timeout:
+            return False
+        self.holding = True
+        return True
+
+    def inject_reflex(self) -> bool:
+        """A collision reflex now (rehearsals): True if it stopped the arm."""
+        if self.robot.abort("collision"):
+            self.arm.hold(self.env.arm_positions)
+            return True
+        return False
+
+    def recover(self) -> None:
+        """franka_hardware's error recovery: idle again, holding where the arm is."""
+        self.robot.recover()
+        self.arm.hold(self.env.arm_positions)
+        self.reflexes.reset(self.env.arm_positions)
+
+    def start_gripper_goal(self, t: float, goal: GripperGoal) -> list[tuple[Any, bool, str]]:
+        """Start a franka_gripper goal; returns the results due now: a running goal is
+        preempted (franka_gripper aborts it), a width outside the hand fails at once."""
+        done = []
+        if self._goal is not None:
+            done.append((self._goal[0].token, False, "preempted by a new goal"))
+            self._goal = None
+        width = 2 * FINGER_MAX if goal.name == "homing" else goal.width
+        if not 0.0 <= width <= 2 * FINGER_MAX:
+            return done + [(goal.token, False, f"width {width} outside [0, {2 * FINGER_MAX}]")]
+        speed = HOMING_SPEED if goal.name == "homing" else max(goal.speed, 1e-3)
+        opening = width / (2 * FINGER_MAX)
+        duration = max(abs(opening - self.gripper.at(t)) * 2 * FINGER_MAX / speed, 1e-3)
+        self.gripper.retarget(t, opening, duration)
+        self._goal = (replace(goal, width=width), t + duration + GOAL_MARGIN)
+        return done
+
+    def finish_gripper_goal(self, t: float) -> tuple[Any, bool, str] | None:
+        """The running goal's result once the fingers had time to get there: a grasp
+        succeeds if they stopped within its epsilon of its width (franka_gripper's rule), a
+        move if they reached its width."""
+        if self._goal is None or t < self._goal[1]:
+            return None
+        goal, _ = self._goal
+        self._goal = None
+        width = 2 * float(self.observation.joint_positions[7])
+        ok, error = True, ""
+        if goal.name == "grasp":
+            ok = goal.width - goal.epsilon_inner <= width <= goal.width + goal.epsilon_outer
+            error = "" if ok else f"grasp ended at width {width:.4f} m"
+        elif goal.name == "move":
+            ok = abs(width - goal.width) < MOVE_TOLERANCE
+            error = "" if ok else f"blocked at width {width:.4f} m"
+        self.gripper_results[f"{goal.name}.{'succeeded' if ok else 'failed'}"] += 1
+        return goal.token, ok, error
+
+    def step(self, t: float, steps: int) -> list[tuple[str, bool]]:
+        """``steps`` physics steps from bridge time t along the references, with the servo
+        checks; returns the would-be reflexes found, each with whether it stopped the arm
+        (abort_on_reflex: the robot's reaction, the arm held where it is)."""
+        dt = 1.0 / self.config.physics_hz
+        found = []
+        for i in range(steps):
+            q = self.arm.at(t + (i + 1) * dt)
+            self.env.physics_step(np.concatenate([q, [self.gripper.at(t + (i + 1) * dt)]]))
+            for kind in self._servo_checks(q, dt):
+                stops = self.robot.would_be_reflex(kind)
+                if stops:
+                    self.arm.hold(self.env.arm_positions)
+                found.append((kind, stops))
+        self.observation = self.env.observe()
+        return found
+
+    def _servo_checks(self, q_reference: np.ndarray, dt: float) -> list[str]:
+        """libfranka's checks at the servo rate on what the hardware executes."""
+        interface = "position" if self.arm.controller == "forward_command" else \
+            self.config.trajectory_interface
+        found = self.reflexes.check(q_reference, dt, INTERFACE_KINDS[interface])
+        return found + self.reflexes.check_measured(self.env.arm_velocities)

@@ -1,0 +1,97 @@
+"""The bridge's rules without DDS (sim_bridge.core): episodes and their clock, which commands
+move the arm, the command timeout, reflexes and recovery, franka_gripper's goal rules."""
+import numpy as np
+import pytest
+
+from sfp_ros.robot.fr3 import FINGER_MAX
+from sim_bridge.core import GOAL_MARGIN, BridgeCore, CoreConfig, GripperGoal
+from sim_bridge.env import EnvConfig, FR3Env
+
+
+@pytest.fixture
+def core():
+    env = FR3Env(EnvConfig(task="reach", control_hz=100.0, camera=None, render=False))
+    return BridgeCore(env, CoreConfig(seed=3, reset_settle_time=0.3, command_timeout=0.5))
+
+
+def run(core: BridgeCore, seconds: float) -> None:
+    for _ in range(int(round(seconds * 100))):
+        core.step(core.time(), 10)
+
+
+def test_an_accepted_command_moves_the_arm_and_the_clock_never_goes_back(core):
+    start = core.observation.joint_positions[:7].copy()
+    target = start + np.array([0.05, 0, 0, 0, 0, 0, 0])
+    assert core.command("forward", target, core.time()) == ""
+    run(core, 0.5)
+    assert abs(core.observation.joint_positions[0] - target[0]) < 5e-3
+    assert core.accepted == 1 and core.robot.mode == "move"
+    before = core.time()
+    core.reset()
+    assert core.episode == 1 and core.time() == pytest.approx(before)
+    run(core, 0.1)
+    assert core.time() > before and core.robot.mode == "idle"
+
+
+def test_commands_in_flight_across_a_reset_are_ignored_until_it_settles(core):
+    core.reset()
+    here = core.observation.joint_positions[:7].copy()
+    assert core.command("forward", here + 0.1, core.time()) == ""  # ignored, not refused
+    assert core.ignored_after_reset == 1 and core.accepted == 0 and not core.rejected
+    run(core, 0.2)
+    assert np.abs(core.observation.joint_positions[:7] - here).max() < 2e-3
+    run(core, 0.15)  # settled (0.3 s)
+    assert core.command("forward", here, core.time()) == "" and core.accepted == 1
+
+
+def test_the_command_timeout_holds_once_and_a_command_ends_it(core):
+    here = core.observation.joint_positions[:7].copy()
+    assert not core.timed_out(core.time())  # nothing commanded yet: nothing to time out
+    core.command("forward", here, core.time())
+    run(core, 0.4)
+    assert not core.timed_out(core.time())
+    run(core, 0.2)
+    assert core.timed_out(core.time()) and core.holding
+    assert not core.timed_out(core.time())  # once
+    core.command("forward", here, core.time())
+    assert not core.holding
+
+
+def test_a_reflex_stops_the_arm_refuses_commands_until_recovery(core):
+    here = core.observation.joint_positions[:7].copy()
+    core.command("forward", here + np.array([0.2, 0, 0, 0, 0, 0, 0]), core.time())
+    run(core, 0.05)
+    assert core.inject_reflex() and not core.inject_reflex()  # already stopped
+    stopped = core.observation.joint_positions[:7].copy()
+    reason = core.command("forward", here, core.time())
+    assert "reflex" in reason and sum(core.rejected.values()) == 1
+    run(core, 0.3)
+    assert np.abs(core.observation.joint_positions[:7] - stopped).max() < 0.02  # held
+    core.recover()
+    assert core.command("forward", here, core.time()) == ""
+
+
+def test_franka_gripper_goal_rules(core):
+    t = core.time()
+    assert core.start_gripper_goal(t, GripperGoal("homing", "home")) == []
+    assert core.finish_gripper_goal(core.time()) is None  # the fingers are on their way
+    run(core, 2 * FINGER_MAX / 0.1 + GOAL_MARGIN)  # homing at 0.1 m/s, then the margin
+    assert core.finish_gripper_goal(core.time()) == ("home", True, "")
+    # a move reaches its width; a new goal preempts a running one
+    assert core.start_gripper_goal(core.time(), GripperGoal("move", "a", 0.04, 0.1)) == []
+    preempted = core.start_gripper_goal(core.time(), GripperGoal("move", "b", 0.06, 0.1))
+    assert preempted == [("a", False, "preempted by a new goal")]
+    run(core, 0.5)
+    assert core.finish_gripper_goal(core.time()) == ("b", True, "")
+    # a grasp succeeds when the fingers stop within its epsilon of its width (the sim's
+    # fingers are position-controlled to the goal width when nothing is between them)
+    core.start_gripper_goal(core.time(), GripperGoal("grasp", "g", 0.03, 0.1, 0.005, 0.005))
+    run(core, 0.2)
+    assert core.finish_gripper_goal(core.time()) is None
+    run(core, 0.6)
+    assert core.finish_gripper_goal(core.time()) == ("g", True, "")
+    assert 2 * core.observation.joint_positions[7] == pytest.approx(0.03, abs=0.005)
+    out = core.start_gripper_goal(core.time(), GripperGoal("move", "w", 0.2, 0.1))
+    assert out == [("w", False, f"width 0.2 outside [0, {2 * FINGER_MAX}]")]
+    assert core.gripper_results == {"homing.succeeded": 1, "move.succeeded": 1,
+                                    "grasp.succeeded": 1}
