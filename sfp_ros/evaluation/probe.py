@@ -61,7 +61,7 @@ class TopicProbe:
         # /rosout is transient local: lines logged before discovery matched arrive too
         n.create_subscription(Log, "/rosout", self._on_log, QoSProfile(
             depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self.lifecycle = n.create_client(ChangeState, topics.POLICY_LIFECYCLE)
+        self.lifecycle_client = n.create_client(ChangeState, topics.POLICY_LIFECYCLE)
         self.reset_client = n.create_client(Trigger, topics.SIM_RESET)
         self._executor = SingleThreadedExecutor()
         self._executor.add_node(n)
@@ -125,7 +125,7 @@ class TopicProbe:
         """A lifecycle transition of policy_node (configure loads torch: slow when busy)."""
         request = ChangeState.Request()
         request.transition.id = transition_id
-        return bool(self.call(self.lifecycle, request, timeout).success)
+        return bool(self.call(self.lifecycle_client, request, timeout).success)
 
     def reset_sim(self) -> str:
         """/sim/reset: the bridge's answer (the next episode, how this one ended)."""
