@@ -17,6 +17,10 @@ sim_bridge:
                               # too: frames render on their own thread, docs/performance.md)
     camera_height: 96
     camera_depth: true
+    camera_fx: 0.0            # another D435 unit's lens (its camera_info K, px) to render;
+    camera_fy: 0.0            # 0: the nominal lens
+    camera_cx: 0.0
+    camera_cy: 0.0
     real_time_factor: 1.0     # != 1 needs publish_clock and use_sim_time on every node
     publish_clock: false
     command_timeout: 0.5      # s without a command -> reported as holding (controllers hold)
@@ -24,9 +28,12 @@ sim_bridge:
     trajectory_interface: effort  # the JTC's command interface (config/fr3_controllers.yaml);
                               # `position` also checks acceleration / jerk of its reference
     reset_settle_time: 0.3    # s after /sim/reset in which arm commands in flight are ignored
+    abort_on_reflex: false    # true: a would-be reflex stops the arm until error recovery,
+                              # as the robot does (counted either way)
     trajectory_topic: /fr3_arm_controller/joint_trajectory
     forward_topic: /fr3_position_controller/commands
     gripper_topic: /sfp/gripper_command
+    gripper_namespace: /franka_gripper  # franka_gripper's homing / move / grasp actions
     joint_states_topic: /joint_states
 
 policy_node:

@@ -112,8 +112,12 @@ def test_a_bare_policy_node_runs_as_the_shipped_parameter_file_configures_it():
     configuration the demo and the benchmarks measure (realtime priority included)."""
     import yaml
     from sfp_ros.nodes.policy_config import PolicyNodeConfig
+    from dataclasses import asdict
+    from sim_bridge.node import BridgeConfig
     sim = yaml.safe_load((ROOT / "config" / "sim.yaml").read_text())
     assert sim["policy_node"]["ros__parameters"] == PolicyNodeConfig.parameter_defaults()
+    # every bridge parameter is in the file too (the file sets the demo's seed)
+    assert set(sim["sim_bridge"]["ros__parameters"]) == set(asdict(BridgeConfig()))
 
 
 def test_nodes_import_only_what_an_sfp_checkpoint_and_their_role_need():
