@@ -27,7 +27,18 @@ MOVE_TOLERANCE = 0.005  # m: a move goal that ends further from its width failed
 
 @dataclass(frozen=True)
 class CoreConfig:
-    """The bridge parameters its rules read (sim_bridge.node.BridgeConfig has them all)."""
+    """The bridge parameters its rules read (sim_bridge.node.BridgeConfig takes them by name).
+
+    Attributes:
+        seed: episode k runs seed + k.  physics_hz: MuJoCo steps per second.
+        command_timeout: s without a command: reported as holding; the next command starts a
+            new motion from rest (for the reflex checks).
+        gripper_segment_time: s for the fingers to reach a new gripper command.
+        reset_settle_time: s after a reset in which arm commands in flight are ignored.
+        abort_on_reflex: a would-be reflex stops the arm until error recovery (as the robot).
+        trajectory_interface: the JTC's command interface ("effort", "position", ...: which
+            libfranka checks apply, sim_bridge.reflex.INTERFACE_KINDS).
+    """
 
     seed: int = 0
     physics_hz: float = 1000.0

@@ -17,7 +17,7 @@ import sys
 import time
 from collections import deque
 from functools import partial
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 import rclpy
@@ -48,8 +48,8 @@ class BridgeConfig:
     """ROS parameters of the bridge (mapped in one place, validated here)."""
 
     task: str = "reach"
-    seed: int = 0
-    physics_hz: float = 1000.0
+    seed: int = CoreConfig.seed
+    physics_hz: float = CoreConfig.physics_hz
     joint_state_rate: float = 100.0
     camera_enabled: bool = True
     camera_rate: float = 30.0
@@ -63,11 +63,12 @@ class BridgeConfig:
     camera_depth: bool = True
     real_time_factor: float = 1.0
     publish_clock: bool = False
-    command_timeout: float = 0.5
-    gripper_segment_time: float = 0.1
-    trajectory_interface: str = "effort"
-    reset_settle_time: float = 0.3
-    abort_on_reflex: bool = False  # a would-be reflex stops the arm until error recovery
+    # the core's rules (sim_bridge.core.CoreConfig: defaults and meaning there)
+    command_timeout: float = CoreConfig.command_timeout
+    gripper_segment_time: float = CoreConfig.gripper_segment_time
+    trajectory_interface: str = CoreConfig.trajectory_interface
+    reset_settle_time: float = CoreConfig.reset_settle_time
+    abort_on_reflex: bool = CoreConfig.abort_on_reflex
     trajectory_topic: str = topics.SETPOINT
     forward_topic: str = "/fr3_position_controller/commands"
     gripper_topic: str = topics.GRIPPER
@@ -128,9 +129,7 @@ class SimBridge(Node):
         self.frames_late = 0  # rendered after their publication time
         self._frame_delay_ms: deque[float] = deque(maxlen=300)  # exposure -> published
         self.core = BridgeCore(self.env, CoreConfig(
-            seed=c.seed, physics_hz=c.physics_hz, command_timeout=c.command_timeout,
-            gripper_segment_time=c.gripper_segment_time, reset_settle_time=c.reset_settle_time,
-            abort_on_reflex=c.abort_on_reflex, trajectory_interface=c.trajectory_interface))
+            **{f.name: getattr(c, f.name) for f in fields(CoreConfig)}))
         self._reset_requested = False
         self._pending: list[tuple[str, object]] = []  # (kind, command) from the executor
         self._ros_offset = 0.0  # ROS clock - bridge time (0 on /clock)
