@@ -11,45 +11,70 @@ import torch
 from sfp_ros.benchmark.common import FEATURES, SEEDS, shipped
 
 
+class InterpolatingEnv:
+    """A task env at a high rate driven at the demo rate: each demo-rate action is reached
+    linearly over the next demo period, one inner step per fine tick (the usual way to run a
+    10 Hz policy on a fast servo); records the fine command stream."""
+
+    def __init__(self, inner, per: int) -> None:
+        self.inner, self.per = inner, per
+        self.control_hz = inner.control_hz / per
+        self.max_steps = inner.max_steps // per
+        self.observation_rule, self.limits = inner.observation_rule, inner.limits
+        self.commands: list[np.ndarray] = []
+        self._previous: np.ndarray | None = None
+
+    def reset(self, seed: int):
+        self.commands, self._previous = [], None
+        return self.inner.reset(seed)
+
+    def step(self, action: np.ndarray):
+        previous = action if self._previous is None else self._previous
+        success = False
+        for j in range(1, self.per + 1):
+            command = previous + (action - previous) * (j / self.per)
+            self.commands.append(command)
+            result = self.inner.step(command)
+            success = success or result.success
+        self._previous = action
+        result.success = success
+        return result
+
+    def info(self) -> dict[str, object]:
+        return self.inner.info()
+
+    def close(self) -> None:
+        self.inner.close()
+
+
 def smoothness_run(rate: float, seconds: float) -> dict[str, Any]:
     """Sub-stepped SFP at ``rate`` vs the same policy at 10 Hz, linearly interpolated to
-    ``rate``, both closed loop in the MuJoCo FR3 (reach, SEEDS)."""
-    from sfp_ros.control.streaming import ControlConfig, StreamingController
-    from sfp_ros.evaluation.stream_metrics import reflexes, servo_stream, smoothness
+    ``rate``, both closed loop in the MuJoCo FR3 (reach, SEEDS) through the evaluation's
+    rollout, for ``seconds`` whether or not the goal is reached."""
+    from sfp_ros.control.streaming import ControlConfig
+    from sfp_ros.evaluation.rollout import run_policy_episode
     from sfp_ros.tasks.fr3_sim import FR3TaskEnv
     loaded = shipped()
     meta = loaded.meta
     env = FR3TaskEnv("reach", rate, None, meta.observed_features)
-    per = meta.substeps(rate)  # control ticks per demo step
+    per = meta.substeps(rate)  # fine ticks per demo step
+    slow = InterpolatingEnv(env, per)
+    fine = ControlConfig(control_rate=rate, substeps=per)
+    demo = ControlConfig(control_rate=meta.demo_hz, substeps=1)
+    steps = int(seconds * rate)
     streams: dict[str, list[np.ndarray]] = {"substepped": [], "interpolated": []}
     reached = {kind: 0 for kind in streams}
     with torch.inference_mode():
         for seed in SEEDS:
-            for kind in streams:
-                control_rate = rate if kind == "substepped" else 10.0
-                controller = StreamingController(
-                    loaded.policy, meta, env.observation_rule,
-                    ControlConfig(control_rate=control_rate,
-                                  substeps=meta.substeps(control_rate)),
-                    env.limits)
-                result = env.reset(seed)
-                controller.reset(seed)
-                out, previous, target, success = [], None, None, False
-                for i in range(int(seconds * rate)):
-                    if kind == "substepped" or i % per == 0:
-                        for name, value in result.inputs.items():
-                            controller.update(name, value, result.time, result.time)
-                        setpoint = controller.tick(result.time).setpoint
-                        previous, target = (setpoint if target is None else target), setpoint
-                    if kind == "substepped":
-                        command = setpoint
-                    else:  # reach the 10 Hz setpoint one 10 Hz period later, linearly
-                        command = previous + (target - previous) * ((i % per + 1) / per)
-                    out.append(command)
-                    result = env.step(command)
-                    success = success or result.success
-                streams[kind].append(np.array(out)[:, :7])
-                reached[kind] += success
+            result = run_policy_episode(env, loaded.policy, meta, seed, fine,
+                                        max_steps=steps, stop_on_success=False)
+            streams["substepped"].append(result.setpoints[:, :7])
+            reached["substepped"] += result.success
+            result = run_policy_episode(slow, loaded.policy, meta, seed, demo,
+                                        max_steps=steps // per, stop_on_success=False)
+            streams["interpolated"].append(np.array(slow.commands)[:, :7])
+            reached["interpolated"] += result.success
+    from sfp_ros.evaluation.stream_metrics import reflexes, servo_stream, smoothness
     rows = {}
     for kind, episodes in streams.items():
         figures = [smoothness(q, 1.0 / rate) for q in episodes]

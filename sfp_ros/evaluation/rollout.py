@@ -39,17 +39,20 @@ class EpisodeResult:
 
 def run_policy_episode(env: TaskEnv, policy: Policy, meta: CheckpointMeta, seed: int,
                        control: ControlConfig | None = None,
-                       record_video: bool = False) -> EpisodeResult:
+                       record_video: bool = False, max_steps: int | None = None,
+                       stop_on_success: bool = True) -> EpisodeResult:
     """One seeded episode through the streaming controller policy_node runs (sub-steps,
-    safety filter, chunk restarts included); success as soon as the task reports it."""
+    safety filter, chunk restarts included), of at most max_steps (default the env's)
+    ticks; ends as soon as the task succeeds unless stop_on_success is False (a benchmark
+    that wants streams of equal length: success is then whether it ever succeeded)."""
     control = control or ControlConfig(control_rate=env.control_hz)
     controller = StreamingController(policy, meta, env.observation_rule,
                                      control, env.limits)
     result = env.reset(seed)
     controller.reset(seed)
     action_s, frames, setpoints = [], [], []
-    blocked = ""
-    for step in range(env.max_steps):
+    blocked, succeeded = "", False
+    for step in range(max_steps or env.max_steps):
         if record_video and result.frame is not None:
             frames.append(result.frame)
         for name, value in result.inputs.items():
@@ -66,9 +69,10 @@ def run_policy_episode(env: TaskEnv, policy: Policy, meta: CheckpointMeta, seed:
         action_s.append(tick.compute_s)
         setpoints.append(tick.setpoint)
         result = env.step(tick.setpoint)
-        if result.success:
+        succeeded = succeeded or result.success
+        if result.success and stop_on_success:
             break
     info = {**env.info(), "clipped": controller.stats.clipped, "blocked": blocked}
-    return EpisodeResult(seed=seed, success=result.success, steps=step + 1,
+    return EpisodeResult(seed=seed, success=succeeded, steps=step + 1,
                          first_action_s=action_s[0], action_s=action_s, info=info,
                          frames=frames, setpoints=np.array(setpoints))
