@@ -85,3 +85,13 @@ def test_the_check_sees_a_violation(tmp_path):
     assert find_violations(tmp_path) == [
         "sfp_ros.core.flows (floor 1) imports sfp_ros.nodes.policy_node.PolicyNode (floor 4)",
         "sfp_ros.evaluation.x imports sfp_ros.nodes.policy_config (forbidden)"]
+
+
+def test_one_name_per_module():
+    """No two modules share a file name (two `tasks`, two camera.py made every import a
+    question of which one)."""
+    names: dict[str, list[str]] = {}
+    for name, path in modules(ROOT):
+        if path.name != "__init__.py":
+            names.setdefault(path.name, []).append(name)
+    assert not {k: v for k, v in names.items() if len(v) > 1}

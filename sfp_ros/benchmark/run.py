@@ -15,7 +15,7 @@ import torch
 
 from sfp_ros.benchmark import SECTIONS
 from sfp_ros.benchmark.common import jsonable, machine
-from sfp_ros.benchmark.report import markdown
+from sfp_ros.benchmark.markdown import markdown
 from sfp_ros.control.deadline import PLANNER_SWITCH_INTERVAL
 
 

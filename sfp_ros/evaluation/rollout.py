@@ -13,7 +13,7 @@ import numpy as np
 from sfp_ros.control.streaming import ControlConfig, StreamingController
 from sfp_ros.policy.base import Policy
 from sfp_ros.robot.checkpoint_meta import CheckpointMeta
-from sfp_ros.tasks.base import TaskEnv
+from sfp_ros.tasks.task_env import TaskEnv
 
 
 @dataclass

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from sfp_ros.tasks.base import StepResult, TaskEnv
+from sfp_ros.tasks.task_env import StepResult, TaskEnv
 
 if TYPE_CHECKING:
     from sim_bridge.camera_timing import CameraTiming

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from sfp_ros.robot import pusher
-from sfp_ros.tasks.base import StepResult
+from sfp_ros.tasks.task_env import StepResult
 
 TEST_SEED = 100_000  # Diffusion Policy's first Push-T test seed
 MAX_STEPS = 300
