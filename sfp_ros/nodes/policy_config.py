@@ -12,7 +12,7 @@ from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
 from sfp_ros.core.safety import SafetyLimits
 from sfp_ros.robot import topics
 from sfp_ros.robot.checkpoint_meta import CheckpointMeta
-from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, default_limits
+from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, FR3, default_limits
 
 OUTPUTS = ("joint_trajectory", "forward_command")
 TRAJECTORY_STAMPS = ("zero", "now")
@@ -138,18 +138,6 @@ class PolicyNodeConfig:
 
 
 def check_checkpoint_matches(meta: CheckpointMeta, config: PolicyNodeConfig) -> int:
-    """Refuse a checkpoint made for another robot or rate; returns Euler sub-steps per tick.
-
-    Raises ValueError naming the mismatch (joint names, control rate, observation layout).
-    """
-    if meta.arm_joints is None or list(meta.arm_joints) != list(config.arm_joints):
-        raise ValueError(f"checkpoint was trained for joints {meta.arm_joints}, "
-                         f"this robot has {config.arm_joints}")
-    if meta.gripper_joint != config.gripper_joint:
-        raise ValueError(f"checkpoint gripper joint {meta.gripper_joint!r} != "
-                         f"{config.gripper_joint!r}")
-    substeps = meta.substeps(config.control_rate)
-    expected = len(config.arm_joints) + 1 + (meta.observed_features or 0)
-    if meta.obs_dim != expected:
-        raise ValueError(f"checkpoint observation size {meta.obs_dim} != {expected}")
-    return substeps
+    """Refuse a checkpoint made for another robot or rate (the FR3 with this node's joint
+    names, sfp_ros.robot.spec.RobotSpec.check); returns Euler sub-steps per tick."""
+    return FR3.named(config.arm_joints, config.gripper_joint).check(meta, config.control_rate)

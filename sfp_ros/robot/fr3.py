@@ -10,6 +10,8 @@ import math
 import numpy as np
 
 from sfp_ros.core.safety import SafetyLimits
+from sfp_ros.robot import topics
+from sfp_ros.robot.spec import RobotSpec
 
 ARM_JOINTS = tuple(f"fr3_joint{i}" for i in range(1, 8))
 FINGER_JOINTS = ("fr3_finger_joint1", "fr3_finger_joint2")
@@ -87,11 +89,15 @@ POSITION_TOLERANCE = 0.01  # rad a measured joint may read beyond its hard limit
 JUMP_SLACK = 0.02  # rad on top of dq_max * dt before a reading counts as a jump
 
 
+FR3 = RobotSpec("fr3", ARM_JOINTS, FINGER_JOINTS[0], Q_MIN, Q_MAX, DQ_MAX, DDQ_MAX, DDDQ_MAX,
+                topics.JOINT_STATES, topics.SETPOINT)
+
+
 def default_limits(position_margin: float = 0.05, velocity_scale: float = 0.8,
                    acceleration_scale: float = 0.8, jerk_scale: float = 0.8) -> SafetyLimits:
     """The safety filter's limits for the FR3 (policy_node's defaults, config/sim.yaml)."""
-    return SafetyLimits(Q_MIN, Q_MAX, DQ_MAX, DDQ_MAX, DDDQ_MAX, position_margin,
-                        velocity_scale, acceleration_scale, jerk_scale)
+    return SafetyLimits(FR3.q_min, FR3.q_max, FR3.dq_max, FR3.ddq_max, FR3.dddq_max,
+                        position_margin, velocity_scale, acceleration_scale, jerk_scale)
 
 
 class FR3ObservationRule:
