@@ -93,11 +93,11 @@ def _random_score(seeds: range) -> float:
 
 @needs_data
 def test_a_short_training_on_a_few_real_demos_beats_a_random_policy(tmp_path):
-    out = tmp_path / "sfp_state"
-    train(TrainConfig(data=str(STORE), out=str(out), variant="sfp_state", episodes=24,
-                      val_episodes=2, steps=600, batch_size=128, hidden_dim=128))
+    out = tmp_path / "sfp_action"
+    train(TrainConfig(data=str(STORE), out=str(out), variant="sfp_action", episodes=40,
+                      val_episodes=2, steps=2000, batch_size=128, hidden_dim=128))
     seeds = range(TEST_SEED, TEST_SEED + 10)
-    summary = evaluate_checkpoint("pusht", out / "policy.safetensors", "sfp_state", 10,
+    summary = evaluate_checkpoint("pusht", out / "policy.safetensors", "sfp_action", 10,
                                   seeds.start)
     chance = _random_score(seeds)
     assert summary["score_mean"] > chance + 0.1, (summary["score_mean"], chance)
