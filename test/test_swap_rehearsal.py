@@ -196,7 +196,10 @@ def test_a_reflex_holds_the_policy_until_error_recovery_then_it_rearms(franka_ms
     watch.node.create_subscription(FrankaRobotState, "/franka_robot_state_broadcaster/"
                                    "robot_state", lambda m: modes.append(m.robot_mode), 10)
     inject = watch.node.create_client(Trigger, "/sim/inject_reflex")
-    recovery = ActionClient(watch.node, ErrorRecovery, "/action_server/error_recovery")
+    # an action client of its own, spun in this thread: rclpy's ActionClient files a goal
+    # after sending it, so the probe's spinning thread could take the answer first
+    client_node = rclpy.create_node("rehearsal_recovery")
+    recovery = ActionClient(client_node, ErrorRecovery, "/action_server/error_recovery")
     config = launcher.config_file("sim.yaml")
     bridge = launcher.start("sim_bridge", config, {"seed": SEED + 2},
                             log=tmp_path / "bridge.log")
@@ -218,9 +221,11 @@ def test_a_reflex_holds_the_policy_until_error_recovery_then_it_rearms(franka_ms
         assert np.abs(watch.joints[-1].value[:7] - arm).max() < 1e-3  # the robot holds it
         assert recovery.wait_for_server(10.0)
         goal = recovery.send_goal_async(ErrorRecovery.Goal())
-        assert watch.spin(10.0, until=goal.done) and goal.result().accepted
+        rclpy.spin_until_future_complete(client_node, goal, timeout_sec=10.0)
+        assert goal.done() and goal.result().accepted
         result = goal.result().get_result_async()
-        assert watch.spin(10.0, until=result.done)
+        rclpy.spin_until_future_complete(client_node, result, timeout_sec=10.0)
+        assert result.done()
         assert watch.spin(10.0, until=lambda: len(watch.setpoints) > stopped_at + 3)
         resumed = watch.setpoints[stopped_at].value
         assert np.abs(resumed - arm).max() < 0.05  # from the measured pose
@@ -242,5 +247,6 @@ def test_a_reflex_holds_the_policy_until_error_recovery_then_it_rearms(franka_ms
         assert int(bridge_diag["reflex_aborts"]) == 1
         assert int(bridge_diag["commands_rejected"]) <= 3  # in flight when it happened
     finally:
+        client_node.destroy_node()
         codes = (launcher.stop(policy), launcher.stop(bridge))
     assert codes == (0, 0), (tmp_path / "policy.log").read_text()

@@ -3,7 +3,10 @@
 It sees what a user sees with `ros2 topic echo` / rqt: setpoints, joint states, camera frames,
 task success, diagnostics and policy_node's holds on /rosout; and it drives what a user drives
 (policy_node's lifecycle, /sim/reset). It spins on a thread of its own, so the callers' timing
-(a benchmark's sleeps, a test's assertions) never delays a callback.
+(a benchmark's sleeps, a test's assertions) never delays a callback. Service calls are safe
+across threads (rclpy files the request under a lock); an action client is not (it files
+the goal after sending it, and this thread can take the answer first): give one a node of
+its own, spun where its goals are sent.
 """
 from __future__ import annotations
 
