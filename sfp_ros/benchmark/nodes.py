@@ -68,7 +68,6 @@ def nodes_configuration() -> dict[str, Any]:
     """What the DDS runs ran: config/sim.yaml's nodes (policy_node's defaults are the same:
     a test keeps them equal), the shipped checkpoint and the bridge's camera."""
     import yaml
-    from sfp_ros.ros import launcher
     from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
     config = yaml.safe_load(launcher.config_file("sim.yaml").read_text())
     bridge = config["sim_bridge"]["ros__parameters"]

@@ -46,7 +46,6 @@ class TopicProbe:
         self.setpoints: list[Sample] = []  # value: positions of the first point
         self.joints: list[Sample] = []  # value: positions
         self.frames: list[Sample] = []  # value: the HxWx3 frame when keep_frames, else None
-        self.last_frame: Image | None = None
         self.diagnostics: dict[str, dict[str, str]] = {}  # by status name, + "message"
         self.diagnostics_times: dict[str, list[float]] = {"policy_node": [], "sim_bridge": []}
         self.holds: list[str] = []  # policy_node's hold reasons (its /rosout errors)
@@ -85,7 +84,6 @@ class TopicProbe:
                                   np.array(msg.position)))
 
     def _on_frame(self, msg: Image) -> None:
-        self.last_frame = msg
         self.frames.append(Sample(time.monotonic(), stamp_seconds(msg.header.stamp),
                                   image_to_array(msg) if self.keep_frames else None))
 

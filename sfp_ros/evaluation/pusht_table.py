@@ -77,20 +77,18 @@ def train_command(training: dict) -> str:
 def row(runs: Path, kind: str, name: str, snapshots: int, episodes: int) -> dict:
     spec = variant(name)
     folder = runs / kind / (spec.checkpoint_of or name)
-    scores, rates, steps = [], [], []
-    for path in checkpoints(folder, snapshots):
-        summary = evaluated(path, name, episodes, spec.exec_params)
-        scores.append(summary["score_mean"])
-        rates.append(summary["success_rate"])
-        training = load_policy(path).meta.training
-        steps.append(int(training.get("step", training["steps"])))
-    best = int(np.argmax(scores))
-    final = json.loads((folder / f"eval_{name}_policy_{episodes}.json").read_text())
-    meta = load_policy(folder / "policy.safetensors").meta
+    summaries, steps = [], []
+    for path in checkpoints(folder, snapshots):  # the final policy last
+        summaries.append(evaluated(path, name, episodes, spec.exec_params))
+        meta = load_policy(path).meta
+        steps.append(int(meta.training.get("step", meta.training["steps"])))
+    scores = [s["score_mean"] for s in summaries]
+    best, final = int(np.argmax(scores)), summaries[-1]
     return {"observation": kind, "variant": name, "target": spec.target,
             "score_mean_of_last": float(np.mean(scores)), "score_best": scores[best],
             "best_step": steps[best], "steps": steps, "scores": scores,
-            "success_rates": rates, "final_score_ci95": final["score_ci95"],
+            "success_rates": [s["success_rate"] for s in summaries],
+            "final_score_ci95": final["score_ci95"],
             "final_success_rate": final["success_rate"],
             "final_success_ci95": final["success_ci95"],
             "train_seconds": meta.train_seconds, "command": train_command(meta.training),

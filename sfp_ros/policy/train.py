@@ -183,6 +183,11 @@ def train(config: TrainConfig) -> Path:
     sampler = torch.Generator().manual_seed(config.seed + 1000 * rank)
     per_rank = config.batch_size // world
     described = checkpoint_meta(config, spec.method, dcfg, data, episodes, fr3).to_dict()
+
+    def contract(**training: Any) -> dict[str, Any]:
+        """The checkpoint's metadata: its contract and this run's record."""
+        return {**described, "training": {**described["training"], **asdict(config),
+                                          **training}}
     losses: list[float] = []
     aux_losses: list[float] = []
     start = time.perf_counter()
@@ -191,9 +196,7 @@ def train(config: TrainConfig) -> Path:
     for step in bar:
         if rank == 0 and config.save_every and step and step % config.save_every == 0:
             save_policy(Path(config.out) / "snapshots" / f"step_{step:06d}.safetensors",
-                        ema.module, {**described, "training": {
-                            **described["training"], **asdict(config), "step": step,
-                            "seconds": time.perf_counter() - start}})
+                        ema.module, contract(step=step, seconds=time.perf_counter() - start))
         index = torch.randint(len(data), (per_rank,), generator=sampler)
         loss = model(data.batch(index).to(device))
         optimizer.zero_grad(set_to_none=True)
@@ -228,14 +231,9 @@ def train(config: TrainConfig) -> Path:
     if rank == 0:
         ema_policy = ema.module.eval()
         val_loss = _validation_loss(ema_policy, val, device) if val else None
-        metadata = {
-            **described,
-            "training": {**described["training"], **asdict(config), "world_size": world,
-                         "seconds": seconds,
-                         "rank_weight_spread": rank_spread,
-                         "final_loss": float(np.mean(losses[-50:])), "val_loss": val_loss,
-                         "train_windows": len(data), "train_episodes": len(train_eps)},
-        }
+        metadata = contract(world_size=world, seconds=seconds, rank_weight_spread=rank_spread,
+                            final_loss=float(np.mean(losses[-50:])), val_loss=val_loss,
+                            train_windows=len(data), train_episodes=len(train_eps))
         if aux_losses:
             metadata["training"].update(aux_final_loss=float(np.mean(aux_losses[-50:])),
                                         aux_val_rmse=_aux_rmse(trainable, val, device))

@@ -57,11 +57,12 @@ def read_pusht_zarr(path: str | Path, image: bool = False, keypoint_features: bo
         images = None
         if frames is not None:  # recorded as float 0-255
             images = np.clip(np.rint(frames[start:end]), 0, 255).astype(np.uint8)
+        observed = pusher.observation(state)  # keypoints (18), then the agent's xy
         out.append(EpisodeArrays(
-            obs=pusher.observation(state, keypoint_features), state=state[:, :2].copy(),
+            obs=observed if keypoint_features else observed[:, 18:], state=state[:, :2].copy(),
             actions=actions[start:end], images=images,
             metadata={"task": "pusht", "control_hz": pusher.DEMO_HZ, "demo": index,
                       "source": str(path), "start_state": state[0].tolist()},
-            features=pusher.observation(state)[:, :18]))
+            features=observed[:, :18]))
         start = int(end)
     return out
