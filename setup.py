@@ -9,7 +9,7 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(include=["sfp_ros", "sfp_ros.*", "sim_bridge", "sim_bridge.*"]),
-    package_data={"sim_bridge": ["assets/*.xml"], "sfp_ros": ["checkpoints/*.safetensors"]},
+    package_data={"sfp_ros": ["checkpoints/*.safetensors", "robot/assets/*.xml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

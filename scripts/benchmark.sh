@@ -28,7 +28,7 @@ for task in reach pick_lift bimodal; do
 done
 
 # camera policies: colour + aligned depth rendered at the D435's 4:3 (128x96), 30 Hz with 40 ms
-# to publication (sim_bridge/camera_timing.py), fitted to the network's 96x96 as policy_node
+# to publication (sfp_ros/robot/camera_timing.py), fitted to the network's 96x96 as policy_node
 # fits the live stream; joint states, no task features. Without a training-only target the
 # policies misjudged where the object is (pick_lift / bimodal went to its mean position, reach
 # stopped ~3 cm short), so the encoders also regress the recorded object pose while training

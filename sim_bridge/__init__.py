@@ -1,5 +1,2 @@
-"""MuJoCo FR3 simulator: model, camera, tasks, env, expert and recorder (ROS-free)."""
-import os
-
-# Off-screen rendering without a display; a user who set MUJOCO_GL keeps their choice.
-os.environ.setdefault("MUJOCO_GL", "egl")
+"""The FR3 + RealSense emulator, in its floors: sim/ (MuJoCo simulator, floor 2), core/ (the
+bridge's ROS-free rules, floor 3) and node.py (the rclpy wiring, floor 4)."""

@@ -2,10 +2,10 @@
 
 The simulation runs in one thread, paced to the wall clock (real_time_factor 1) or faster on
 /clock; subscriptions and the reset service are served between physics ticks, while the
-loop waits for the wall clock. The camera exposes on its own clock (sim_bridge.camera_timing:
+loop waits for the wall clock. The camera exposes on its own clock (sfp_ros.robot.camera_timing:
 30 Hz and 40 ms to publication by default, the model collect and the evaluation use too);
 each exposure renders on its own thread from a snapshot of the physics state
-(sim_bridge.render_worker) and is published from the simulation thread at exposure +
+(sim_bridge.sim.render_worker) and is published from the simulation thread at exposure +
 latency, stamped at the exposure as realsense-ros stamps its frames. Every
 command is validated (names, length, finite, limits) before it can move the arm, and every
 accepted one goes through libfranka-style reflex checks that are counted, not obeyed.
@@ -34,13 +34,13 @@ from trajectory_msgs.msg import JointTrajectory
 
 from sfp_ros.ros.conversions import array_to_image, duration_to_seconds, stamp_seconds
 from sfp_ros.robot import topics
-from sim_bridge.realsense import CameraConfig, CameraFrame
-from sim_bridge.camera_timing import CameraTiming
-from sim_bridge.render_worker import RenderWorker
-from sim_bridge.env import EnvConfig, FR3Env
-from sim_bridge.controllers import validate_trajectory
-from sim_bridge.core import BridgeCore, CoreConfig, GripperGoal
-from sim_bridge.reflex import INTERFACE_KINDS
+from sim_bridge.sim.realsense import CameraConfig, CameraFrame
+from sfp_ros.robot.camera_timing import CameraTiming
+from sim_bridge.sim.render_worker import RenderWorker
+from sim_bridge.sim.env import EnvConfig, FR3Env
+from sim_bridge.sim.controllers import validate_trajectory
+from sim_bridge.core.rules import BridgeCore, CoreConfig, GripperGoal
+from sim_bridge.core.reflex import INTERFACE_KINDS
 
 
 @dataclass(frozen=True)
@@ -63,7 +63,7 @@ class BridgeConfig:
     camera_depth: bool = True
     real_time_factor: float = 1.0
     publish_clock: bool = False
-    # the core's rules (sim_bridge.core.CoreConfig: defaults and meaning there)
+    # the core's rules (sim_bridge.core.rules.CoreConfig: defaults and meaning there)
     command_timeout: float = CoreConfig.command_timeout
     gripper_segment_time: float = CoreConfig.gripper_segment_time
     trajectory_interface: str = CoreConfig.trajectory_interface
@@ -263,13 +263,21 @@ class SimBridge(Node):
         self._pending.append(("gripper", float(msg.data)))
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
+        """The reset is applied by the simulation thread, which then publishes the ended
+        episode as the typed status topics.EPISODE_STATUS (the answer here is for people)."""
         self._reset_requested = True
         response.success = True
         next_episode = self.core.episode + 1
-        progress = self.env.task.progress(self.env.model, self.env.data)
-        response.message = (f"episode {next_episode} (seed {self.config.seed + next_episode})"
-                            f"; episode {self.core.episode} ended: {progress}")
+        response.message = f"episode {next_episode} (seed {self.config.seed + next_episode})"
         return response
+
+    def _publish_episode_end(self, ended: dict[str, str]) -> None:
+        status = DiagnosticStatus(name=topics.EPISODE_STATUS, hardware_id="fr3_sim",
+                                  message=f"episode {ended['episode']} ended")
+        status.values = [KeyValue(key=k, value=v) for k, v in ended.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self._stamp(self._time()).to_msg()
+        self.pub_diag.publish(msg)
 
     # ---- simulation (main thread) ---------------------------------------------------------
     def _time(self) -> float:
@@ -279,7 +287,13 @@ class SimBridge(Node):
         pending, self._pending = self._pending, []
         if self._reset_requested:
             self._reset_requested = False
+            ended = {"episode": str(self.core.episode),
+                     "seed": str(self.config.seed + self.core.episode),
+                     "success": str(self.core.observation.success),
+                     "progress": self.env.task.progress(self.env.model, self.env.data)}
             self.core.reset()
+            ended["next_episode"] = str(self.core.episode)
+            self._publish_episode_end(ended)  # before any state of the new episode
             self.get_logger().info(f"reset: episode {self.core.episode}")
             return
         for kind, command in pending:
@@ -424,7 +438,7 @@ class SimBridge(Node):
             self.pub_depth_info.publish(info)
 
     def _publish_diagnostics(self, t: float, wall0: float, sim0: float) -> None:
-        status = DiagnosticStatus(name="sim_bridge", hardware_id="fr3_sim")
+        status = DiagnosticStatus(name=topics.BRIDGE_STATUS, hardware_id="fr3_sim")
         total_rejected = sum(self.core.rejected.values())
         status.level = DiagnosticStatus.WARN if self.core.reflexes.total or total_rejected \
             else DiagnosticStatus.OK

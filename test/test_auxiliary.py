@@ -13,7 +13,7 @@ from sfp_ros.policy.io import build_policy
 from sfp_ros.policy.train import TrainConfig, train
 from sfp_ros.recording.arrays import EpisodeArrays
 from sfp_ros.recording.episode import read_folder
-from sim_bridge.collect import main as collect
+from sim_bridge.sim.collect import main as collect
 
 
 def _square_episodes(n: int, rng: np.random.Generator) -> list[EpisodeArrays]:

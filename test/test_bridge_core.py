@@ -1,11 +1,11 @@
-"""The bridge's rules without DDS (sim_bridge.core): episodes and their clock, which commands
+"""The bridge's rules without DDS (sim_bridge.core.rules): episodes and their clock, which commands
 move the arm, the command timeout, reflexes and recovery, franka_gripper's goal rules."""
 import numpy as np
 import pytest
 
 from sfp_ros.robot.fr3 import FINGER_MAX
-from sim_bridge.core import GOAL_MARGIN, BridgeCore, CoreConfig, GripperGoal
-from sim_bridge.env import EnvConfig, FR3Env
+from sim_bridge.core.rules import GOAL_MARGIN, BridgeCore, CoreConfig, GripperGoal
+from sim_bridge.sim.env import EnvConfig, FR3Env
 
 
 @pytest.fixture

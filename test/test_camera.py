@@ -3,8 +3,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim_bridge.realsense import CameraConfig
-from sim_bridge.env import EnvConfig, FR3Env
+from sim_bridge.sim.realsense import CameraConfig
+from sim_bridge.sim.env import EnvConfig, FR3Env
 
 
 @pytest.fixture(scope="module")

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim_bridge.realsense import CameraConfig
-from sim_bridge.camera_timing import CameraTiming, FrameSchedule
-from sim_bridge.env import EnvConfig, FR3Env
+from sim_bridge.sim.realsense import CameraConfig
+from sfp_ros.robot.camera_timing import CameraTiming, FrameSchedule
+from sim_bridge.sim.env import EnvConfig, FR3Env
 
 
 def test_schedule_exposes_at_its_rate_and_releases_after_the_latency():
@@ -95,7 +95,7 @@ def test_training_windows_show_the_frame_the_evaluation_shows_at_each_step(tmp_p
     from sfp_ros.policy.dataset import DatasetConfig, fr3_episode_arrays
     from sfp_ros.recording.episode import read_folder
     from sfp_ros.tasks import make_task_env
-    from sim_bridge.collect import main as collect
+    from sim_bridge.sim.collect import main as collect
     collect(["--task", "reach", "--episodes", "1", "--seed", "77", "--width", "32",
              "--height", "24", "--out", str(tmp_path)])
     episode = read_folder(tmp_path / "reach")[0]

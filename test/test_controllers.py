@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from sfp_ros.robot.fr3 import ARM_JOINTS, START_POSE
-from sim_bridge.controllers import ArmReference, validate_trajectory
-from sim_bridge.reflex import INTERFACE_KINDS, ReflexMonitor
+from sim_bridge.sim.controllers import ArmReference, validate_trajectory
+from sim_bridge.core.reflex import INTERFACE_KINDS, ReflexMonitor
 
 
 def _trajectory(stamp=0.0, times=(0.1,), offset=0.1, names=ARM_JOINTS):

@@ -27,7 +27,7 @@ from sfp_ros.checkpoints import PRIVILEGED_CHECKPOINT, SHIPPED_CHECKPOINT  # noq
 from sfp_ros.evaluation.probe import TopicProbe  # noqa: E402
 from sfp_ros.robot.fr3 import (ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, START_POSE,  # noqa: E402
                                default_limits)
-from sim_bridge.realsense import CameraConfig  # noqa: E402
+from sim_bridge.sim.realsense import CameraConfig  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -267,7 +267,9 @@ def _run_case(reliability, robot, log, group, case, expected, apply, hold_key,
     by_reason = _count(after, f"hold.{hold_key}") - _count(before, f"hold.{hold_key}") \
         if hold_key else 0
     streamed = _count(after, "streamed") - _count(before, "streamed")
-    errors = _errors_since(log, offset, f"holding: {hold_key}") if hold_key else 0
+    # the log line for people: 'holding: <input's reason> <input>: ...'
+    errors = _errors_since(log, offset, f"holding: {hold_key.replace('.', ' ')}") \
+        if hold_key else 0
     row = {"group": group, "case": case, "expected": expected,
            "observed": (f"held {by_reason} ticks ({hold_key})" if hold_key else
                         f"held {held} ticks") + f", then streamed {streamed}",
@@ -286,11 +288,11 @@ def _run_case(reliability, robot, log, group, case, expected, apply, hold_key,
 
 
 JOINT_CASES = [
-    ("nan", "invalid joint_states"), ("inf", "invalid joint_states"),
-    ("short", "invalid joint_states"), ("unknown_names", "invalid joint_states"),
-    ("missing_name", "invalid joint_states"), ("duplicate_name", "invalid joint_states"),
-    ("outside_limits", "invalid joint_states"), ("stamp_past", "invalid joint_states"),
-    ("stamp_future", "invalid joint_states"), ("silence", "stale joint_states"),
+    ("nan", "invalid.joint_states"), ("inf", "invalid.joint_states"),
+    ("short", "invalid.joint_states"), ("unknown_names", "invalid.joint_states"),
+    ("missing_name", "invalid.joint_states"), ("duplicate_name", "invalid.joint_states"),
+    ("outside_limits", "invalid.joint_states"), ("stamp_past", "invalid.joint_states"),
+    ("stamp_future", "invalid.joint_states"), ("silence", "stale.joint_states"),
     ("shuffled", ""), ("burst", ""),
 ]
 
@@ -330,7 +332,7 @@ def test_joint_state_faults_hold_name_the_input_and_resume(tmp_path, reliability
 def _tiny_camera_policy(root: Path, depth: bool) -> Path:
     """A tiny camera-only policy (what it does does not matter here, only its inputs)."""
     from sfp_ros.policy.train import TrainConfig, train
-    from sim_bridge.collect import main as collect
+    from sim_bridge.sim.collect import main as collect
     collect(["--task", "reach", "--episodes", "3", "--width", "16", "--height", "16",
              "--out", str(root)])
     return train(TrainConfig(data=str(root / "reach"), out=str(root / "run"),
@@ -344,9 +346,9 @@ def image_checkpoint(tmp_path_factory):
 
 
 IMAGE_CASES = [
-    ("mono8", "invalid image"), ("too_small", "invalid image"), ("empty", "invalid image"),
-    ("short_data", "invalid image"), ("silence", "stale image"),
-    ("camera_info_narrow_lens", "invalid image"), ("camera_info_wider_lens", ""),
+    ("mono8", "invalid.image"), ("too_small", "invalid.image"), ("empty", "invalid.image"),
+    ("short_data", "invalid.image"), ("silence", "stale.image"),
+    ("camera_info_narrow_lens", "invalid.image"), ("camera_info_wider_lens", ""),
     ("bgr8", ""), ("rgba8", ""), ("padded_step", ""), ("native_4_3", ""),
 ]
 
@@ -365,8 +367,8 @@ def depth_checkpoint(tmp_path_factory):
 
 
 DEPTH_CASES = [
-    ("depth_32FC1", "invalid image"), ("depth_not_aligned", "invalid image"),
-    ("depth_missing", "stale image"), ("depth_other_stamp", "stale image"),
+    ("depth_32FC1", "invalid.image"), ("depth_not_aligned", "invalid.image"),
+    ("depth_missing", "stale.image"), ("depth_other_stamp", "stale.image"),
     ("native_4_3", ""),
 ]
 
@@ -544,7 +546,8 @@ class Listener(TopicProbe):
 
     @property
     def diag_times(self) -> dict[str, list[float]]:
-        return self.diagnostics_times
+        return {name: [sample.arrival for sample in history]
+                for name, history in self.diagnostics_history.items()}
 
     @property
     def reset(self):

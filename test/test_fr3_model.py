@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from sfp_ros.robot.fr3 import ARM_JOINTS, Q_MAX, Q_MIN, START_POSE, TCP_OFFSET, flange_pose_dh
-from sim_bridge.kinematics import FR3_MJCF, FR3Kinematics, down_rotation
+from sfp_ros.robot.kinematics import FR3_MJCF, FR3Kinematics, down_rotation
 
 
 @pytest.fixture(scope="module")

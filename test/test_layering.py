@@ -1,8 +1,8 @@
 """The layering of ../shared/ARCHITECTURE.md, kept: no module imports a floor above its own.
 
 Floor 1: core, recording, robot, ros (message conversions, launching), checkpoints (paths).
-Floor 2: policy, toy; the simulator (sim_bridge's MJCF, camera, controllers, tasks, expert).
-Floor 3: control, tasks; sim_bridge's ROS-free bridge rules.
+Floor 2: policy, toy; the simulator (sim_bridge/sim: scene, env, renderer, tasks, expert).
+Floor 3: control, tasks; sim_bridge/core: the bridge's ROS-free rules.
 Floor 4: nodes, sim_bridge.node, evaluation, benchmark.
 Floor 5: the applications on top (sfp_ros.demo, bin/).
 Every import counts, function-level ones too (a lazy import is still a dependency).
@@ -14,15 +14,17 @@ ROOT = Path(__file__).resolve().parent.parent
 FLOORS = {
     "sfp_ros.core": 1, "sfp_ros.recording": 1, "sfp_ros.robot": 1, "sfp_ros.ros": 1,
     "sfp_ros.checkpoints": 1,
-    "sfp_ros.policy": 2, "sfp_ros.toy": 2, "sim_bridge": 2,
-    "sfp_ros.control": 3, "sfp_ros.tasks": 3, "sim_bridge.core": 3, "sim_bridge.reflex": 3,
-    "sim_bridge.robot_mode": 3,
+    "sfp_ros.policy": 2, "sfp_ros.toy": 2, "sim_bridge.sim": 2,
+    "sfp_ros.control": 3, "sfp_ros.tasks": 3, "sim_bridge.core": 3,
     "sfp_ros.nodes": 4, "sim_bridge.node": 4, "sfp_ros.evaluation": 4, "sfp_ros.benchmark": 4,
-    "sfp_ros.demo": 5, "sfp_ros": 5,
+    "sim_bridge": 4, "sfp_ros.demo": 5, "sfp_ros": 5,
 }
-# beside the floors: the evaluation measures the nodes from outside, never through them
+# beside the floors: the evaluation measures the nodes from outside, never through them, and
+# what runs on the robot never imports the simulator
 FORBIDDEN = {"sfp_ros.evaluation": ("sfp_ros.nodes", "sim_bridge.node"),
-             "sfp_ros.benchmark": ("sfp_ros.nodes", "sim_bridge.node")}
+             "sfp_ros.benchmark": ("sfp_ros.nodes", "sim_bridge.node"),
+             "sfp_ros.nodes": ("sim_bridge",), "sfp_ros.robot": ("sim_bridge",),
+             "sfp_ros.control": ("sim_bridge",), "sfp_ros.recording": ("sim_bridge",)}
 
 
 def floor(module: str) -> tuple[str, int]:

@@ -4,6 +4,7 @@ import pytest
 from sfp_ros.core.checkpoint import load_checkpoint
 from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
 from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
+from sfp_ros.policy.io import read_meta
 from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 from sfp_ros.robot.fr3 import ARM_JOINTS
 
@@ -18,7 +19,7 @@ def meta(method: str = "sfp") -> CheckpointMeta:
 
 
 def test_defaults_match_the_shipped_checkpoint_and_faster_rates_become_substeps():
-    shipped = CheckpointMeta.from_dict(load_checkpoint(SHIPPED_CHECKPOINT).config)
+    shipped = read_meta(SHIPPED_CHECKPOINT)
     assert check_checkpoint_matches(shipped, PolicyNodeConfig()) == 1
     assert check_checkpoint_matches(shipped, PolicyNodeConfig(control_rate=50.0)) == 5
     assert check_checkpoint_matches(meta(), PolicyNodeConfig(control_rate=1000.0)) == 100

@@ -5,10 +5,10 @@ from mcap.reader import make_reader
 
 from sfp_ros.recording.episode import EpisodeWriter, read_episode, read_folder
 from sfp_ros.recording.msgdefs import message_definition
-from sim_bridge.realsense import CameraConfig
-from sim_bridge.collect import record_episode
-from sim_bridge.env import EnvConfig, FR3Env
-from sim_bridge.expert import ScriptedExpert
+from sim_bridge.sim.realsense import CameraConfig
+from sim_bridge.sim.collect import record_episode
+from sim_bridge.sim.env import EnvConfig, FR3Env
+from sim_bridge.sim.expert import ScriptedExpert
 
 
 def test_random_data_round_trips_bit_exactly(tmp_path):
@@ -72,7 +72,7 @@ def test_recorded_expert_episode_reads_back(tmp_path):
     assert episode.color.shape[1:] == (24, 32, 3)
     assert len(episode.setpoints) == len(episode.joint_positions)
     assert np.allclose(np.diff(episode.setpoint_time), 0.1)
-    # the camera at its own 30 Hz (sim_bridge.camera_timing): ~3 frames a control step, each
+    # the camera at its own 30 Hz (sfp_ros.robot.camera_timing): ~3 frames a control step, each
     # stamped at its exposure and recorded when it was published, 40 ms later
     assert abs(len(episode.color) - 3 * len(episode.setpoints)) <= 3
     np.testing.assert_allclose(np.diff(episode.image_time), 1 / 30, atol=1.01e-3)
@@ -142,7 +142,7 @@ def test_kill_9_mid_episode_keeps_finished_episodes_and_the_next_run_cleans_up(t
     import sys
     import time
     folder = tmp_path / "reach"
-    cmd = [sys.executable, "-m", "sim_bridge.collect", "--task", "reach", "--width", "0",
+    cmd = [sys.executable, "-m", "sim_bridge.sim.collect", "--task", "reach", "--width", "0",
            "--out", str(tmp_path)]
     process = subprocess.Popen(cmd + ["--episodes", "200"], stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL)

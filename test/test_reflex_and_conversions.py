@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from sfp_ros.robot.fr3 import START_POSE
-from sim_bridge.reflex import ReflexMonitor
+from sim_bridge.core.reflex import ReflexMonitor
 
 
 def _ros():

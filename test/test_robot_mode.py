@@ -1,5 +1,5 @@
 """The bridge's emulation of the FR3's reflex / recovery cycle (ROS-free)."""
-from sim_bridge.robot_mode import IDLE, MOVE, REFLEX, RobotMode
+from sim_bridge.core.robot_mode import IDLE, MOVE, REFLEX, RobotMode
 
 
 def test_a_counted_reflex_stops_the_arm_only_when_asked_to():

@@ -124,7 +124,7 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
         late = [t for t in probe.stamps if t > last_observation + 0.25 + 0.5]
         assert not late, f"{len(late)} setpoints more than 0.5 s after going stale"
         # both inputs stop; the 15 Hz camera's last frame is the older one
-        assert "stale" in probe.diagnostics["policy_node"]["hold_reason"]
+        assert probe.diagnostics["policy_node"]["hold_reason"] == "stale"
         # a new bridge (new episode at the start pose): resume from where the arm is now
         before = len(probe.setpoints)
         bridge = launcher.start("sim_bridge", config, {"seed": 20_008},

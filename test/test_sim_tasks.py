@@ -2,12 +2,12 @@
 import numpy as np
 import pytest
 
-from sim_bridge.env import EnvConfig, FR3Env
-from sim_bridge.expert import ScriptedExpert
+from sim_bridge.sim.env import EnvConfig, FR3Env
+from sim_bridge.sim.expert import ScriptedExpert
 from sfp_ros.robot.fr3 import DQ_MAX, Q_MAX, Q_MIN
-from sim_bridge.run_expert import run_episode
+from sim_bridge.sim.run_expert import run_episode
 
-EPISODES = 20  # per task in CI; `python -m sim_bridge.run_expert` measures 100
+EPISODES = 20  # per task in CI; `python -m sim_bridge.sim.run_expert` measures 100
 
 
 @pytest.mark.parametrize("task", ["reach", "pick_lift", "bimodal"])

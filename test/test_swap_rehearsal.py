@@ -217,7 +217,7 @@ def test_a_reflex_holds_the_policy_until_error_recovery_then_it_rearms(franka_ms
         watch.spin(1.0)
         assert modes[-1] == FrankaRobotState.ROBOT_MODE_REFLEX
         assert len(watch.setpoints) == stopped_at, "streamed while the robot was in reflex"
-        assert "reflex" in watch.diag["policy_node"]["hold_reason"], watch.diag
+        assert watch.diag["policy_node"]["hold_reason"] == "robot_fault", watch.diag
         assert np.abs(watch.joints[-1].value[:7] - arm).max() < 1e-3  # the robot holds it
         assert recovery.wait_for_server(10.0)
         goal = recovery.send_goal_async(ErrorRecovery.Goal())

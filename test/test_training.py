@@ -13,7 +13,7 @@ from sfp_ros.checkpoints import (PICK_LIFT_CHECKPOINT, PRIVILEGED_CHECKPOINT,
                                   SHIPPED_CHECKPOINT)
 from sfp_ros.policy.io import load_policy
 from sfp_ros.evaluation.rollout import run_policy_episode
-from sim_bridge.collect import main as collect
+from sim_bridge.sim.collect import main as collect
 from sfp_ros.tasks import make_task_env
 
 
@@ -136,7 +136,7 @@ def test_camera_frames_are_fitted_as_the_node_fits_them_and_the_matrix_is_kept(t
     from sfp_ros.policy.train import TrainConfig, train
     from sfp_ros.robot.camera import fit_image
     from sfp_ros.recording.episode import read_folder
-    from sim_bridge.realsense import CameraConfig
+    from sim_bridge.sim.realsense import CameraConfig
     collect(["--task", "reach", "--episodes", "2", "--width", "32", "--height", "24",
              "--out", str(tmp_path)])
     path = train(TrainConfig(data=str(tmp_path / "reach"), out=str(tmp_path / "run"),

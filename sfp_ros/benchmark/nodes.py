@@ -89,10 +89,9 @@ def boundary_runs(probe: TopicProbe, logs: Path, seconds: float) -> dict[str, An
     """10 Hz reach over DDS (bridge: JTC on the effort interface): chunk-boundary vs in-chunk
     setpoint steps over the whole run, for the paper's chunk start and the blended one."""
     from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
-    from sfp_ros.core.checkpoint import load_checkpoint
     from sfp_ros.evaluation.stream_metrics import boundary_steps
-    from sfp_ros.robot.checkpoint_meta import CheckpointMeta
-    chunk = CheckpointMeta.from_dict(load_checkpoint(SHIPPED_CHECKPOINT).config).t_chunk
+    from sfp_ros.policy.io import read_meta
+    chunk = read_meta(SHIPPED_CHECKPOINT).t_chunk
     out = {}
     for mode in ("measured", "blend"):
         run = node_run(probe, logs, 10.0, seconds, {"chunk_start": mode}, warmup=0.0)

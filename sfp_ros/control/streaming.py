@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from sfp_ros.control.hold import Hold, HoldReason
 from sfp_ros.core.safety import SafetyFilter, SafetyLimits
 from sfp_ros.policy.base import Policy
 from sfp_ros.robot.checkpoint_meta import CheckpointMeta
@@ -108,13 +109,18 @@ class InputSlot:
 @dataclass
 class Tick:
     """setpoint: publish this now (None: publish nothing); streaming: it came from the policy
-    (False: braking during a hold); reason: why holding ('' while streaming)."""
+    (False: braking during a hold); hold: why holding (None while streaming)."""
 
     setpoint: np.ndarray | None
     streaming: bool
-    reason: str
+    hold: Hold | None = None
     clipped: str = ""
     compute_s: float = 0.0
+
+    @property
+    def reason(self) -> str:
+        """The hold's detail for people ('' while streaming)."""
+        return "" if self.hold is None else self.hold.detail
 
 
 @dataclass
@@ -126,7 +132,8 @@ class ControlStats:
     holds: int = 0  # number of separate holds
     clipped: int = 0
     rearms: int = 0
-    reasons: dict[str, int] = field(default_factory=dict)  # hold ticks by reason
+    reasons: dict[str, int] = field(default_factory=dict)  # hold ticks by Hold.key
+    started: dict[str, int] = field(default_factory=dict)  # separate holds by Hold.key
     rejected: dict[str, int] = field(default_factory=dict)  # unusable readings by input
 
 
@@ -143,11 +150,6 @@ def _set_scheduling(scheduling: tuple[int, int]) -> None:
             os.sched_setscheduler(0, scheduling[0], os.sched_param(scheduling[1]))
         except OSError:
             pass  # the control thread got it, so this is not expected; planning goes on
-
-
-def reason_key(reason: str) -> str:
-    """'stale joint_states: last message 300 ms ago' -> 'stale joint_states' (for counts)."""
-    return reason.split(":")[0].split("(")[0].strip()
 
 
 class ObservationHistory:
@@ -204,14 +206,15 @@ class StreamingController:
         self.slots = {name: InputSlot() for name in self.rule.names}
         self.history: ObservationHistory | None = None
         self.command: np.ndarray | None = None  # last setpoint sent
-        self.holding, self.reason = True, "waiting for observations"
+        self.holding = True
+        self.hold: Hold | None = Hold(HoldReason.WAITING, "waiting for observations")
         self._valid_ticks, self._first_start = 0, True
         self._last_now = -np.inf
         self._tick_index = 0
         self._plan = None
         self._offset: np.ndarray | None = None  # blended chunk start: command - measured
         self._chunk_tick = 0
-        self.fault = ""  # the robot stopped itself (a reflex): hold until it is cleared
+        self.fault: Hold | None = None  # the robot stopped itself: hold until it is cleared
         if self.filter is not None:
             self.filter.forget()  # unknown pose until the first reading
 
@@ -234,11 +237,11 @@ class StreamingController:
         if np.isnan(slot.first_arrival):
             slot.first_arrival = now
 
-    def set_fault(self, reason: str) -> None:
+    def set_fault(self, detail: str) -> None:
         """The robot reports it cannot move (a reflex, a user stop): hold without braking
         (the robot has stopped the arm) until set_fault("") after its recovery; streaming
         then re-arms from the measured pose."""
-        self.fault = reason
+        self.fault = Hold(HoldReason.ROBOT_FAULT, detail) if detail else None
 
     def reject(self, name: str, reason: str) -> None:
         """A reading of ``name`` that could not be used (malformed message, ...)."""
@@ -250,21 +253,23 @@ class StreamingController:
         """When the last of the inputs first arrived since reset (nan if one never did)."""
         return max(slot.first_arrival for slot in self.slots.values())
 
-    def _problem(self, now: float) -> str:
+    def _problem(self, now: float) -> Hold | None:
         if now < self._last_now:  # sim time went backwards: every age is meaningless
             for slot in self.slots.values():
                 slot.value, slot.arrival = None, np.nan
-            return f"clock jumped back {self._last_now - now:.3f} s"
+            return Hold(HoldReason.CLOCK_JUMPED,
+                        f"clock jumped back {self._last_now - now:.3f} s")
         for name, slot in self.slots.items():
             if slot.error:
-                return f"invalid {name}: {slot.error}"
+                return Hold(HoldReason.INVALID, f"invalid {name}: {slot.error}", name)
             if slot.value is None:
-                return f"waiting for observations ({name})"
+                return Hold(HoldReason.WAITING, f"waiting for observations ({name})", name)
             age = now - slot.arrival
             if age > (self.config.image_stale_timeout if name == "image"
                       else self.config.stale_timeout):
-                return f"stale {name}: last message {age * 1e3:.0f} ms ago"
-        return ""
+                return Hold(HoldReason.STALE, f"stale {name}: last message "
+                            f"{age * 1e3:.0f} ms ago", name)
+        return None
 
     # ---- one tick ---------------------------------------------------------------------------
     def tick(self, now: float) -> Tick:
@@ -280,7 +285,7 @@ class StreamingController:
         else:
             s.hold_ticks += 1
             s.braking += result.setpoint is not None
-            key = reason_key(result.reason)
+            key = result.hold.key
             s.reasons[key] = s.reasons.get(key, 0) + 1
         return result
 
@@ -288,7 +293,8 @@ class StreamingController:
         if self.fault:
             return self._hold(self.fault, lost_pose=True)
         problem = self._problem(now)
-        jumped = next((s.jumped for s in self.slots.values() if s.jumped), "")
+        jumped = next((Hold(HoldReason.JUMPED, slot.jumped, name)
+                       for name, slot in self.slots.items() if slot.jumped), None)
         for slot in self.slots.values():
             slot.jumped = ""
         if jumped:
@@ -301,16 +307,18 @@ class StreamingController:
         if not self.holding and self.filter is not None:
             error = np.abs(measured[:n] - self.command[:n]).max()
             if error > self.config.max_tracking_error:
-                return self._hold(f"arm is {error:.3f} rad from its last setpoint (reset or "
-                                  "moved externally)", lost_pose=True)
+                return self._hold(Hold(HoldReason.TRACKING, f"arm is {error:.3f} rad from "
+                                       "its last setpoint (reset or moved externally)"),
+                                  lost_pose=True)
         if self.holding:
             self._valid_ticks += 1
             needed = 1 if self._first_start else self.config.rearm_ticks
             moving = self.filter is not None and self.filter.started and not self.filter.at_rest
             if self._valid_ticks < needed or moving:
                 tick = self._brake()
-                tick.reason = (f"re-arming ({self._valid_ticks}/{needed} valid ticks"
-                               f"{', braking' if moving else ''}) after: {self.reason}")
+                tick.hold = Hold(HoldReason.REARMING,
+                                 f"re-arming ({self._valid_ticks}/{needed} valid ticks"
+                                 f"{', braking' if moving else ''}) after: {self.hold}")
                 return tick
             self._rearm(measured)
             obs_state, state, _ = self.rule.compose(values, self.command)  # the new command
@@ -324,15 +332,17 @@ class StreamingController:
         action = self._next_action(state)
         if self.filter is None:
             if not np.isfinite(action).all():
-                return self._hold("invalid policy output: non-finite action", lost_pose=False)
+                return self._hold(Hold(HoldReason.BAD_OUTPUT, "invalid policy output: "
+                                       "non-finite action"), lost_pose=False)
             self.command = action
-            return Tick(action.copy(), True, "")
+            return Tick(action.copy(), True)
         try:
             filtered = self.filter(action)
         except ValueError as error:
-            return self._hold(f"invalid policy output: {error}", lost_pose=False)
+            return self._hold(Hold(HoldReason.BAD_OUTPUT, f"invalid policy output: {error}"),
+                              lost_pose=False)
         self.command = filtered.setpoint
-        return Tick(filtered.setpoint, True, "", filtered.clipped)
+        return Tick(filtered.setpoint, True, None, filtered.clipped)
 
     def _next_action(self, state: np.ndarray) -> np.ndarray:
         policy = self.policy
@@ -361,11 +371,12 @@ class StreamingController:
         with torch.inference_mode():  # thread-local: the worker enters it itself
             return self.policy.plan(obs_state, image)
 
-    def _hold(self, reason: str, lost_pose: bool) -> Tick:
+    def _hold(self, hold: Hold, lost_pose: bool) -> Tick:
         """Stop streaming; brake unless the arm's pose is no longer known."""
         if not self.holding:
             self.stats.holds += 1
-        self.holding, self.reason, self._valid_ticks = True, reason, 0
+            self.stats.started[hold.key] = self.stats.started.get(hold.key, 0) + 1
+        self.holding, self.hold, self._valid_ticks = True, hold, 0
         self.policy.clear_chunk()
         self.history, self._plan = None, None
         if lost_pose:
@@ -377,8 +388,8 @@ class StreamingController:
     def _brake(self) -> Tick:
         if self.filter is not None and self.filter.started and not self.filter.at_rest:
             self.command = self.filter.brake().setpoint
-            return Tick(self.command.copy(), False, self.reason)
-        return Tick(None, False, self.reason)
+            return Tick(self.command.copy(), False, self.hold)
+        return Tick(None, False, self.hold)
 
     def _rearm(self, measured: np.ndarray) -> None:
         """Resume at rest: from the last command if the arm is there (no step in the command
@@ -395,6 +406,6 @@ class StreamingController:
         self.history = ObservationHistory(self.meta.obs_horizon, self.meta.uses_image)
         self.policy.clear_chunk()
         self._tick_index, self._plan = 0, None
-        self.holding, self.reason = False, ""
+        self.holding, self.hold = False, None
         self.stats.rearms += not self._first_start
         self._first_start = False

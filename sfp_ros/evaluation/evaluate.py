@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import tempfile
 import time
 from pathlib import Path
@@ -25,31 +24,14 @@ import torch
 from tqdm import tqdm
 
 from sfp_ros.control.streaming import ControlConfig
-from sfp_ros.core.checkpoint import load_checkpoint
-from sfp_ros.policy.io import load_policy
+from sfp_ros.policy.io import load_policy, read_meta
 from sfp_ros.robot.camera import parse_size
 from sfp_ros.robot.checkpoint_meta import CheckpointMeta
+from sfp_ros.evaluation.intervals import bootstrap_interval, wilson_interval
 from sfp_ros.evaluation.rollout import EpisodeResult, run_policy_episode
 from sfp_ros.policy.variants import VARIANTS, variant
 from sfp_ros.tasks import make_task_env
-from sim_bridge.camera_timing import CameraTiming
-
-
-def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """95% Wilson score interval of a success rate (sane at 0 and n, unlike mean +- 2 se)."""
-    if n == 0:
-        return 0.0, 1.0
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
-
-
-def bootstrap_interval(values: np.ndarray, resamples: int = 10_000) -> tuple[float, float]:
-    """95% percentile-bootstrap interval of a mean (seeded: the same numbers every run)."""
-    rng = np.random.default_rng(0)
-    means = rng.choice(values, size=(resamples, len(values))).mean(axis=1)
-    return float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
+from sfp_ros.robot.camera_timing import CameraTiming
 
 
 def summarize(results: list[EpisodeResult], forwards_per_chunk: int) -> dict:
@@ -180,7 +162,7 @@ def evaluate_over_dds(task: str, path: Path, name: str, episodes: int, seed: int
                       camera_timing: CameraTiming | None = None) -> dict:
     """The same episodes through the real nodes: sim_bridge (camera timed by camera_timing)
     and policy_node with this checkpoint, over DDS on this machine."""
-    from sfp_ros.evaluation.dds import run_dds_episodes
+    from sfp_ros.evaluation.dds import run_dds_episodes, summarize_dds
     loaded = load_policy(path)
     meta = loaded.meta
     check_evaluable(meta, task, path, range(seed, seed + episodes), allow_seed_overlap)
@@ -190,29 +172,14 @@ def evaluate_over_dds(task: str, path: Path, name: str, episodes: int, seed: int
         task, path, episodes, seed, logs, control_rate=hz,
         bridge_params={"camera_rate": timing.rate, "camera_latency": timing.latency},
         on_episode=lambda i, r: tqdm.write(r.line(i)))
-    wins = sum(r.success for r in results)
-    policy, bridge = diagnostics.get("policy_node", {}), diagnostics.get("sim_bridge", {})
-    steps = [len(r.times) for r in results]
-    return {
-        "episodes": episodes, "successes": wins, "success_rate": wins / episodes,
-        "success_ci95": wilson_interval(wins, episodes),
-        # measured by policy_node: observation complete -> first setpoint (last episode),
-        # and its compute per tick over the last 1000 ticks
-        "first_action_ms_p50": float(policy.get("first_setpoint_ms", "nan")),
-        "action_ms_p50": float(policy.get("compute_ms_p50", "nan")),
-        "action_ms_p99": float(policy.get("compute_ms_p99", "nan")),
+    summary = summarize_dds(results, diagnostics, codes)
+    summary.update({
         "forwards_per_chunk": loaded.policy.forwards_per_chunk(),
-        "steps_mean": float(np.mean(steps)),
-        "holds": sum(len(r.holds) for r in results),
-        "hold_reasons": sorted({h for r in results for h in r.holds}),
-        "failures": [r.line(i) for i, r in enumerate(results) if not r.success],
-        "camera": {"rate": timing.rate, "latency": timing.latency,
-                   "frames_late": bridge.get("frames_late"),
-                   "frames_dropped": bridge.get("frames_dropped")},
-        "would_be_reflexes": bridge.get("reflexes"), "exit_codes": codes,
+        "camera": {"rate": timing.rate, "latency": timing.latency},
         "task": task, "variant": f"{name} over DDS", "transport": "dds",
         "checkpoint": str(path), "control_hz": hz, "observation": observation_kind(meta),
-        "train_seconds": meta.train_seconds}
+        "train_seconds": meta.train_seconds})
+    return summary
 
 
 def observation_kind(meta: CheckpointMeta) -> str:
@@ -270,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     if args.checkpoint is not None:
-        name = CheckpointMeta.from_dict(load_checkpoint(args.checkpoint).config).variant
+        name = read_meta(args.checkpoint).variant
         jobs = [(name, args.checkpoint, {})]
     else:
         jobs = []

@@ -1,8 +1,10 @@
 """One probe of the nodes' topics, for the DDS evaluation, the demo, the benchmark and the tests.
 
 It sees what a user sees with `ros2 topic echo` / rqt: setpoints, joint states, camera frames,
-task success, diagnostics and policy_node's holds on /rosout; and it drives what a user drives
-(policy_node's lifecycle, /sim/reset). It spins on a thread of its own, so the callers' timing
+task success and diagnostics (where policy_node's holds and the bridge's ended episodes are
+typed values; logs are for people and not read here); and it drives what a user drives
+(policy_node's lifecycle, /sim/reset). Waits are on events (a new diagnostics message in a
+given state), not on the clock. It spins on a thread of its own, so the callers' timing
 (a benchmark's sleeps, a test's assertions) never delays a callback. Service calls are safe
 across threads (rclpy files the request under a lock); an action client is not (it files
 the goal after sending it, and this thread can take the answer first): give one a node of
@@ -18,9 +20,8 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.srv import ChangeState
-from rcl_interfaces.msg import Log
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
@@ -47,10 +48,8 @@ class TopicProbe:
         self.joints: list[Sample] = []  # value: positions
         self.frames: list[Sample] = []  # value: the HxWx3 frame when keep_frames, else None
         self.diagnostics: dict[str, dict[str, str]] = {}  # by status name, + "message"
-        self.diagnostics_times: dict[str, list[float]] = {"policy_node": [], "sim_bridge": []}
-        self.holds: list[str] = []  # policy_node's hold reasons (its /rosout errors)
-        self.log_lines: list[Sample] = []  # /rosout: stamp = when logged (wall clock),
-        #                                    value = (node name, message)
+        # by status name: one Sample per message (value: its values, as diagnostics holds)
+        self.diagnostics_history: dict[str, list[Sample]] = {}
         self.success = False
         self.keep_frames = keep_frames
         n = self.node
@@ -59,10 +58,7 @@ class TopicProbe:
         n.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100)
         n.create_subscription(Image, topics.COLOR, self._on_frame, 10)
         n.create_subscription(Bool, topics.SUCCESS, self._on_success, 10)
-        n.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, 20)
-        # /rosout is transient local: lines logged before discovery matched arrive too
-        n.create_subscription(Log, "/rosout", self._on_log, QoSProfile(
-            depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        n.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, 50)
         self.lifecycle_client = n.create_client(ChangeState, topics.POLICY_LIFECYCLE)
         self.reset_client = n.create_client(Trigger, topics.SIM_RESET)
         self._executor = SingleThreadedExecutor()
@@ -95,14 +91,23 @@ class TopicProbe:
             values = {kv.key: kv.value for kv in status.values}
             values["message"] = status.message
             self.diagnostics[status.name] = values
-            self.diagnostics_times.setdefault(status.name, []).append(time.monotonic())
+            self.diagnostics_history.setdefault(status.name, []).append(
+                Sample(time.monotonic(), stamp_seconds(msg.header.stamp), values))
 
-    def _on_log(self, msg: Log) -> None:
-        self.log_lines.append(Sample(time.monotonic(), stamp_seconds(msg.stamp),
-                                     (msg.name, msg.msg)))
-        if msg.name == "policy_node" and msg.msg.startswith("holding: ") \
-                and msg.level >= Log.ERROR:
-            self.holds.append(msg.msg[len("holding: "):])
+    def mark(self, name: str) -> int:
+        """How many diagnostics of ``name`` arrived so far: take it before the action whose
+        effect wait_diagnostics waits for."""
+        return len(self.diagnostics_history.get(name, []))
+
+    def wait_diagnostics(self, name: str, mark: int, condition: Callable[[dict], bool],
+                         timeout: float) -> Sample | None:
+        """The first diagnostics of ``name`` after ``mark`` whose values meet condition
+        (None after timeout seconds)."""
+        def found() -> Sample | None:
+            return next((sample for sample in self.diagnostics_history.get(name, [])[mark:]
+                         if condition(sample.value)), None)
+        self.wait(lambda: found() is not None, timeout)
+        return found()
 
     def wait(self, condition: Callable[[], bool], timeout: float) -> bool:
         """Until condition() holds (True) or timeout seconds passed (its last value)."""

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from sfp_ros.robot.fr3 import DDDQ_MAX, DDQ_MAX, DQ_MAX
-from sim_bridge.reflex import INTERFACE_KINDS, ReflexMonitor
+from sim_bridge.core.reflex import INTERFACE_KINDS, ReflexMonitor
 
 
 def timing(stamps: np.ndarray, period: float, expected: int | None = None) -> dict[str, float]:

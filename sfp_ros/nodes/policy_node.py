@@ -11,7 +11,8 @@ deactivate stop streaming; the robot's controller holds the last setpoint
 cleanup    drop topics, timer and policy (configure may follow again)
 Messages are converted and handed to the controller; each tick publishes what it returns
 from pre-built messages. Diagnostics run on the steady clock, so they keep coming when
-/clock stops.
+/clock stops, and once more at deactivate; they carry holds in typed form (hold_reason,
+hold_input and the hold.<key> / holds.<key> counters of sfp_ros.control.hold).
 """
 from __future__ import annotations
 
@@ -38,7 +39,8 @@ from std_msgs.msg import Float64, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from sfp_ros.control.deadline import PLANNER_SWITCH_INTERVAL, DeadlineLoop
-from sfp_ros.control.streaming import StreamingController, reason_key
+from sfp_ros.control.hold import Hold
+from sfp_ros.control.streaming import StreamingController
 from sfp_ros.core.checkpoint import CheckpointError
 from sfp_ros.ros.conversions import (depth_to_array, image_to_array, positions_by_name,
                                        stamp_seconds, trajectory_message)
@@ -143,6 +145,7 @@ class PolicyNode(LifecycleNode):
             f"{meta.task}, {meta.target} imitation, inputs {list(rule.names)}; "
             f"{c.control_rate:g} Hz, {substeps} Euler step(s) per demo action; "
             f"warm-up {warmup_ms:.0f} ms")
+        self._publish_diagnostics()  # every transition is a diagnostics event to wait on
         return TransitionCallbackReturn.SUCCESS
 
     def _watch_robot_state(self, topic: str) -> None:
@@ -217,6 +220,7 @@ class PolicyNode(LifecycleNode):
             self.timer = self.create_timer(period, self._tick)
         self.get_logger().info(
             f"active: streaming setpoints ({'deadline loop' if self.loop else 'rclpy timer'})")
+        self._publish_diagnostics()
         return super().on_activate(state)
 
     def _set_priority(self, priority: int) -> None:
@@ -234,6 +238,7 @@ class PolicyNode(LifecycleNode):
         self._set_priority(0)
         self._stop_timer()
         self.get_logger().info("inactive: holding")
+        self._publish_diagnostics()  # the final counters of what ran, at once
         return super().on_deactivate(state)
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -346,24 +351,24 @@ class PolicyNode(LifecycleNode):
             self._publish(tick.setpoint)
             self._tick_ms.append((time.perf_counter() - start) * 1e3)
             self._compute_ms.append(tick.compute_s * 1e3)
-        if tick.reason:
-            self._report(tick.reason)
+        if tick.hold is not None:
+            self._report(tick.hold)
         if tick.streaming and np.isnan(self._first_setpoint_ms):
             complete = self.controller.first_complete_arrival
             self._first_setpoint_ms = (self._now() - complete) * 1e3
 
-    def _report(self, reason: str) -> None:
-        """One error per distinct reason and at most one a second (waiting is only info)."""
-        key = reason_key(reason)
+    def _report(self, hold: Hold) -> None:
+        """For people: one line per distinct hold and at most one a second (waiting and
+        re-arming are info). Processes read holds from /diagnostics, not from here."""
         last_key, last_time = self._last_error
         now = time.monotonic()
-        if key == last_key and now - last_time < ERROR_PERIOD:
+        if hold.key == last_key and now - last_time < ERROR_PERIOD:
             return
-        self._last_error = (key, now)
-        if reason.startswith(("waiting", "re-arming")):  # rclpy: one severity per call site
-            self.get_logger().info(f"holding: {reason}")
+        self._last_error = (hold.key, now)
+        if hold.reason.expected:  # rclpy: one severity per call site
+            self.get_logger().info(f"holding: {hold}")
         else:
-            self.get_logger().error(f"holding: {reason}")
+            self.get_logger().error(f"holding: {hold}")
 
     def _publish(self, setpoint: np.ndarray) -> None:
         """Into the pre-built messages (publish serialises them before returning)."""
@@ -387,10 +392,10 @@ class PolicyNode(LifecycleNode):
         controller = self.controller
         active = self.active
         holding = controller is not None and controller.holding
-        status = DiagnosticStatus(name="policy_node", hardware_id="sfp_policy")
+        status = DiagnosticStatus(name=topics.POLICY_STATUS, hardware_id="sfp_policy")
         status.level = DiagnosticStatus.WARN if active and holding else DiagnosticStatus.OK
-        reason = controller.reason if controller is not None else ""
-        status.message = ("holding: " + reason) if active and holding else \
+        hold = controller.hold if holding else None
+        status.message = f"holding: {hold}" if active and holding else \
             ("streaming" if active else ("inactive" if controller else "unconfigured"))
         stalled = active and time.monotonic() - self._last_tick > 5.0 / self.config.control_rate
         if stalled:  # on sim time the timer waits for /clock
@@ -401,7 +406,9 @@ class PolicyNode(LifecycleNode):
         values = {"state": "active" if active else ("inactive" if controller else
                                                     "unconfigured"),
                   "stalled": str(stalled),
-                  "hold_reason": reason if holding else "",
+                  "hold_reason": hold.reason.value if hold else "",
+                  "hold_input": hold.input if hold else "",
+                  "hold_detail": hold.detail if hold else "",
                   "setpoints_published": str(self._published),
                   "first_setpoint_ms": f"{self._first_setpoint_ms:.1f}",
                   "tick_ms_p50": f"{np.percentile(ticks, 50):.3f}",
@@ -426,6 +433,7 @@ class PolicyNode(LifecycleNode):
                            "braking_setpoints": str(s.braking), "rearms": str(s.rearms),
                            "safety_clipped": str(s.clipped)})
             values.update({f"hold.{k}": str(v) for k, v in s.reasons.items()})
+            values.update({f"holds.{k}": str(v) for k, v in s.started.items()})
             values.update({f"rejected.{k}": str(v) for k, v in s.rejected.items()})
             values["streamed"] = str(s.streamed)
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]

@@ -134,7 +134,7 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
         if episode.color is None:
             raise ValueError(f"{episode.path}: needs colour images")
         # the newest frame a policy had at each step: by arrival (published / recorded),
-        # as policy_node's newest frame and the evaluation's (sim_bridge.camera_timing)
+        # as policy_node's newest frame and the evaluation's (sfp_ros.robot.camera_timing)
         arrival = episode.image_arrival if len(episode.image_arrival) else episode.image_time
         frames = newest_before(arrival, at, "colour image", episode.path)
         images = episode.color[frames]

@@ -61,6 +61,14 @@ def save_policy(path: str | Path, policy: Policy, metadata: dict[str, Any]) -> P
     return save_checkpoint(path, config, sections)
 
 
+def read_meta(path: str | Path) -> CheckpointMeta:
+    """A checkpoint's contract alone (no network is built)."""
+    try:
+        return CheckpointMeta.from_dict(load_checkpoint(path).config)
+    except ValueError as error:
+        raise CheckpointError(f"{path}: {error}") from error
+
+
 def load_policy(path: str | Path, device: str | torch.device = "cpu",
                 params: dict[str, Any] | None = None) -> LoadedPolicy:
     """Load a policy; ``params`` overrides execution parameters (e.g. sampler="ddim")."""

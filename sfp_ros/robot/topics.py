@@ -11,6 +11,10 @@ CAMERA_INFO = "/camera/camera/color/camera_info"
 DEPTH_INFO = "/camera/camera/aligned_depth_to_color/camera_info"
 OPTICAL_FRAME = "camera_color_optical_frame"
 DIAGNOSTICS = "/diagnostics"
+# diagnostics status names (DiagnosticStatus.name): what other processes read, typed values
+POLICY_STATUS = "policy_node"  # state, hold_reason, hold_input, hold.<key>, holds.<key>, ...
+BRIDGE_STATUS = "sim_bridge"  # episode, success, reflexes, frames, ...
+EPISODE_STATUS = "sim_bridge/episode"  # once per reset: episode, seed, success, progress
 SIM_RESET = "/sim/reset"  # std_srvs/Trigger: the bridge's next episode
 SIM_INJECT_REFLEX = "/sim/inject_reflex"  # std_srvs/Trigger: a collision reflex, rehearsed
 POLICY_LIFECYCLE = "/policy_node/change_state"

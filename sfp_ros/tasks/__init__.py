@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 from sfp_ros.tasks.task_env import StepResult, TaskEnv
 
 if TYPE_CHECKING:
-    from sim_bridge.camera_timing import CameraTiming
+    from sfp_ros.robot.camera_timing import CameraTiming
 
 FR3_TASKS = ("reach", "pick_lift", "bimodal")
 

@@ -7,9 +7,9 @@ import numpy as np
 from sfp_ros.robot.camera import CameraInput
 from sfp_ros.robot.fr3 import FR3ObservationRule, default_limits
 from sfp_ros.tasks.task_env import Reading, StepResult
-from sim_bridge.realsense import CameraConfig
-from sim_bridge.camera_timing import CameraTiming
-from sim_bridge.env import EnvConfig, FR3Env, Observation
+from sim_bridge.sim.realsense import CameraConfig
+from sfp_ros.robot.camera_timing import CameraTiming
+from sim_bridge.sim.env import EnvConfig, FR3Env, Observation
 
 
 class FR3TaskEnv:

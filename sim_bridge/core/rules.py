@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 
 from sfp_ros.robot.fr3 import FINGER_MAX
-from sim_bridge.controllers import ArmReference, GripperRamp
-from sim_bridge.env import FR3Env
-from sim_bridge.reflex import INTERFACE_KINDS, ReflexMonitor
-from sim_bridge.robot_mode import RobotMode
+from sim_bridge.sim.controllers import ArmReference, GripperRamp
+from sim_bridge.sim.env import FR3Env
+from sim_bridge.core.reflex import INTERFACE_KINDS, ReflexMonitor
+from sim_bridge.core.robot_mode import RobotMode
 
 HOMING_SPEED = 0.1  # m/s, franka_gripper's homing
 GOAL_MARGIN = 0.2  # s after the fingers' planned arrival before a goal's result is read
@@ -37,7 +37,7 @@ class CoreConfig:
         reset_settle_time: s after a reset in which arm commands in flight are ignored.
         abort_on_reflex: a would-be reflex stops the arm until error recovery (as the robot).
         trajectory_interface: the JTC's command interface ("effort", "position", ...: which
-            libfranka checks apply, sim_bridge.reflex.INTERFACE_KINDS).
+            libfranka checks apply, sim_bridge.core.reflex.INTERFACE_KINDS).
     """
 
     seed: int = 0

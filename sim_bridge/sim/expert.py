@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from sim_bridge.env import FR3Env, Observation
-from sim_bridge.kinematics import FR3Kinematics, down_rotation
+from sim_bridge.sim.env import FR3Env, Observation
+from sfp_ros.robot.kinematics import FR3Kinematics, down_rotation
 
 
 def _smoothstep(s: float) -> float:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim_bridge.kinematics import FR3_MJCF
+from sfp_ros.robot.kinematics import FR3_MJCF
 
 # about 0.7-1.1 m from the workspace, as a D435 on a tripod in front of the table: the reach
 # box, the cube area and the bimodal goal fill the centre 4:3 -> 1:1 crop (a 4 cm sphere is

@@ -8,10 +8,10 @@ from pathlib import Path
 from tqdm import tqdm
 
 from sfp_ros.recording.episode import EpisodeWriter, remove_unfinished
-from sim_bridge.realsense import CameraConfig
-from sim_bridge.camera_timing import CameraTiming
-from sim_bridge.env import EnvConfig, FR3Env
-from sim_bridge.expert import ScriptedExpert
+from sim_bridge.sim.realsense import CameraConfig
+from sfp_ros.robot.camera_timing import CameraTiming
+from sim_bridge.sim.env import EnvConfig, FR3Env
+from sim_bridge.sim.expert import ScriptedExpert
 
 
 def record_episode(env: FR3Env, expert: ScriptedExpert, seed: int, path: Path) -> bool:

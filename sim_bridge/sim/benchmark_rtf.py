@@ -4,9 +4,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from sim_bridge.realsense import CameraConfig
-from sim_bridge.env import EnvConfig, FR3Env
-from sim_bridge.expert import ScriptedExpert
+from sim_bridge.sim.realsense import CameraConfig
+from sim_bridge.sim.env import EnvConfig, FR3Env
+from sim_bridge.sim.expert import ScriptedExpert
 
 
 def real_time_factor(config: EnvConfig, seconds: float) -> float:

@@ -10,7 +10,7 @@ import pinocchio as pin
 
 from sfp_ros.robot.fr3 import Q_MAX, Q_MIN, START_POSE
 
-FR3_MJCF = Path(str(resources.files("sim_bridge") / "assets" / "fr3.xml"))
+FR3_MJCF = Path(str(resources.files("sfp_ros.robot") / "assets" / "fr3.xml"))
 TCP_FRAME = "fr3_tcp"
 
 

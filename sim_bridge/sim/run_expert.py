@@ -6,8 +6,8 @@ import time
 
 from tqdm import tqdm
 
-from sim_bridge.env import EnvConfig, FR3Env
-from sim_bridge.expert import ScriptedExpert
+from sim_bridge.sim.env import EnvConfig, FR3Env
+from sim_bridge.sim.expert import ScriptedExpert
 
 
 def run_episode(env: FR3Env, expert: ScriptedExpert, seed: int) -> bool:

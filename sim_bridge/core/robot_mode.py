@@ -9,7 +9,7 @@ injected reflex, for rehearsals) it also stops the arm as the robot would.
 from __future__ import annotations
 
 IDLE, MOVE, REFLEX = "idle", "move", "reflex"  # franka_msgs FrankaRobotState ROBOT_MODE_*
-ERROR_FLAGS = {  # would-be reflex kinds (sim_bridge.reflex) -> franka_msgs/Errors fields
+ERROR_FLAGS = {  # would-be reflex kinds (sim_bridge.core.reflex) -> franka_msgs/Errors fields
     "position_limits_violation": "joint_position_limits_violation",
     "velocity_limits_violation": "joint_velocity_violation",
     "acceleration_discontinuity": "joint_motion_generator_acceleration_discontinuity",

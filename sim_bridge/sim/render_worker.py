@@ -15,7 +15,7 @@ from typing import Any, Callable
 
 import mujoco
 
-from sim_bridge.realsense import CameraConfig, CameraFrame, RealSenseCamera
+from sim_bridge.sim.realsense import CameraConfig, CameraFrame, RealSenseCamera
 
 
 class RenderWorker:

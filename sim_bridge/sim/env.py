@@ -1,11 +1,11 @@
 """FR3 MuJoCo environment without DDS: reset(seed) -> observation, step(setpoint) -> observation.
 
 A setpoint (7 joint positions + gripper opening in [0, 1]) is executed as the bridge's
-JointTrajectoryController executes policy_node's one-point trajectory (sim_bridge.controllers):
+JointTrajectoryController executes policy_node's one-point trajectory (sim_bridge.sim.controllers):
 from the measured joints to the setpoint, linearly over the control period at the 1 kHz
 physics rate, so a 10 Hz policy does not hit the joints with steps, and the arm lags as it
 does on the robot. The camera exposes on its own clock
-(sim_bridge.camera_timing) during the physics steps; an observation carries the frames
+(sfp_ros.robot.camera_timing) during the physics steps; an observation carries the frames
 published since the previous one, as a camera topic delivers them.
 """
 from __future__ import annotations
@@ -16,13 +16,13 @@ from typing import Callable
 import mujoco
 import numpy as np
 
-from sim_bridge.realsense import CameraConfig, CameraFrame, RealSenseCamera
-from sim_bridge.camera_timing import CameraTiming, FrameSchedule
-from sim_bridge.controllers import ArmReference, GripperRamp, Trajectory
+from sim_bridge.sim.realsense import CameraConfig, CameraFrame, RealSenseCamera
+from sfp_ros.robot.camera_timing import CameraTiming, FrameSchedule
+from sim_bridge.sim.controllers import ArmReference, GripperRamp, Trajectory
 from sfp_ros.robot.fr3 import (ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, Q_MAX, Q_MIN, START_POSE,
                                gripper_opening)
-from sim_bridge.scene import scene_assets, scene_xml
-from sim_bridge.mujoco_tasks import Task, make_task
+from sim_bridge.sim.scene import scene_assets, scene_xml
+from sim_bridge.sim.mujoco_tasks import Task, make_task
 
 SETPOINT_DIM = 8
 
