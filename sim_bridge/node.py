@@ -34,6 +34,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from sfp_ros.ros.conversions import array_to_image, duration_to_seconds, stamp_seconds
 from sfp_ros.robot import topics
+from sfp_ros.robot.fr3 import ARM_DOF, FR3
 from sim_bridge.sim.realsense import CameraConfig, CameraFrame
 from sfp_ros.robot.camera_timing import CameraTiming
 from sim_bridge.sim.render_worker import RenderWorker
@@ -52,8 +53,8 @@ class BridgeConfig:
     physics_hz: float = CoreConfig.physics_hz
     joint_state_rate: float = 100.0
     camera_enabled: bool = True
-    camera_rate: float = 30.0
-    camera_latency: float = 0.04
+    camera_rate: float = CameraTiming.rate
+    camera_latency: float = CameraTiming.latency
     camera_fx: float = 0.0  # another unit's lens (its camera_info K, px); 0: the nominal one
     camera_fy: float = 0.0
     camera_cx: float = 0.0
@@ -69,11 +70,11 @@ class BridgeConfig:
     trajectory_interface: str = CoreConfig.trajectory_interface
     reset_settle_time: float = CoreConfig.reset_settle_time
     abort_on_reflex: bool = CoreConfig.abort_on_reflex
-    trajectory_topic: str = topics.SETPOINT
-    forward_topic: str = "/fr3_position_controller/commands"
-    gripper_topic: str = topics.GRIPPER
-    gripper_namespace: str = "/franka_gripper"
-    joint_states_topic: str = topics.JOINT_STATES
+    trajectory_topic: str = FR3.setpoint_topic
+    forward_topic: str = FR3.forward_topic
+    gripper_topic: str = FR3.gripper_topic
+    gripper_namespace: str = FR3.gripper_namespace
+    joint_states_topic: str = FR3.joint_states_topic
 
     def __post_init__(self) -> None:
         if self.joint_state_rate <= 0 or self.physics_hz % self.joint_state_rate:
@@ -179,10 +180,10 @@ class SimBridge(Node):
 
     def _on_forward(self, msg: Float64MultiArray) -> None:
         values = np.asarray(msg.data, dtype=np.float64)
-        if values.size == 7 and np.isnan(values).all():
+        if values.size == ARM_DOF and np.isnan(values).all():
             return  # the forward controller's "no command"
-        if values.size != 7:
-            self._reject(f"wrong length: forward command has {values.size} values, need 7")
+        if values.size != ARM_DOF:
+            self._reject(f"wrong length: forward command has {values.size} values, need {ARM_DOF}")
             return
         try:
             FR3Env.check_setpoint(np.concatenate([values, [1.0]]))
@@ -230,7 +231,7 @@ class SimBridge(Node):
         self._recovery_server = ActionServer(self, ErrorRecovery, topics.ERROR_RECOVERY_ACTION,
                                              execute_callback=self._execute_recovery)
         self._robot_state_msg = FrankaRobotState()
-        self._robot_state_msg.measured_joint_state.name = list(self.env.joint_names[:7])
+        self._robot_state_msg.measured_joint_state.name = list(self.env.joint_names[:ARM_DOF])
         self._robot_modes = {"idle": FrankaRobotState.ROBOT_MODE_IDLE,
                              "move": FrankaRobotState.ROBOT_MODE_MOVE,
                              "reflex": FrankaRobotState.ROBOT_MODE_REFLEX}
@@ -409,8 +410,8 @@ class SimBridge(Node):
             state = self._robot_state_msg
             state.header.stamp = stamp
             state.measured_joint_state.header.stamp = stamp
-            state.measured_joint_state.position = o.joint_positions[:7].tolist()
-            state.measured_joint_state.velocity = o.joint_velocities[:7].tolist()
+            state.measured_joint_state.position = o.joint_positions[:ARM_DOF].tolist()
+            state.measured_joint_state.velocity = o.joint_velocities[:ARM_DOF].tolist()
             state.robot_mode = self._robot_modes[self.core.robot.mode]
             for flag in state.current_errors.get_fields_and_field_types():
                 setattr(state.current_errors, flag, flag in self.core.robot.errors)

@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from sfp_ros.benchmark.common import FEATURES, SEEDS, shipped
+from sfp_ros.robot.fr3 import ARM_DOF
 
 
 class InterpolatingEnv:
@@ -68,11 +69,11 @@ def smoothness_run(rate: float, seconds: float) -> dict[str, Any]:
         for seed in SEEDS:
             result = run_policy_episode(env, loaded.policy, meta, seed, fine,
                                         max_steps=steps, stop_on_success=False)
-            streams["substepped"].append(result.setpoints[:, :7])
+            streams["substepped"].append(result.setpoints[:, :ARM_DOF])
             reached["substepped"] += result.success
             result = run_policy_episode(slow, loaded.policy, meta, seed, demo,
                                         max_steps=steps // per, stop_on_success=False)
-            streams["interpolated"].append(np.array(slow.commands)[:, :7])
+            streams["interpolated"].append(np.array(slow.commands)[:, :ARM_DOF])
             reached["interpolated"] += result.success
     from sfp_ros.evaluation.stream_metrics import reflexes, servo_stream, smoothness
     rows = {}
@@ -113,6 +114,6 @@ def lagging_arm_boundaries() -> dict[str, Any]:
                 now = 100.0 + i / 10.0
                 controller.update("joint_states", joints, now, now)
                 controller.update("features", FEATURES, now, now)
-                stream.append(controller.tick(now).setpoint[:7])
+                stream.append(controller.tick(now).setpoint[:ARM_DOF])
         out[mode] = boundary_steps(np.array(stream), loaded.meta.t_chunk)
     return out

@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from sfp_ros.benchmark.common import FEATURES, ms, shipped
+from sfp_ros.robot.fr3 import ARM_DOF
 
 
 def controller_ticks(rate: float, seconds: float) -> dict[str, Any]:
@@ -42,7 +43,8 @@ def controller_ticks(rate: float, seconds: float) -> dict[str, Any]:
             errors.append(result.reason)
             loop.stop()
             return
-        state["q"] = np.concatenate([result.setpoint[:7], [result.setpoint[7] * FINGER_MAX]])
+        state["q"] = np.concatenate([result.setpoint[:ARM_DOF],
+                                     [result.setpoint[ARM_DOF] * FINGER_MAX]])
         (boundary if i % per_chunk == 0 else ticks).append(result.compute_s)
         state["i"] = i + 1
         if state["i"] >= seconds * rate:

@@ -13,6 +13,7 @@ from typing import Callable, Iterator
 import torch
 from torch import Tensor
 
+from sfp_ros.core.horizons import T_CHUNK, T_PRED
 from sfp_ros.core.loss import ConditionalFlow, VelocityFn
 
 ChunkStep = Callable[[Tensor, int], Tensor]  # (x (B, S), sub-step index k) -> velocity
@@ -29,8 +30,8 @@ class IntegratorConfig:
         sigma0: std of the initial noise at test time (0 gives deterministic execution).
     """
 
-    t_pred: int = 16
-    t_chunk: int = 8
+    t_pred: int = T_PRED
+    t_chunk: int = T_CHUNK
     substeps: int = 1
     sigma0: float = 0.0
 

@@ -10,10 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from sfp_ros.robot import topics
-from sfp_ros.robot.fr3 import GRASP_FORCE
-
-MAX_WIDTH = 0.08  # m, Franka Hand stroke
+from sfp_ros.robot.fr3 import FR3, GRASP_FORCE
 
 
 @dataclass(frozen=True)
@@ -42,7 +39,7 @@ class GripperDecider:
             return GripperGoal("grasp", 0.0)
         if command > self.open_above and self.closed is not False:
             self.closed = False
-            return GripperGoal("move", MAX_WIDTH * command)
+            return GripperGoal("move", FR3.max_width * command)
         return None
 
 
@@ -50,8 +47,9 @@ class GripperAdapter:
     """The node: waits for franka_gripper's action servers, homes the hand, then sends one
     goal per change of /sfp/gripper_command and reports every result."""
 
-    def __init__(self, node, actions, namespace: str = "/franka_gripper",
-                 speed: float = 0.1, force: float = GRASP_FORCE, epsilon: float = 0.08) -> None:
+    def __init__(self, node, actions, namespace: str = FR3.gripper_namespace,
+                 speed: float = 0.1, force: float = GRASP_FORCE,
+                 epsilon: float = FR3.max_width) -> None:
         from rclpy.action import ActionClient
         from std_msgs.msg import Float64
         self.node, self.actions = node, actions
@@ -61,7 +59,7 @@ class GripperAdapter:
             for name in ("homing", "move", "grasp")}
         self.namespace = namespace
         self.decider = GripperDecider()
-        node.create_subscription(Float64, topics.GRIPPER, self._on_command, 10)
+        node.create_subscription(Float64, FR3.gripper_topic, self._on_command, 10)
 
     def wait_for_servers(self, timeout: float) -> list[str]:
         """Names of the action servers that did not appear within timeout (s)."""

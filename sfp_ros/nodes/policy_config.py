@@ -12,7 +12,8 @@ from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
 from sfp_ros.core.safety import SafetyLimits
 from sfp_ros.robot import topics
 from sfp_ros.robot.checkpoint_meta import CheckpointMeta
-from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, FR3, default_limits
+from sfp_ros.robot.fr3 import ARM_DOF, FR3, default_limits
+from sfp_ros.robot.spec import RobotSpec
 
 OUTPUTS = ("joint_trajectory", "forward_command")
 TRAJECTORY_STAMPS = ("zero", "now")
@@ -64,17 +65,17 @@ class PolicyNodeConfig:
     control_rate: float = 10.0
     output: str = "joint_trajectory"
     trajectory_stamp: str = "zero"
-    joint_states_topic: str = topics.JOINT_STATES
-    trajectory_topic: str = topics.SETPOINT
-    forward_topic: str = "/fr3_position_controller/commands"
-    gripper_topic: str = topics.GRIPPER
+    joint_states_topic: str = FR3.joint_states_topic
+    trajectory_topic: str = FR3.setpoint_topic
+    forward_topic: str = FR3.forward_topic
+    gripper_topic: str = FR3.gripper_topic
     image_topic: str = topics.COLOR
     camera_info_topic: str = topics.CAMERA_INFO
     depth_topic: str = topics.DEPTH
     features_topic: str = topics.FEATURES
     robot_state_topic: str = topics.ROBOT_STATE
-    arm_joints: list[str] = field(default_factory=lambda: list(ARM_JOINTS))
-    gripper_joint: str = FINGER_JOINTS[0]
+    arm_joints: list[str] = field(default_factory=lambda: list(FR3.arm_joints))
+    gripper_joint: str = FR3.gripper_joint
     stale_timeout: float = ControlConfig.stale_timeout
     image_stale_timeout: float = ControlConfig.image_stale_timeout
     max_stamp_offset: float = ControlConfig.max_stamp_offset
@@ -101,8 +102,8 @@ class PolicyNodeConfig:
         if self.trajectory_stamp not in TRAJECTORY_STAMPS:
             raise ValueError(f"trajectory_stamp must be one of {TRAJECTORY_STAMPS}, got "
                              f"{self.trajectory_stamp!r}")
-        if len(self.arm_joints) != 7 or len(set(self.arm_joints)) != 7:
-            raise ValueError(f"arm_joints must be 7 distinct names, got {self.arm_joints}")
+        if len(self.arm_joints) != ARM_DOF or len(set(self.arm_joints)) != ARM_DOF:
+            raise ValueError(f"arm_joints must be {ARM_DOF} distinct names, got {self.arm_joints}")
         if not (math.isfinite(self.spin_wait) and 0.0 <= self.spin_wait < 1.0 / self.control_rate):
             raise ValueError(f"spin_wait must be in [0, one control period), got "
                              f"{self.spin_wait}")
@@ -131,6 +132,10 @@ class PolicyNodeConfig:
     def checkpoint_path(self) -> Path:
         return Path(self.checkpoint) if self.checkpoint else SHIPPED_CHECKPOINT
 
+    def robot(self) -> RobotSpec:
+        """The FR3 with its joints named as this installation names them."""
+        return FR3.named(self.arm_joints, self.gripper_joint)
+
     @classmethod
     def parameter_defaults(cls) -> dict[str, Any]:
         default = cls()
@@ -140,4 +145,4 @@ class PolicyNodeConfig:
 def check_checkpoint_matches(meta: CheckpointMeta, config: PolicyNodeConfig) -> int:
     """Refuse a checkpoint made for another robot or rate (the FR3 with this node's joint
     names, sfp_ros.robot.spec.RobotSpec.check); returns Euler sub-steps per tick."""
-    return FR3.named(config.arm_joints, config.gripper_joint).check(meta, config.control_rate)
+    return config.robot().check(meta, config.control_rate)

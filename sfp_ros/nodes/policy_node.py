@@ -48,7 +48,7 @@ from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_match
 from sfp_ros.policy.io import LoadedPolicy, load_policy
 from sfp_ros.robot import topics
 from sfp_ros.robot.camera import CameraInput
-from sfp_ros.robot.fr3 import FR3ObservationRule
+from sfp_ros.robot.fr3 import ARM_DOF, FR3ObservationRule
 
 ERROR_PERIOD = 1.0  # s between repeats of the same error
 
@@ -102,7 +102,7 @@ class PolicyNode(LifecycleNode):
             meta = self.loaded.meta
             substeps = check_checkpoint_matches(meta, c)
             rule = FR3ObservationRule(meta.observed_features, meta.image_size,
-                                      meta.image_channels)
+                                      meta.image_channels, c.robot())
             self.controller = StreamingController(self.loaded.policy, meta, rule,
                                                   c.control(substeps), c.limits())
             warmup_ms = self._warm_up()
@@ -136,8 +136,8 @@ class PolicyNode(LifecycleNode):
         self.pub_arm = self.create_lifecycle_publisher(arm_type, arm_topic, 10)
         self.pub_gripper = self.create_lifecycle_publisher(Float64, c.gripper_topic, 10)
         self._pubs = [self.pub_arm, self.pub_gripper]
-        self._arm_msg = trajectory_message(c.arm_joints, np.zeros(7), 1.0 / c.control_rate) \
-            if c.output == "joint_trajectory" else Float64MultiArray(data=[0.0] * 7)
+        self._arm_msg = trajectory_message(c.arm_joints, np.zeros(ARM_DOF), 1.0 / c.control_rate) \
+            if c.output == "joint_trajectory" else Float64MultiArray(data=[0.0] * ARM_DOF)
         self._gripper_msg = Float64()
         self._gripper_every = substeps  # the gripper is commanded at the demo rate
         self.get_logger().info(
@@ -374,13 +374,13 @@ class PolicyNode(LifecycleNode):
         """Into the pre-built messages (publish serialises them before returning)."""
         c, msg = self.config, self._arm_msg
         if c.output == "joint_trajectory":
-            msg.points[0].positions = setpoint[:7].tolist()
+            msg.points[0].positions = setpoint[:ARM_DOF].tolist()
             if c.trajectory_stamp == "now":  # start time on this clock: needs synced clocks
                 msg.header.stamp = self.get_clock().now().to_msg()
         else:
-            msg.data = setpoint[:7].tolist()
+            msg.data = setpoint[:ARM_DOF].tolist()
         self.pub_arm.publish(msg)
-        gripper = float(setpoint[7])
+        gripper = float(setpoint[ARM_DOF])
         self._gripper_countdown -= 1
         if self._gripper_countdown <= 0 or abs(gripper - self._gripper_msg.data) > 1e-3:
             self._gripper_msg.data = gripper

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import torch
 from torch import Tensor, nn
 
+from sfp_ros.core.horizons import T_CHUNK, T_PRED
 from sfp_ros.core.normalizer import MinMaxNormalizer
 from sfp_ros.policy.encoders import EncoderConfig, ObservationEncoder
 
@@ -29,7 +30,7 @@ METHODS = ("sfp", "diffusion", "flow_chunk", "regression")
 class PolicyConfig:
     """Attributes:
         method: one of METHODS.
-        action_dim: D (7 joints + gripper).
+        action_dim: D (the arm's joints + gripper).
         encoder: observation encoder (shared by all methods).
         t_pred / t_chunk: prediction horizon and actions executed per observation.
         hidden_dim / num_blocks: width and depth of the FiLM MLP head (same for all methods).
@@ -39,8 +40,8 @@ class PolicyConfig:
     method: str
     action_dim: int
     encoder: EncoderConfig
-    t_pred: int = 16
-    t_chunk: int = 8
+    t_pred: int = T_PRED
+    t_chunk: int = T_CHUNK
     hidden_dim: int = 256
     num_blocks: int = 3
     params: dict[str, Any] = field(default_factory=dict)

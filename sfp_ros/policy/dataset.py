@@ -1,6 +1,6 @@
 """Training windows from recorded episodes: observation history + T_pred future targets.
 
-Per control step i the observation is [arm joints (7), gripper opening (1), task features (F)]
+Per control step i the observation is [arm joints, gripper opening (1), task features (F)]
 and, optionally, the colour image. The target trajectory xi has T_pred + 1 knots:
   target="state":  knot j = [measured arm joints at step i + j, gripper command at i + j - 1]
   target="action": knot j = commanded setpoint at step i + j - 1
@@ -18,10 +18,12 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from sfp_ros.core.horizons import OBS_HORIZON, T_PRED
 from sfp_ros.recording.arrays import EpisodeArrays
 from sfp_ros.recording.episode import Episode, newest_index
 from sfp_ros.robot.camera import fit_image, fit_rgbd, fitted_intrinsics
-from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, measured_setpoint, observation_vector
+from sfp_ros.robot.fr3 import (ARM_DOF, ARM_JOINTS, FINGER_JOINTS, FR3, measured_setpoint,
+                               observation_vector)
 
 TARGETS = ("state", "action")
 
@@ -44,8 +46,8 @@ class DatasetConfig:
             training-only targets (Batch.aux), never as an input.
     """
 
-    obs_horizon: int = 2
-    t_pred: int = 16
+    obs_horizon: int = OBS_HORIZON
+    t_pred: int = T_PRED
     target: str = "state"
     image: bool = False
     features: bool = True
@@ -73,7 +75,7 @@ class DatasetConfig:
 class Batch:
     """Attributes:
         obs_state: (B, H, S) raw low-dimensional observations.
-        trajectory: (B, T_pred + 1, D) raw target knots (D = 7 joints + gripper).
+        trajectory: (B, T_pred + 1, D) raw target knots (D = the arm's joints + gripper).
         image: (B, H, C, h, w) uint8 images (colour [+ depth]), or None.
         aux: (B, H, F) raw task features at the observation steps (training targets only).
     """
@@ -116,19 +118,20 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
     at = step_times(episode, demo_hz)
     joints = newest_before(episode.joint_time, at, "joint state", episode.path)
     arm = episode.joint_positions[joints][:, [names.index(n) for n in ARM_JOINTS]]
-    finger = episode.joint_positions[joints, names.index(FINGER_JOINTS[0])]
+    opening = [FR3.gripper_opening(f)
+               for f in episode.joint_positions[joints, names.index(FINGER_JOINTS[0])]]
     features = None
     if config.features or config.aux_features:
         features = episode.features[newest_before(episode.feature_time, at, "task feature",
                                                   episode.path)]
-    obs = np.stack([observation_vector(arm[i], finger[i],
+    obs = np.stack([observation_vector(arm[i], opening[i],
                                        features[i] if config.features else None)
                     for i in range(len(at))])
     actions = episode.setpoints[newest_before(episode.setpoint_time, at, "setpoint",
                                               episode.path)]
-    start = measured_setpoint(arm[0], finger[0])
+    start = measured_setpoint(arm[0], opening[0])
     previous_command = np.vstack([start, actions[:-1]])  # command before step i
-    state = np.column_stack([arm, previous_command[:, 7]])
+    state = np.column_stack([arm, previous_command[:, ARM_DOF]])
     images, camera = None, {}
     if config.image:
         if episode.color is None:

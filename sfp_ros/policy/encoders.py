@@ -14,6 +14,8 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
+from sfp_ros.core.horizons import OBS_HORIZON
+
 
 @dataclass(frozen=True)
 class EncoderConfig:
@@ -32,7 +34,7 @@ class EncoderConfig:
     """
 
     obs_dim: int
-    obs_horizon: int = 2
+    obs_horizon: int = OBS_HORIZON
     state_embed_dim: int = 128
     image_shape: tuple[int, int, int] | None = None
     image_channels: tuple[int, int] = (16, 32)

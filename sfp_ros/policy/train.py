@@ -27,6 +27,7 @@ from torch.nn.parallel import DistributedDataParallel
 from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 from tqdm import tqdm
 
+from sfp_ros.core.horizons import OBS_HORIZON, T_CHUNK, T_PRED
 from sfp_ros.core.normalizer import MinMaxNormalizer
 from sfp_ros.policy.auxiliary import FeatureAuxiliary
 from sfp_ros.policy.base import PolicyConfig
@@ -85,9 +86,9 @@ class TrainConfig:
     ema_decay: float = 0.995
     hidden_dim: int = 256
     num_blocks: int = 3
-    t_pred: int = 16
-    t_chunk: int = 8
-    obs_horizon: int = 2
+    t_pred: int = T_PRED
+    t_chunk: int = T_CHUNK
+    obs_horizon: int = OBS_HORIZON
     episodes: int = 0
     val_episodes: int = 5
     save_every: int = 0

@@ -160,7 +160,7 @@ class Episode:
     Attributes:
         joint_names: names as recorded (matched by name, never by position).
         joint_time, joint_positions (N, J), joint_velocities (N, J), joint_efforts (N, J).
-        setpoint_time, setpoints (M, 7 + 1): arm setpoint + gripper command.
+        setpoint_time, setpoints (M, ARM_DOF + 1): arm setpoint + gripper command.
         feature_time, features (L, F): task features.
         image_time, color (K, H, W, 3) uint8, depth_mm (K, H, W) uint16, camera_k (3, 3):
             image_time are the frames' stamps (exposure), image_arrival when they were

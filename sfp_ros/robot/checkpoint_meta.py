@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-DEFAULT_CHUNK = 8  # T_chunk of checkpoints written before the policy config carried it
+from sfp_ros.core.horizons import T_CHUNK
 
 
 def euler_substeps(control_rate: float, demo_hz: float, method: str) -> int:
@@ -82,7 +82,7 @@ class CheckpointMeta:
                 task=str(metadata.get("task", "unknown")),
                 variant=str(metadata.get("variant", "policy")),
                 method=str(policy.get("method", "sfp")),
-                t_chunk=int(policy.get("t_chunk", DEFAULT_CHUNK)),
+                t_chunk=int(policy.get("t_chunk", T_CHUNK)),  # older files: the default
                 demo_hz=float(robot["control_hz"]), obs_dim=int(robot["obs_dim"]),
                 features_dim=int(robot.get("features_dim", int(robot["obs_dim"]) - action_dim)),
                 image_shape=tuple(int(v) for v in image_shape) if image_shape else None,

@@ -14,6 +14,7 @@ from sfp_ros.robot import topics
 from sfp_ros.robot.spec import RobotSpec
 
 ARM_JOINTS = tuple(f"fr3_joint{i}" for i in range(1, 8))
+ARM_DOF = len(ARM_JOINTS)  # the one joint count: setpoints are ARM_DOF joints + the gripper
 FINGER_JOINTS = ("fr3_finger_joint1", "fr3_finger_joint2")
 
 # Modified DH (Craig): rows (a_{i-1}, d_i, alpha_{i-1}) for joints 1..7, then the flange.
@@ -32,10 +33,11 @@ TCP_OFFSET = 0.1034  # fingertip centre beyond the flange
 Q_MIN = np.array([-2.7437, -1.7837, -2.9007, -3.0421, -2.8065, 0.5445, -3.0159])
 Q_MAX = np.array([2.7437, 1.7837, 2.9007, -0.1518, 2.8065, 4.5169, 3.0159])
 DQ_MAX = np.array([2.62, 2.62, 2.62, 2.62, 5.26, 4.18, 5.26])
-DDQ_MAX = np.full(7, 10.0)
-DDDQ_MAX = np.full(7, 5000.0)
+DDQ_MAX = np.full(ARM_DOF, 10.0)
+DDDQ_MAX = np.full(ARM_DOF, 5000.0)
 
 FINGER_MAX = 0.04  # m per finger, width = 2 * finger position
+GRIPPER_WIDTH = 2 * FINGER_MAX  # m, the Franka Hand's stroke
 GRASP_FORCE = 70.0  # N, franka_gripper's grasp goal (the gripper's continuous force)
 
 START_POSE = np.array([0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4])
@@ -61,13 +63,13 @@ def flange_pose_dh(q: np.ndarray) -> np.ndarray:
 
 
 def gripper_opening(finger: float) -> float:
-    """Finger position (m, = width / 2) -> opening in [0, 1] (1 = open)."""
-    return float(np.clip(finger / FINGER_MAX, 0.0, 1.0))
+    """Finger position (m, = width / 2) -> opening in [0, 1] (1 = open), on the FR3's hand."""
+    return FR3.gripper_opening(finger)
 
 
-def observation_vector(arm: np.ndarray, finger: float, features: np.ndarray | None) -> np.ndarray:
-    """One low-dimensional observation: arm joints (7), gripper opening (1), task features."""
-    parts = [np.asarray(arm, np.float64), [gripper_opening(finger)]]
+def observation_vector(arm: np.ndarray, opening: float, features: np.ndarray | None) -> np.ndarray:
+    """One low-dimensional observation: arm joints, gripper opening in [0, 1], task features."""
+    parts = [np.asarray(arm, np.float64), [opening]]
     if features is not None:
         parts.append(np.asarray(features, np.float64))
     return np.concatenate(parts)
@@ -80,9 +82,9 @@ def action_state(arm: np.ndarray, gripper_command: float) -> np.ndarray:
     return np.concatenate([np.asarray(arm, np.float64), [float(gripper_command)]])
 
 
-def measured_setpoint(arm: np.ndarray, finger: float) -> np.ndarray:
+def measured_setpoint(arm: np.ndarray, opening: float) -> np.ndarray:
     """Joints + gripper opening as measured: where a stream starts at rest."""
-    return np.concatenate([np.asarray(arm, np.float64), [gripper_opening(finger)]])
+    return np.concatenate([np.asarray(arm, np.float64), [opening]])
 
 
 POSITION_TOLERANCE = 0.01  # rad a measured joint may read beyond its hard limit (encoder noise)
@@ -90,7 +92,8 @@ JUMP_SLACK = 0.02  # rad on top of dq_max * dt before a reading counts as a jump
 
 
 FR3 = RobotSpec("fr3", ARM_JOINTS, FINGER_JOINTS[0], Q_MIN, Q_MAX, DQ_MAX, DDQ_MAX, DDDQ_MAX,
-                topics.JOINT_STATES, topics.SETPOINT)
+                FINGER_MAX, topics.JOINT_STATES, topics.SETPOINT, topics.FORWARD,
+                topics.GRIPPER, topics.GRIPPER_NAMESPACE)
 
 
 def default_limits(position_margin: float = 0.05, velocity_scale: float = 0.8,
@@ -104,15 +107,17 @@ class FR3ObservationRule:
     """How the FR3's inputs become one policy observation (the node, the evaluation and the
     dataset all use this one rule).
 
-    Inputs: "joint_states" (8,) = 7 arm joints then fr3_finger_joint1 (m); "features" (F,)
-    task features when the policy was trained with them; "image" (h, w, C) uint8: colour,
-    plus the aligned depth as a fourth channel (C = 4) when trained with it.
+    Inputs: "joint_states" (arm_dof + 1,) = the arm joints then the gripper joint (m), as
+    the robot's spec names and limits them; "features" (F,) task features when the policy was
+    trained with them; "image" (h, w, C) uint8: colour, plus the aligned depth as a fourth
+    channel (C = 4) when trained with it.
     """
 
-    tracked_dims = 7  # the arm: compared with the last command; the gripper stops on objects
-
     def __init__(self, features_dim: int | None, image_shape: tuple[int, int] | None,
-                 channels: int = 3) -> None:
+                 channels: int = 3, spec: RobotSpec | None = None) -> None:
+        self.spec = FR3 if spec is None else spec
+        self.tracked_dims = self.spec.arm_dof  # compared with the last command; the
+        #                                        gripper stops on objects
         self.features_dim = features_dim
         self.image_shape = None if image_shape is None else tuple(image_shape)
         self.channels = channels
@@ -124,25 +129,27 @@ class FR3ObservationRule:
         """Raise ValueError for a reading that must not be used; return a reason if it jumped
         from ``previous`` (dt s earlier) faster than the arm can move ('' otherwise)."""
         value = np.asarray(value)
+        spec, n = self.spec, self.spec.arm_dof
         if name == "joint_states":
-            if value.shape != (8,) or not np.isfinite(value).all():
-                raise ValueError(f"joint_states must be 8 finite positions, got {value}")
-            arm = value[:7]
-            outside = (arm < Q_MIN - POSITION_TOLERANCE) | (arm > Q_MAX + POSITION_TOLERANCE)
+            if value.shape != (n + 1,) or not np.isfinite(value).all():
+                raise ValueError(f"joint_states must be {n + 1} finite positions, got {value}")
+            arm = value[:n]
+            outside = (arm < spec.q_min - POSITION_TOLERANCE) | \
+                (arm > spec.q_max + POSITION_TOLERANCE)
             if outside.any():
                 i = int(np.argmax(outside))
-                raise ValueError(f"{ARM_JOINTS[i]} at {arm[i]:.4f} rad is outside its limits "
-                                 f"[{Q_MIN[i]}, {Q_MAX[i]}]")
-            if not -POSITION_TOLERANCE <= value[7] <= FINGER_MAX + POSITION_TOLERANCE:
-                raise ValueError(f"{FINGER_JOINTS[0]} at {value[7]:.4f} m is outside "
-                                 f"[0, {FINGER_MAX}]")
+                raise ValueError(f"{spec.arm_joints[i]} at {arm[i]:.4f} rad is outside its "
+                                 f"limits [{spec.q_min[i]}, {spec.q_max[i]}]")
+            if not -POSITION_TOLERANCE <= value[n] <= spec.finger_max + POSITION_TOLERANCE:
+                raise ValueError(f"{spec.gripper_joint} at {value[n]:.4f} m is outside "
+                                 f"[0, {spec.finger_max}]")
             if previous is not None:  # a stamp that did not advance allows no motion
-                step = np.abs(arm - previous[:7])
-                allowed = DQ_MAX * max(dt, 0.0) + JUMP_SLACK
+                step = np.abs(arm - previous[:n])
+                allowed = spec.dq_max * max(dt, 0.0) + JUMP_SLACK
                 if np.any(step > allowed):
                     i = int(np.argmax(step - allowed))
-                    return (f"joint_states jumped: {ARM_JOINTS[i]} moved {step[i]:.3f} rad in "
-                            f"{dt * 1e3:.0f} ms (robot reset or moved externally)")
+                    return (f"joint_states jumped: {spec.arm_joints[i]} moved {step[i]:.3f} "
+                            f"rad in {dt * 1e3:.0f} ms (robot reset or moved externally)")
         elif name == "features":
             if value.shape != (self.features_dim,) or not np.isfinite(value).all():
                 raise ValueError(f"task features must be {self.features_dim} finite values, "
@@ -159,8 +166,9 @@ class FR3ObservationRule:
     def compose(self, values: dict[str, np.ndarray], command: np.ndarray | None):
         """(obs_state, action-space state, measured setpoint) from the newest inputs and the
         last command (None before the first: the gripper's state is then its reading)."""
-        joints = values["joint_states"]
-        obs = observation_vector(joints[:7], joints[7], values.get("features"))
-        measured = measured_setpoint(joints[:7], joints[7])
-        gripper = measured[7] if command is None else command[7]
-        return obs, action_state(joints[:7], gripper), measured
+        joints, n = values["joint_states"], self.spec.arm_dof
+        opening = self.spec.gripper_opening(joints[n])
+        obs = observation_vector(joints[:n], opening, values.get("features"))
+        measured = measured_setpoint(joints[:n], opening)
+        gripper = measured[n] if command is None else command[n]
+        return obs, action_state(joints[:n], gripper), measured

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from sfp_ros.robot.fr3 import Q_MAX, Q_MIN, START_POSE
+from sfp_ros.robot.fr3 import ARM_DOF, Q_MAX, Q_MIN, START_POSE
 
 FR3_MJCF = Path(str(resources.files("sfp_ros.robot") / "assets" / "fr3.xml"))
 TCP_FRAME = "fr3_tcp"
@@ -38,7 +38,7 @@ class FR3Kinematics:
         self.tcp_id = self.model.getFrameId(TCP_FRAME)
 
     def _full(self, q_arm: np.ndarray) -> np.ndarray:
-        return np.concatenate([q_arm, np.zeros(self.model.nq - 7)])
+        return np.concatenate([q_arm, np.zeros(self.model.nq - ARM_DOF)])
 
     def tcp_pose(self, q_arm: np.ndarray) -> pin.SE3:
         pin.framesForwardKinematics(self.model, self.data, self._full(q_arm))
@@ -59,10 +59,10 @@ class FR3Kinematics:
             if error_norm < config.tolerance:
                 break
             jac = pin.computeFrameJacobian(self.model, self.data, full, self.tcp_id,
-                                           pin.ReferenceFrame.LOCAL)[:, :7]
+                                           pin.ReferenceFrame.LOCAL)[:, :ARM_DOF]
             jjt = jac @ jac.T + config.damping * np.eye(6)
             pinv = jac.T @ np.linalg.solve(jjt, np.eye(6))
-            null = np.eye(7) - pinv @ jac
+            null = np.eye(ARM_DOF) - pinv @ jac
             dq = pinv @ error + null @ (config.posture_gain * (START_POSE - q))
             q = np.clip(q + dq, lo, hi)
         return q, error_norm

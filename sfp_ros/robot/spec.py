@@ -14,7 +14,10 @@ class RobotSpec:
     """Attributes:
         name: the robot.  arm_joints / gripper_joint: names matched in its joint states.
         q_min, q_max, dq_max, ddq_max, dddq_max: per-joint limits (rad, rad/s, ...).
-        joint_states_topic, setpoint_topic: where it publishes its state and takes setpoints.
+        finger_max: the gripper joint's open position (m; the hand's width is twice it).
+        joint_states_topic: its state; setpoint_topic / forward_topic: the trajectory and
+            the forward-command controller's inputs; gripper_topic: the opening command;
+            gripper_namespace: the gripper driver's actions.
     The observation is [task features (optional), arm joints, gripper]; the action-space
     state is the arm joints and the gripper opening.
     """
@@ -27,12 +30,30 @@ class RobotSpec:
     dq_max: np.ndarray
     ddq_max: np.ndarray
     dddq_max: np.ndarray
+    finger_max: float
     joint_states_topic: str
     setpoint_topic: str
+    forward_topic: str
+    gripper_topic: str
+    gripper_namespace: str
+
+    @property
+    def arm_dof(self) -> int:
+        return len(self.arm_joints)
 
     @property
     def state_dim(self) -> int:
-        return len(self.arm_joints) + 1
+        """Arm joints + the gripper opening."""
+        return self.arm_dof + 1
+
+    @property
+    def max_width(self) -> float:
+        """The gripper's stroke (m): both fingers open."""
+        return 2 * self.finger_max
+
+    def gripper_opening(self, finger: float) -> float:
+        """Finger position (m) -> opening in [0, 1] (1 = open)."""
+        return float(np.clip(finger / self.finger_max, 0.0, 1.0))
 
     def named(self, arm_joints: list[str], gripper_joint: str) -> "RobotSpec":
         """The same robot with its joints named as a given installation names them."""

@@ -2,7 +2,9 @@
 package, in one light module: nodes read them without importing the recorder."""
 JOINT_STATES = "/joint_states"
 SETPOINT = "/fr3_arm_controller/joint_trajectory"
+FORWARD = "/fr3_position_controller/commands"  # forward_command_controller's input
 GRIPPER = "/sfp/gripper_command"
+GRIPPER_NAMESPACE = "/franka_gripper"  # franka_gripper's actions: homing, move, grasp
 FEATURES = "/sfp/task_features"
 SUCCESS = "/sim/task_success"
 COLOR = "/camera/camera/color/image_raw"

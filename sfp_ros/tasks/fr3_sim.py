@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from sfp_ros.robot.camera import CameraInput
-from sfp_ros.robot.fr3 import FR3ObservationRule, default_limits
+from sfp_ros.robot.fr3 import ARM_DOF, FR3ObservationRule, default_limits
 from sfp_ros.tasks.task_env import Reading, StepResult
 from sim_bridge.sim.realsense import CameraConfig
 from sfp_ros.robot.camera_timing import CameraTiming
@@ -13,7 +13,7 @@ from sim_bridge.sim.env import EnvConfig, FR3Env, Observation
 
 
 class FR3TaskEnv:
-    """Actions are setpoints (7 joints + gripper), filtered by the controller beforehand.
+    """Actions are setpoints (the arm's joints + gripper), filtered by the controller beforehand.
 
     Args:
         control_hz: control ticks per second (a multiple of the demo rate runs sub-steps).
@@ -57,7 +57,7 @@ class FR3TaskEnv:
 
     def _result(self, observation: Observation) -> StepResult:
         q = observation.joint_positions
-        inputs = {"joint_states": np.concatenate([q[:7], q[7:8]])}
+        inputs = {"joint_states": np.concatenate([q[:ARM_DOF], q[ARM_DOF:ARM_DOF + 1]])}
         if self.features_dim:
             inputs["features"] = observation.features
         readings, video = [], None

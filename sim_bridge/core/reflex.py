@@ -11,7 +11,7 @@ from collections import Counter
 
 import numpy as np
 
-from sfp_ros.robot.fr3 import DDDQ_MAX, DDQ_MAX, DQ_MAX, Q_MAX, Q_MIN
+from sfp_ros.robot.fr3 import ARM_DOF, DDDQ_MAX, DDQ_MAX, DQ_MAX, Q_MAX, Q_MIN
 
 KINDS = ("position_limits_violation", "velocity_limits_violation",
          "acceleration_discontinuity", "jerk_discontinuity")
@@ -32,15 +32,15 @@ class ReflexMonitor:
     def reset(self, q_rest: np.ndarray | None) -> None:
         """New motion from rest at q_rest (after an episode reset or a hold)."""
         self._last = None if q_rest is None else np.asarray(q_rest, dtype=np.float64).copy()
-        self._velocity = np.zeros(7)
-        self._acceleration = np.zeros(7)
+        self._velocity = np.zeros(ARM_DOF)
+        self._acceleration = np.zeros(ARM_DOF)
 
     @property
     def total(self) -> int:
         return sum(self.counts.values())
 
     def check(self, q: np.ndarray, duration: float, kinds: tuple[str, ...] = KINDS) -> list[str]:
-        """Record setpoint q (7,) to be reached ``duration`` s after the previous one; returns
+        """Record setpoint q (ARM_DOF,) reached ``duration`` s after the previous one; returns
         the kinds (of ``kinds``) it violates."""
         if not duration > 0:
             raise ValueError(f"duration must be > 0, got {duration}")
@@ -65,7 +65,7 @@ class ReflexMonitor:
         return found
 
     def check_measured(self, dq: np.ndarray) -> list[str]:
-        """The measured joint velocities (7,) against the limits (checked in every mode)."""
+        """The measured joint velocities (ARM_DOF,) against the limits (checked in every mode)."""
         found = [KINDS[1]] if np.any(np.abs(dq) > DQ_MAX - self.margin) else []
         self.counts.update(found)
         return found

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from sfp_ros.robot.fr3 import FINGER_MAX
+from sfp_ros.robot.fr3 import ARM_DOF, GRIPPER_WIDTH
 from sim_bridge.sim.controllers import ArmReference, GripperRamp
 from sim_bridge.sim.env import FR3Env
 from sim_bridge.core.reflex import INTERFACE_KINDS, ReflexMonitor
@@ -56,7 +56,7 @@ class GripperGoal:
 
     name: str
     token: Any
-    width: float = 2 * FINGER_MAX
+    width: float = GRIPPER_WIDTH
     speed: float = HOMING_SPEED
     epsilon_inner: float = 0.005
     epsilon_outer: float = 0.005
@@ -83,9 +83,9 @@ class BridgeCore:
         self._start_episode()
 
     def _start_episode(self) -> None:
-        self.arm = ArmReference(self.observation.joint_positions[:7])
+        self.arm = ArmReference(self.observation.joint_positions[:ARM_DOF])
         self.gripper = GripperRamp(self.observation.gripper)
-        self.reflexes.reset(self.observation.joint_positions[:7])
+        self.reflexes.reset(self.observation.joint_positions[:ARM_DOF])
 
     def time(self) -> float:
         """Bridge time (s): monotonic over episodes (stamps, /clock, pacing)."""
@@ -110,7 +110,7 @@ class BridgeCore:
 
     def command(self, kind: str, command: Any, t: float, ros_offset: float = 0.0) -> str:
         """Apply an arm command ("trajectory": a validated Trajectory stamped on the ROS
-        clock; "forward": 7 positions) or a gripper opening ("gripper", in [0, 1]) at
+        clock; "forward": ARM_DOF positions) or a gripper opening ("gripper", in [0, 1]) at
         bridge time t; returns '' or why it was refused (counted in rejected)."""
         if kind == "gripper":
             self.gripper.retarget(t, float(command), self.config.gripper_segment_time)
@@ -126,7 +126,7 @@ class BridgeCore:
             stamp = command.stamp - ros_offset if command.stamp else 0.0
             try:
                 self.arm.follow(replace(command, stamp=stamp),
-                                self.observation.joint_positions[:7], t)
+                                self.observation.joint_positions[:ARM_DOF], t)
             except ValueError as error:
                 return self.reject(f"rejected trajectory: {error}")
         else:
@@ -166,12 +166,12 @@ class BridgeCore:
         if self._goal is not None:
             done.append((self._goal[0].token, False, "preempted by a new goal"))
             self._goal = None
-        width = 2 * FINGER_MAX if goal.name == "homing" else goal.width
-        if not 0.0 <= width <= 2 * FINGER_MAX:
-            return done + [(goal.token, False, f"width {width} outside [0, {2 * FINGER_MAX}]")]
+        width = GRIPPER_WIDTH if goal.name == "homing" else goal.width
+        if not 0.0 <= width <= GRIPPER_WIDTH:
+            return done + [(goal.token, False, f"width {width} outside [0, {GRIPPER_WIDTH}]")]
         speed = HOMING_SPEED if goal.name == "homing" else max(goal.speed, 1e-3)
-        opening = width / (2 * FINGER_MAX)
-        duration = max(abs(opening - self.gripper.at(t)) * 2 * FINGER_MAX / speed, 1e-3)
+        opening = width / (GRIPPER_WIDTH)
+        duration = max(abs(opening - self.gripper.at(t)) * GRIPPER_WIDTH / speed, 1e-3)
         self.gripper.retarget(t, opening, duration)
         self._goal = (replace(goal, width=width), t + duration + GOAL_MARGIN)
         return done
@@ -184,7 +184,7 @@ class BridgeCore:
             return None
         goal, _ = self._goal
         self._goal = None
-        width = 2 * float(self.observation.joint_positions[7])
+        width = 2 * float(self.observation.joint_positions[ARM_DOF])
         ok, error = True, ""
         if goal.name == "grasp":
             ok = goal.width - goal.epsilon_inner <= width <= goal.width + goal.epsilon_outer

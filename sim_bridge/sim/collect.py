@@ -12,6 +12,7 @@ from sim_bridge.sim.realsense import CameraConfig
 from sfp_ros.robot.camera_timing import CameraTiming
 from sim_bridge.sim.env import EnvConfig, FR3Env
 from sim_bridge.sim.expert import ScriptedExpert
+from sfp_ros.robot.fr3 import ARM_DOF
 
 
 def record_episode(env: FR3Env, expert: ScriptedExpert, seed: int, path: Path) -> bool:
@@ -37,7 +38,7 @@ def record_episode(env: FR3Env, expert: ScriptedExpert, seed: int, path: Path) -
                                observation.joint_velocities, observation.joint_efforts)
             writer.features(t_ns, observation.features)
             setpoint = expert.act(step)
-            writer.setpoint(t_ns, env.joint_names[:7], setpoint[:7], setpoint[7])
+            writer.setpoint(t_ns, env.joint_names[:ARM_DOF], setpoint[:ARM_DOF], setpoint[ARM_DOF])
             observation = env.step(setpoint)
             writer.success(int(round(observation.time * 1e9)), observation.success)
             if step >= len(expert) - 1 and observation.success:

@@ -25,7 +25,7 @@ class Trajectory:
 
     stamp: float
     times: np.ndarray  # (K,) time_from_start, strictly increasing
-    positions: np.ndarray  # (K, 7) in ARM_JOINTS order
+    positions: np.ndarray  # (K, ARM_DOF) in ARM_JOINTS order
 
     @property
     def duration(self) -> float:
@@ -119,4 +119,3 @@ class GripperRamp:
 
     def retarget(self, t: float, target: float, duration: float) -> None:
         self.start, self.target, self.t0, self.duration = self.at(t), target, t, duration
-

@@ -1,6 +1,6 @@
 """FR3 MuJoCo environment without DDS: reset(seed) -> observation, step(setpoint) -> observation.
 
-A setpoint (7 joint positions + gripper opening in [0, 1]) is executed as the bridge's
+A setpoint (the arm's joint positions + gripper opening in [0, 1]) is executed as the bridge's
 JointTrajectoryController executes policy_node's one-point trajectory (sim_bridge.sim.controllers):
 from the measured joints to the setpoint, linearly over the control period at the 1 kHz
 physics rate, so a 10 Hz policy does not hit the joints with steps, and the arm lags as it
@@ -19,8 +19,8 @@ import numpy as np
 from sim_bridge.sim.realsense import CameraConfig, CameraFrame, RealSenseCamera
 from sfp_ros.robot.camera_timing import CameraTiming, FrameSchedule
 from sim_bridge.sim.controllers import ArmReference, GripperRamp, Trajectory
-from sfp_ros.robot.fr3 import (ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, Q_MAX, Q_MIN, START_POSE,
-                               gripper_opening)
+from sfp_ros.robot.fr3 import (ARM_DOF, ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, Q_MAX, Q_MIN,
+                               START_POSE, gripper_opening)
 from sim_bridge.sim.scene import scene_assets, scene_xml
 from sim_bridge.sim.mujoco_tasks import Task, make_task
 
@@ -133,8 +133,8 @@ class FR3Env:
         return self.observe(frames)
 
     def _apply(self, setpoint: np.ndarray) -> None:
-        self.data.ctrl[:7] = setpoint[:7]
-        self.data.ctrl[7] = setpoint[7] * FINGER_MAX
+        self.data.ctrl[:ARM_DOF] = setpoint[:ARM_DOF]
+        self.data.ctrl[ARM_DOF] = setpoint[ARM_DOF] * FINGER_MAX
 
     @staticmethod
     def check_setpoint(setpoint: np.ndarray) -> np.ndarray:
@@ -144,11 +144,11 @@ class FR3Env:
             raise ValueError(f"setpoint must have {SETPOINT_DIM} values, got {setpoint.shape}")
         if not np.isfinite(setpoint).all():
             raise ValueError("setpoint contains non-finite values")
-        outside = np.flatnonzero((setpoint[:7] < Q_MIN) | (setpoint[:7] > Q_MAX))
+        outside = np.flatnonzero((setpoint[:ARM_DOF] < Q_MIN) | (setpoint[:ARM_DOF] > Q_MAX))
         if outside.size:
             raise ValueError(f"setpoint outside joint limits for fr3_joint{outside[0] + 1}")
-        if not 0.0 <= setpoint[7] <= 1.0:
-            raise ValueError(f"gripper command must be in [0, 1], got {setpoint[7]}")
+        if not 0.0 <= setpoint[ARM_DOF] <= 1.0:
+            raise ValueError(f"gripper command must be in [0, 1], got {setpoint[ARM_DOF]}")
         return setpoint
 
     def step(self, setpoint: np.ndarray) -> Observation:
@@ -156,9 +156,9 @@ class FR3Env:
         measured joints (the JTC's rule), the fingers ramping from their current command."""
         target = self.check_setpoint(setpoint)
         t0, period = self.data.time, 1.0 / self.config.control_hz
-        self._arm.follow(Trajectory(0.0, np.array([period]), target[None, :7]),
+        self._arm.follow(Trajectory(0.0, np.array([period]), target[None, :ARM_DOF]),
                          self.data.qpos[self._arm_qpos], t0)
-        self._gripper.retarget(t0, float(target[7]), period)
+        self._gripper.retarget(t0, float(target[ARM_DOF]), period)
         dt = 1.0 / self.config.physics_hz
         for i in range(1, self.physics_steps + 1):
             t = t0 + i * dt
@@ -167,13 +167,13 @@ class FR3Env:
 
     @property
     def arm_positions(self) -> np.ndarray:
-        """Measured arm joint positions (7,) now (between observations)."""
+        """Measured arm joint positions (ARM_DOF,) now (between observations)."""
         return self.data.qpos[self._arm_qpos].copy()
 
     @property
     def arm_velocities(self) -> np.ndarray:
-        """Measured arm joint velocities (7,) now (between observations)."""
-        return self.data.qvel[self._dof[:7]]
+        """Measured arm joint velocities (ARM_DOF,) now (between observations)."""
+        return self.data.qvel[self._dof[:ARM_DOF]]
 
     def physics_step(self, command: np.ndarray) -> None:
         """One physics step towards a (checked) command, then the camera's exposure if one is

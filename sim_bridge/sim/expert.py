@@ -6,6 +6,7 @@ import pinocchio as pin
 
 from sim_bridge.sim.env import FR3Env, Observation
 from sfp_ros.robot.kinematics import FR3Kinematics, down_rotation
+from sfp_ros.robot.fr3 import ARM_DOF
 
 
 def _smoothstep(s: float) -> float:
@@ -25,7 +26,7 @@ class ScriptedExpert:
         env = self.env
         waypoints = env.task.expert_plan(env.model, env.data, env.rng)
         dt = 1.0 / env.config.control_hz
-        q = observation.joint_positions[:7].copy()
+        q = observation.joint_positions[:ARM_DOF].copy()
         start_pose = self.kinematics.tcp_pose(q)
         position, yaw = start_pose.translation.copy(), 0.0
         gripper = observation.gripper
