@@ -6,9 +6,11 @@ loop waits for the wall clock. The camera exposes on its own clock (sfp_ros.robo
 30 Hz and 40 ms to publication by default, the model collect and the evaluation use too);
 each exposure renders on its own thread from a snapshot of the physics state
 (sim_bridge.sim.render_worker) and is published from the simulation thread at exposure +
-latency, stamped at the exposure as realsense-ros stamps its frames. Every
-command is validated (names, length, finite, limits) before it can move the arm, and every
-accepted one goes through libfranka-style reflex checks that are counted, not obeyed.
+latency, stamped at the exposure as realsense-ros stamps its frames. The rules (episodes,
+command acceptance, gripper goals, libfranka-style reflex checks: counted, or with
+abort_on_reflex obeyed as the FR3 does) are sim_bridge.core's, ROS-free; this node maps
+parameters, converts messages and publishes, including each ended episode as the typed
+diagnostics status topics.EPISODE_STATUS.
 """
 from __future__ import annotations
 

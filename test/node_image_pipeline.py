@@ -15,10 +15,9 @@ def main() -> None:
     message is the one the ROS-free evaluation hands its controller: same array, same stamp."""
     from sfp_ros.ros.conversions import array_to_image
     from sfp_ros.nodes.policy_node import PolicyNode
-    from sfp_ros.tasks import make_task_env
+    from sfp_ros.tasks import CameraSetup, make_task_env
     from rclpy.lifecycle import TransitionCallbackReturn
-    env = make_task_env("reach", 10.0, image_shape=(96, 96), camera_frame=(96, 128),
-                        depth=True)
+    env = make_task_env("reach", 10.0, camera=CameraSetup((96, 96), (96, 128), depth=True))
     observations = []
     step = env.env.step
     env.env.step = lambda action: observations.append(step(action)) or observations[-1]
@@ -57,7 +56,6 @@ def main() -> None:
         assert image.dtype == reading.value.dtype == np.uint8
         np.testing.assert_array_equal(image, reading.value)
         assert stamp == pytest.approx(reading.stamp, abs=1e-6)
-
 
 
 if __name__ == "__main__":

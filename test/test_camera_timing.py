@@ -94,7 +94,7 @@ def test_training_windows_show_the_frame_the_evaluation_shows_at_each_step(tmp_p
     evaluation hands the controller (newest frame published at or before the step)."""
     from sfp_ros.policy.dataset import DatasetConfig, fr3_episode_arrays
     from sfp_ros.recording.episode import read_folder
-    from sfp_ros.tasks import make_task_env
+    from sfp_ros.tasks import CameraSetup, make_task_env
     from sim_bridge.sim.collect import main as collect
     collect(["--task", "reach", "--episodes", "1", "--seed", "77", "--width", "32",
              "--height", "24", "--out", str(tmp_path)])
@@ -103,7 +103,8 @@ def test_training_windows_show_the_frame_the_evaluation_shows_at_each_step(tmp_p
     assert np.all(episode.image_arrival - episode.image_time > 0.039)  # stamped at exposure
     arrays = fr3_episode_arrays(episode, DatasetConfig(image=True, depth=True,
                                                        features=False, image_size=(16, 16)))
-    env = make_task_env("reach", 10.0, image_shape=(16, 16), camera_frame=(24, 32), depth=True)
+    env = make_task_env("reach", 10.0,
+                        camera=CameraSetup((16, 16), (24, 32), depth=True))
     result = env.reset(77)
     shown = []
     for action in arrays.actions:

@@ -24,7 +24,7 @@ def test_theorem1_integrated_flow_matches_closed_form_marginal():
     xi = PiecewiseLinearTrajectory(_demo().unsqueeze(0))  # one demo, broadcast over samples
     generator = torch.Generator().manual_seed(0)
     a0 = xi.knots[0, 0] + config.sigma0 * torch.randn(n, 2, generator=generator,
-                                                       dtype=torch.float64)
+                                                      dtype=torch.float64)
     substeps = 625  # dt = 1e-4
     integrator = StreamingIntegrator(
         flow, lambda x, t, _c: flow.velocity(xi, x, t[:1]),

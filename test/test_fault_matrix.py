@@ -354,7 +354,7 @@ IMAGE_CASES = [
 
 
 def test_image_faults_convert_what_is_clear_and_hold_on_the_rest(tmp_path, reliability,
-                                                                  image_checkpoint):
+                                                                 image_checkpoint):
     _input_matrix(tmp_path, reliability, "images", IMAGE_CASES, "image_mode",
                   "converted (4:3 frame or another lens: warped into the trained camera), "
                   "streams",
@@ -374,7 +374,7 @@ DEPTH_CASES = [
 
 
 def test_depth_faults_hold_and_colour_is_only_used_with_its_own_depth(tmp_path, reliability,
-                                                                     depth_checkpoint):
+                                                                      depth_checkpoint):
     """A colour + depth policy gets one image input per stamp: colour with the depth frame
     of the same stamp; depth in metres, of another size or another stamp, or none, holds."""
     _input_matrix(tmp_path, reliability, "depth", DEPTH_CASES, "image_mode",

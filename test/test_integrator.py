@@ -37,7 +37,7 @@ def test_each_action_is_available_before_the_next_forward():
     """Streaming: the first action exists after `substeps` forwards, not after the chunk."""
     field = Recorder(1.0)
     integrator = StreamingIntegrator(FLOW, field, IntegratorConfig(t_pred=16, t_chunk=8,
-                                                                  substeps=2))
+                                                                   substeps=2))
     stream = integrator.stream(torch.zeros(1, 1), torch.zeros(1, 0))
     next(stream)
     assert len(field.times) == 2

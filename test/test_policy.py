@@ -43,7 +43,7 @@ def test_streams_at_their_own_rates_are_paired_with_setpoints_by_stamp():
                                           np.full((200, 2), FINGER_MAX)])  # position = stamp
     ep.image_time = np.arange(30) / 15.0
     ep.color = np.arange(30, dtype=np.uint8)[:, None, None, None] * np.ones((1, 16, 16, 3),
-                                                                             np.uint8)
+                                                                            np.uint8)
     ep.feature_time = np.arange(60) / 30.0
     ep.features = np.repeat(ep.feature_time[:, None], 3, 1)
     ep.setpoint_time = np.arange(20) * 0.1 + 0.05
@@ -92,7 +92,7 @@ def test_bad_episodes_are_rejected_with_the_cause():
 def _policy(name, image=False):
     spec = variant(name)
     data = WindowDataset.from_episodes([_episode(image=image), _episode(seed=1, image=image)],
-                         DatasetConfig(t_pred=8, target=spec.target, image=image))
+                                       DatasetConfig(t_pred=8, target=spec.target, image=image))
     config = PolicyConfig(method=spec.method, action_dim=8, t_pred=8, t_chunk=4, hidden_dim=32,
                           num_blocks=1, params=dict(spec.params),
                           encoder=EncoderConfig(obs_dim=data.obs_dim, image_shape=data.image_shape,

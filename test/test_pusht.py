@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("gym_pusht")
 pytest.importorskip("zarr")
 
-from sfp_ros.evaluation.evaluate import evaluate_checkpoint  # noqa: E402
+from sfp_ros.evaluation.evaluate import EvalRun, evaluate_checkpoint  # noqa: E402
 from sfp_ros.policy.dataset import DatasetConfig, WindowDataset  # noqa: E402
 from sfp_ros.policy.train import TrainConfig, train  # noqa: E402
 from sfp_ros.recording.pusht_zarr import read_pusht_zarr  # noqa: E402
@@ -53,7 +53,8 @@ def test_windows_come_from_the_state_through_the_one_dataset_path():
     episodes = read_pusht_zarr(STORE, image=True, episodes=3)
     data = WindowDataset(episodes, DatasetConfig(target="state", image=True))
     first = episodes[0]
-    assert first.obs.shape[1] == 20 and first.state.shape[1] == 2 and first.images.dtype == np.uint8
+    assert first.obs.shape[1] == 20 and first.state.shape[1] == 2
+    assert first.images.dtype == np.uint8
     assert data.image_shape == (3, 96, 96) and data.obs_dim == 20 and data.action_dim == 2
     # window 5: observations of steps 4 and 5, state targets from step 5 on
     np.testing.assert_allclose(data.obs_state[5, 1].numpy(), first.obs[5], rtol=1e-6)
@@ -97,8 +98,8 @@ def test_a_short_training_on_a_few_real_demos_beats_a_random_policy(tmp_path):
     train(TrainConfig(data=str(STORE), out=str(out), variant="sfp_action", episodes=40,
                       val_episodes=2, steps=2000, batch_size=128, hidden_dim=128))
     seeds = range(TEST_SEED, TEST_SEED + 10)
-    summary = evaluate_checkpoint("pusht", out / "policy.safetensors", "sfp_action", 10,
-                                  seeds.start)
+    summary = evaluate_checkpoint(out / "policy.safetensors", "sfp_action",
+                                  EvalRun("pusht", 10, seeds.start))
     chance = _random_score(seeds)
     assert summary["score_mean"] > chance + 0.1, (summary["score_mean"], chance)
     low, high = summary["score_ci95"]

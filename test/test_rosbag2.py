@@ -82,7 +82,7 @@ def _write_bag(path, seconds=3.0):
 
 @pytest.mark.parametrize("with_metadata", [True, False])
 def test_a_rosbag2_recording_is_read_and_resampled_by_stamp_to_the_demo_rate(tmp_path,
-                                                                          with_metadata):
+                                                                             with_metadata):
     bag = _write_bag(tmp_path / "demo_0")
     if not with_metadata:  # a bare .mcap file, as copied off the robot without its yaml
         source = next(bag.glob("*.mcap"))
@@ -98,7 +98,7 @@ def test_a_rosbag2_recording_is_read_and_resampled_by_stamp_to_the_demo_rate(tmp
     with pytest.raises(ValueError, match="demo_hz"):  # no episode metadata: the rate is asked
         fr3_episode_arrays(episodes[0], DatasetConfig(features=False))
     arrays = fr3_episode_arrays(episodes[0], DatasetConfig(features=False, image=True,
-                                                          demo_hz=10.0))
+                                                           demo_hz=10.0))
     at = episodes[0].setpoint_time  # trajectories at 10 Hz = the steps (stamp 0: log time)
     assert np.allclose(at[:3] - T0, [0.023, 0.123, 0.223], atol=1e-6)
     # joints: the newest state stamped at or before each step, matched by name

@@ -39,7 +39,7 @@ def franka_msgs(tmp_path_factory):
     site = prefix / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / \
         "site-packages"
     saved = {k: os.environ.get(k) for k in ("AMENT_PREFIX_PATH", "PYTHONPATH",
-                                             "LD_LIBRARY_PATH")}
+                                            "LD_LIBRARY_PATH")}
     for key, value in (("AMENT_PREFIX_PATH", prefix), ("PYTHONPATH", site),
                        ("LD_LIBRARY_PATH", prefix / "lib")):
         os.environ[key] = f"{value}{os.pathsep}{os.environ.get(key, '')}".rstrip(os.pathsep)
@@ -236,8 +236,9 @@ def test_a_reflex_holds_the_policy_until_error_recovery_then_it_rearms(franka_ms
         errors = text.count("holding: robot in reflex mode")
         reliability.append({
             "group": "robot faults", "case": "reflex (injected collision) -> error recovery "
-            "action -> streaming", "expected": "hold with one error a second, no setpoint while in "
-            "reflex, re-arm from the measured pose after recovery",
+            "action -> streaming",
+            "expected": "hold with one error a second, no setpoint while in reflex, re-arm "
+            "from the measured pose after recovery",
             "observed": f"{errors} error line(s) in ~2 s, 0 setpoints in reflex, resumed "
                         f"{np.abs(resumed - arm).max():.4f} rad from the stopped arm, "
                         f"{bridge_diag['commands_rejected']} command(s) in flight rejected",

@@ -10,11 +10,11 @@ import pytest
 from sfp_ros.control.streaming import ControlConfig
 from sfp_ros.core.checkpoint import load_checkpoint
 from sfp_ros.checkpoints import (PICK_LIFT_CHECKPOINT, PRIVILEGED_CHECKPOINT,
-                                  SHIPPED_CHECKPOINT)
+                                 SHIPPED_CHECKPOINT)
 from sfp_ros.policy.io import load_policy
 from sfp_ros.evaluation.rollout import run_policy_episode
 from sim_bridge.sim.collect import main as collect
-from sfp_ros.tasks import make_task_env
+from sfp_ros.tasks import CameraSetup, make_task_env
 
 
 @pytest.fixture(scope="module")
@@ -71,9 +71,7 @@ def test_shipped_camera_checkpoints_succeed_on_unseen_scenes_from_pixels_and_joi
     assert meta.image_shape == (4, 96, 96)
     assert meta.camera_frame == (96, 128)  # rendered 4:3, as a D435 streams
     check_unseen(meta, range(DEMO_SEED, DEMO_SEED + 100), checkpoint)
-    env = make_task_env(task, control_hz=10.0, image_shape=(96, 96),
-                        camera_frame=(96, 128), depth=True,
-                        trained_k=meta.camera_k)
+    env = make_task_env(task, 10.0, camera=CameraSetup.of(meta))
     assert "features" not in env.observation_rule.names
     results = [run_policy_episode(env, loaded.policy, meta, 50_000 + i)
                for i in range(episodes)]
@@ -93,8 +91,7 @@ def test_shipped_camera_policy_reaches_through_another_d435_lens(lens):
     loaded = load_policy(SHIPPED_CHECKPOINT)
     meta = loaded.meta
     frame = (720, 1280) if lens == "1280x720" else (480, 640)
-    env = make_task_env("reach", 10.0, image_shape=(96, 96), camera_frame=frame, depth=True,
-                        trained_k=meta.camera_k, lens=LENSES[lens])
+    env = make_task_env("reach", 10.0, camera=CameraSetup.of(meta, frame, LENSES[lens]))
     results = [run_policy_episode(env, loaded.policy, meta, 51_000 + i) for i in range(10)]
     env.close()
     assert sum(r.success for r in results) >= 8

@@ -84,7 +84,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown sections {sorted(unknown)}; choose from {SECTIONS}")
     start = time.monotonic()
     results = run(sections, args.quick, args.logs)
-    results["command"] = " ".join(["performance", *(sys.argv[1:] if argv is None else argv)])
+    given = list(sys.argv[1:] if argv is None else argv)
+    if "--logs" in given:  # where this machine kept its logs is no part of the result
+        del given[given.index("--logs"):given.index("--logs") + 2]
+    results["command"] = " ".join(["performance", *given])
     results["date"] = time.strftime("%Y-%m-%d")
     results["wall_s"] = time.monotonic() - start
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -17,6 +17,7 @@ import argparse
 import json
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +31,7 @@ from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 from sfp_ros.evaluation.intervals import bootstrap_interval, wilson_interval
 from sfp_ros.evaluation.rollout import EpisodeResult, run_policy_episode
 from sfp_ros.policy.variants import VARIANTS, variant
-from sfp_ros.tasks import make_task_env
+from sfp_ros.tasks import CameraSetup, make_task_env
 from sfp_ros.robot.camera_timing import CameraTiming
 
 
@@ -94,47 +95,59 @@ def check_evaluable(meta: CheckpointMeta, task: str, path: Path, seeds: range,
         check_unseen(meta, seeds, path)
 
 
-def evaluate_variant(task: str, runs: Path, name: str, episodes: int, seed: int,
-                     video: int = 0, video_dir: Path | None = None,
-                     video_size: int = 0, control_rate: float | None = None,
-                     allow_seed_overlap: bool = False,
-                     camera_frame: tuple[int, int] | None = None,
-                     camera_timing: CameraTiming | None = None) -> dict:
-    """``name`` from <runs>/<variant>/policy.safetensors, in the ROS-free loop."""
-    spec = variant(name)
-    path = runs / (spec.checkpoint_of or name) / "policy.safetensors"
-    return evaluate_checkpoint(task, path, name, episodes, seed, video, video_dir,
-                               video_size, control_rate, allow_seed_overlap, camera_frame,
-                               camera_timing, spec.exec_params)
+@dataclass(frozen=True)
+class EvalRun:
+    """One evaluation's settings (the command line's; defaults: as policy_node runs).
+
+    task, episodes, seed: episodes on seeds seed, seed + 1, ... of the task.
+    control_rate: Hz (None: the demo rate; a multiple runs SFP Euler sub-steps).
+    camera_frame / lens / timing: render another camera unit (h, w; fx, fy, cx, cy) or time
+        the camera otherwise (None: as recorded, the D435 model).
+    chunk_start: how a state-imitation chunk joins the stream (ros-free only).
+    video, video_size, video_dir: film the first ``video`` episodes into video_dir.
+    allow_seed_overlap: evaluate on training seeds (not a result).
+    """
+
+    task: str
+    episodes: int = 50
+    seed: int = 10_000
+    control_rate: float | None = None
+    camera_frame: tuple[int, int] | None = None
+    lens: tuple[float, float, float, float] | None = None
+    timing: CameraTiming | None = None
+    chunk_start: str = ControlConfig.chunk_start
+    video: int = 0
+    video_size: int = 240
+    video_dir: Path | None = None
+    allow_seed_overlap: bool = False
+
+    @property
+    def seeds(self) -> range:
+        return range(self.seed, self.seed + self.episodes)
+
+    def camera(self, meta: CheckpointMeta, filming: bool = False) -> CameraSetup:
+        """The checkpoint's camera as this run renders it (filming: a state policy's film)."""
+        return CameraSetup.of(meta, self.camera_frame, self.lens, self.timing,
+                              self.video_size if filming else 0)
 
 
-def evaluate_checkpoint(task: str, path: Path, name: str, episodes: int, seed: int,
-                        video: int = 0, video_dir: Path | None = None,
-                        video_size: int = 0, control_rate: float | None = None,
-                        allow_seed_overlap: bool = False,
-                        camera_frame: tuple[int, int] | None = None,
-                        camera_timing: CameraTiming | None = None,
-                        exec_params: dict | None = None,
-                        lens: tuple[float, float, float, float] | None = None,
-                        chunk_start: str = ControlConfig.chunk_start) -> dict:
+def evaluate_checkpoint(path: Path, name: str, run: EvalRun,
+                        exec_params: dict | None = None) -> dict:
     """Closed-loop episodes of one checkpoint through the streaming controller, the camera
-    timed as the bridge times it (camera_timing, default the D435 model) and warped from
-    the rendered lens (another unit's: lens) into the trained one as policy_node warps it."""
+    timed as the bridge times it and warped from the rendered lens into the trained one as
+    policy_node warps it; exec_params overrides the method's sampler (dp_ddim)."""
     loaded = load_policy(path, params=exec_params)
     meta = loaded.meta
-    check_evaluable(meta, task, path, range(seed, seed + episodes), allow_seed_overlap)
-    hz = control_rate or meta.demo_hz
-    shape, features = meta.image_size, meta.observed_features
-    # rendered as recorded (or as asked: another resolution of the same lens), fitted as on
-    # the robot
-    frame = camera_frame or meta.camera_frame
-    timing = camera_timing or CameraTiming()
-    env = make_task_env(task, hz, shape, features, camera_timing=timing, camera_frame=frame,
-                        depth=meta.image_channels == 4,
-                        trained_k=meta.camera_k if shape else None, lens=lens)
+    task, episodes, seed, video = run.task, run.episodes, run.seed, run.video
+    check_evaluable(meta, task, path, run.seeds, run.allow_seed_overlap)
+    hz = run.control_rate or meta.demo_hz
+    features = meta.observed_features
+    env = make_task_env(task, hz, features, run.camera(meta))
     # state policies render only the filmed episodes, in an env of their own
-    film_env = env if shape or not video else make_task_env(
-        task, hz, shape, features, video_size, camera_timing=timing)
+    film_env = env if meta.uses_image or not video else make_task_env(
+        task, hz, features, run.camera(meta, filming=True))
+    video_dir = run.video_dir
+    chunk_start = run.chunk_start
     control = ControlConfig(control_rate=hz, substeps=meta.substeps(hz),
                             chunk_start=chunk_start)
     results = []
@@ -156,18 +169,16 @@ def evaluate_checkpoint(task: str, path: Path, name: str, episodes: int, seed: i
     return summary
 
 
-def evaluate_over_dds(task: str, path: Path, name: str, episodes: int, seed: int,
-                      logs: Path, control_rate: float | None = None,
-                      allow_seed_overlap: bool = False,
-                      camera_timing: CameraTiming | None = None) -> dict:
-    """The same episodes through the real nodes: sim_bridge (camera timed by camera_timing)
-    and policy_node with this checkpoint, over DDS on this machine."""
+def evaluate_over_dds(path: Path, name: str, run: EvalRun, logs: Path) -> dict:
+    """The same episodes through the real nodes: sim_bridge (its camera timed as the run
+    asks) and policy_node with this checkpoint, over DDS on this machine."""
     from sfp_ros.evaluation.dds import run_dds_episodes, summarize_dds
     loaded = load_policy(path)
     meta = loaded.meta
-    check_evaluable(meta, task, path, range(seed, seed + episodes), allow_seed_overlap)
-    timing = camera_timing or CameraTiming()
-    hz = control_rate or meta.demo_hz
+    task, episodes, seed = run.task, run.episodes, run.seed
+    check_evaluable(meta, task, path, run.seeds, run.allow_seed_overlap)
+    timing = run.timing or CameraTiming()
+    hz = run.control_rate or meta.demo_hz
     results, diagnostics, codes, _ = run_dds_episodes(
         task, path, episodes, seed, logs, control_rate=hz,
         bridge_params={"camera_rate": timing.rate, "camera_latency": timing.latency},
@@ -231,14 +242,20 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if (args.runs is None) == (args.checkpoint is None):
         parser.error("give --runs (variants) or --checkpoint (one file)")
-    camera_frame = parse_size(args.camera_size, "--camera-size") if args.camera_size else None
-    timing = CameraTiming(args.camera_rate, args.camera_latency)
-    lens = tuple(float(v) for v in args.camera_lens.split(",")) if args.camera_lens else None
+    run = EvalRun(
+        task=args.task, episodes=args.episodes, seed=args.seed, control_rate=args.control_rate,
+        camera_frame=parse_size(args.camera_size, "--camera-size") if args.camera_size
+        else None,
+        lens=tuple(float(v) for v in args.camera_lens.split(",")) if args.camera_lens
+        else None,
+        timing=CameraTiming(args.camera_rate, args.camera_latency),
+        chunk_start=args.chunk_start, video=args.video, video_size=args.video_size,
+        video_dir=(args.runs or args.checkpoint.parent) / "videos",
+        allow_seed_overlap=args.allow_seed_overlap)
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     if args.checkpoint is not None:
-        name = read_meta(args.checkpoint).variant
-        jobs = [(name, args.checkpoint, {})]
+        jobs = [(read_meta(args.checkpoint).variant, args.checkpoint, {})]
     else:
         jobs = []
         for name in args.variants:
@@ -253,16 +270,9 @@ def main(argv: list[str] | None = None) -> int:
                 raise SystemExit(f"{name} changes the sampler ({params}); policy_node runs "
                                  "a checkpoint as trained")
             logs = args.logs or Path(tempfile.mkdtemp(prefix="sfp_eval_dds_"))
-            summary = evaluate_over_dds(args.task, path, name, args.episodes, args.seed,
-                                        logs, args.control_rate, args.allow_seed_overlap,
-                                        timing)
+            summary = evaluate_over_dds(path, name, run, logs)
         else:
-            video_dir = (args.runs or args.checkpoint.parent) / "videos"
-            summary = evaluate_checkpoint(args.task, path, name, args.episodes, args.seed,
-                                          args.video, video_dir, args.video_size,
-                                          args.control_rate, args.allow_seed_overlap,
-                                          camera_frame, timing, params, lens,
-                                          args.chunk_start)
+            summary = evaluate_checkpoint(path, name, run, params)
             summary["transport"] = "ros-free"
         summary["eval_seconds"] = time.perf_counter() - start
         summaries.append(summary)

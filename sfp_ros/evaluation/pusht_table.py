@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from dataclasses import fields
 from pathlib import Path
@@ -21,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from sfp_ros.evaluation.evaluate import evaluate_checkpoint
+from sfp_ros.evaluation.evaluate import EvalRun, evaluate_checkpoint
 from sfp_ros.policy.io import load_policy
 from sfp_ros.policy.train import TrainConfig
 from sfp_ros.policy.variants import variant
@@ -53,10 +54,19 @@ def evaluated(path: Path, name: str, episodes: int, exec_params: dict) -> dict:
     cache = path.parent / f"eval_{name}_{path.stem}_{episodes}.json"
     if cache.exists():
         return json.loads(cache.read_text())
-    summary = evaluate_checkpoint("pusht", path, name, episodes, TEST_SEED,
-                                  exec_params=exec_params)
+    summary = evaluate_checkpoint(path, name, EvalRun("pusht", episodes, TEST_SEED),
+                                  exec_params)
     cache.write_text(json.dumps(summary, indent=1))
     return summary
+
+
+def portable_path(path: str) -> str:
+    """A path as it reads on any clone: relative to the working directory (the repository
+    root, where benchmark_pusht.sh runs) when under it or beside it (../shared)."""
+    if not os.path.isabs(path):
+        return path
+    relative = os.path.relpath(os.path.normpath(path))
+    return path if relative.startswith("../..") else relative
 
 
 def train_command(training: dict) -> str:
@@ -64,7 +74,7 @@ def train_command(training: dict) -> str:
     defaults = {f.name: f.default for f in fields(TrainConfig)}
     parts = ["train"]
     for name in ("data", "out", "variant"):
-        parts += [f"--{name}", str(training[name])]
+        parts += [f"--{name}", portable_path(str(training[name]))]
     for name, default in defaults.items():
         if name in ("data", "out", "variant", "params") or name not in training:
             continue
@@ -98,9 +108,8 @@ def row(runs: Path, kind: str, name: str, snapshots: int, episodes: int) -> dict
 def latency(row: dict, episodes: int) -> dict:
     """Observation -> first action and per-action compute of the final policy (ms)."""
     spec = variant(row["variant"])
-    summary = evaluate_checkpoint("pusht", Path(row["folder"]) / "policy.safetensors",
-                                  row["variant"], episodes, TEST_SEED,
-                                  exec_params=spec.exec_params)
+    summary = evaluate_checkpoint(Path(row["folder"]) / "policy.safetensors", row["variant"],
+                                  EvalRun("pusht", episodes, TEST_SEED), spec.exec_params)
     return {"first_action_ms_p50": summary["first_action_ms_p50"],
             "action_ms_p50": summary["action_ms_p50"],
             "action_ms_mean": summary["action_ms_mean"],

@@ -119,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
                         ("server_timeout", 30.0)):
         node.declare_parameter(name, value)
     p = {n: node.get_parameter(n).value for n in ("namespace", "speed", "force",
-                                                   "server_timeout")}
+                                                  "server_timeout")}
     adapter = GripperAdapter(node, actions, p["namespace"], p["speed"], p["force"])
     code = 0
     try:

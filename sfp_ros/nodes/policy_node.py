@@ -43,7 +43,7 @@ from sfp_ros.control.hold import Hold
 from sfp_ros.control.streaming import StreamingController
 from sfp_ros.core.checkpoint import CheckpointError
 from sfp_ros.ros.conversions import (depth_to_array, image_to_array, positions_by_name,
-                                       stamp_seconds, trajectory_message)
+                                     stamp_seconds, trajectory_message)
 from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
 from sfp_ros.policy.io import LoadedPolicy, load_policy
 from sfp_ros.robot import topics

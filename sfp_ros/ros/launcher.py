@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from ament_index_python.packages import (PackageNotFoundError, get_package_prefix,
-                                        get_package_share_directory)
+                                         get_package_share_directory)
 
 PACKAGE = "sfp_ros"
 

@@ -6,10 +6,9 @@ import numpy as np
 
 from sfp_ros.robot.camera import CameraInput
 from sfp_ros.robot.fr3 import ARM_DOF, FR3ObservationRule, default_limits
-from sfp_ros.tasks.task_env import Reading, StepResult
-from sim_bridge.sim.realsense import CameraConfig
-from sfp_ros.robot.camera_timing import CameraTiming
+from sfp_ros.tasks.task_env import CameraSetup, Reading, StepResult
 from sim_bridge.sim.env import EnvConfig, FR3Env, Observation
+from sim_bridge.sim.realsense import CameraConfig
 
 
 class FR3TaskEnv:
@@ -17,33 +16,23 @@ class FR3TaskEnv:
 
     Args:
         control_hz: control ticks per second (a multiple of the demo rate runs sub-steps).
-        camera_timing: the simulated camera's rate and latency (the bridge's model): each
-            frame reaches the controller at its publication time, stamped at its exposure,
-            through the pipeline policy_node applies to its topics (CameraInput).
         features_dim: task features in the observation (None: camera / joints only).
-        camera_frame: (h, w) the camera renders, fitted to image_shape by the pipeline
-            policy_node applies (default: image_shape itself).
-        depth: the image input has the aligned depth as a fourth channel.
-        trained_k: the camera matrix of the policy's input (the checkpoint's camera_k):
-            frames are warped from the rendered camera into it, as policy_node warps them
-            with camera_info; None: centre crop.
-        lens: (fx, fy, cx, cy) px of another camera unit to render (None: nominal).
+        camera: the policy's camera input (CameraSetup): each frame reaches the controller
+            at its publication time (the D435 timing model), stamped at its exposure,
+            through the pipeline policy_node applies to its topics (CameraInput).
     """
 
-    def __init__(self, task: str, control_hz: float, image_shape: tuple[int, int] | None,
-                 features_dim: int | None, video_size: int = 0,
-                 camera_timing: CameraTiming | None = None,
-                 camera_frame: tuple[int, int] | None = None, depth: bool = False,
-                 trained_k: np.ndarray | None = None,
-                 lens: tuple[float, float, float, float] | None = None) -> None:
+    def __init__(self, task: str, control_hz: float, features_dim: int | None,
+                 camera: CameraSetup) -> None:
+        image_shape = camera.image
         self.image_shape = tuple(image_shape) if image_shape else None
-        self.depth = depth and image_shape is not None
-        size = tuple(camera_frame or image_shape) if image_shape else (
-            (video_size, video_size) if video_size else None)
-        camera = CameraConfig(width=size[1], height=size[0], depth=self.depth, lens=lens) \
-            if size else None
-        self.env = FR3Env(EnvConfig(task=task, control_hz=control_hz, camera=camera,
-                                    camera_timing=camera_timing or CameraTiming()))
+        self.depth = camera.depth and image_shape is not None
+        size = tuple(camera.frame or image_shape) if image_shape else (
+            (camera.video_size, camera.video_size) if camera.video_size else None)
+        render = CameraConfig(width=size[1], height=size[0], depth=self.depth,
+                              lens=camera.lens) if size else None
+        self.env = FR3Env(EnvConfig(task=task, control_hz=control_hz, camera=render,
+                                    camera_timing=camera.timing))
         self.control_hz = control_hz
         self.max_steps = int(self.env.task.timeout_s * control_hz)
         self.use_image = image_shape is not None
@@ -52,7 +41,7 @@ class FR3TaskEnv:
                                                    4 if self.depth else 3)
         self.limits = default_limits()
         self.latency = self.env.config.camera_timing.latency
-        self.trained_k = trained_k
+        self.trained_k = camera.trained_k
         self._camera: CameraInput | None = None
 
     def _result(self, observation: Observation) -> StepResult:

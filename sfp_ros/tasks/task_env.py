@@ -7,7 +7,41 @@ from typing import Protocol
 import numpy as np
 
 from sfp_ros.core.safety import SafetyLimits
+from sfp_ros.robot.camera_timing import CameraTiming
+from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 from sfp_ros.robot.observation_rule import ObservationRule
+
+
+@dataclass(frozen=True)
+class CameraSetup:
+    """How an env films for the policy: one value from the checkpoint and the command line.
+
+    image: (h, w) of the network's input (None: the policy sees no camera); frame: (h, w) the
+    camera renders, fitted to image as policy_node fits its topic's frames (None: = image);
+    depth: the aligned depth is a fourth channel; trained_k: the camera matrix of the input
+    (frames are warped from the rendered lens into it; None: centre crop); lens: (fx, fy, cx,
+    cy) px of another unit to render (None: nominal); timing: the D435 timing model;
+    video_size: the square frame of filmed episodes of a policy without a camera (0: none).
+    """
+
+    image: tuple[int, int] | None = None
+    frame: tuple[int, int] | None = None
+    depth: bool = False
+    trained_k: np.ndarray | None = field(default=None, compare=False)
+    lens: tuple[float, float, float, float] | None = None
+    timing: CameraTiming = field(default_factory=CameraTiming)
+    video_size: int = 0
+
+    @classmethod
+    def of(cls, meta: CheckpointMeta, frame: tuple[int, int] | None = None,
+           lens: tuple[float, float, float, float] | None = None,
+           timing: CameraTiming | None = None, video_size: int = 0) -> "CameraSetup":
+        """The camera a checkpoint was trained with (rendered as recorded unless another
+        frame / lens is asked for: the same field of view, fitted as on the robot)."""
+        image = meta.image_size
+        return cls(image=image, frame=frame or meta.camera_frame, depth=meta.image_channels == 4,
+                   trained_k=meta.camera_k if image else None, lens=lens,
+                   timing=timing or CameraTiming(), video_size=0 if image else video_size)
 
 
 @dataclass(frozen=True)
