@@ -330,6 +330,10 @@ class SimBridge(Node):
         stop = [] if stop is None else stop
         physics_steps = int(round(c.physics_hz / c.joint_state_rate))
         wall0, sim0 = time.monotonic(), self._time()
+        # the camera's own clock, as a D435 stamps in hardware: the ROS time at which the
+        # pacing puts each bridge time, never the (load-dependent) moment the loop got there
+        self._camera_epoch = (self.get_clock().now().nanoseconds * 1e-9, sim0,
+                              c.real_time_factor)
         next_diag = 0.0
         while rclpy.ok() and not stop:
             self._apply_pending(self._time())
@@ -375,8 +379,11 @@ class SimBridge(Node):
         """An exposure is due (physics thread): snapshot it for the render thread, tagged
         with its episode, time and stamp (the ROS time of the exposure)."""
         bridge_t = self.core.clock_offset + t
-        stamp = Time(nanoseconds=int(round(bridge_t * 1e9))) if self.pub_clock is not None \
-            else Time(nanoseconds=int(round((self._ros_offset + bridge_t) * 1e9)))
+        if self.pub_clock is not None:
+            stamp = Time(nanoseconds=int(round(bridge_t * 1e9)))
+        else:
+            ros0, sim0, rtf = self._camera_epoch
+            stamp = Time(nanoseconds=int(round((ros0 + (bridge_t - sim0) / rtf) * 1e9)))
         self.render.submit(data, (self.core.episode, t, stamp.to_msg()))
 
     def _frame_rendered(self, frame: CameraFrame, tag) -> None:

@@ -118,9 +118,9 @@ def _meta(data: WindowDataset, name: str) -> dict:
 def test_every_method_trains_and_executes_through_one_interface(name, tmp_path):
     policy, data = _policy(name, image=name == "sfp_state")
     batch = data.batch(torch.arange(8))
-    loss = policy(batch)
+    loss, parts = policy(batch)
     loss.backward()
-    assert torch.isfinite(loss) and loss > 0
+    assert torch.isfinite(loss) and loss > 0 and float(parts["policy"]) == float(loss)
     grads = [p.grad for p in policy.parameters() if p.grad is not None]
     assert grads and all(torch.isfinite(g).all() for g in grads)
     policy.eval().reset(seed=3)

@@ -23,6 +23,7 @@ from sfp_ros.checkpoints import PRIVILEGED_CHECKPOINT, SHIPPED_CHECKPOINT  # noq
 from sfp_ros.robot.fr3 import ARM_JOINTS, Q_MAX, Q_MIN, START_POSE  # noqa: E402
 
 pytestmark = pytest.mark.ros
+STREAMING_TIMING: dict[str, float] = {}  # the streaming test's wall-clock measures
 
 
 class Probe(TopicProbe):
@@ -100,14 +101,11 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
         assert probe.success, "policy did not reach the reach-task goal"
         times = np.array(probe.stamps)  # publish stamps: the probe's own scheduling is not tested
         positions = np.array([s.value for s in probe.setpoints])
-        # the node's own measure: first complete observation it received -> first setpoint
-        first_ms = float(probe.diagnostics["policy_node"]["first_setpoint_ms"])
-        assert 0.0 <= first_ms <= 100.0 + 20.0, f"first setpoint {first_ms:.0f} ms late"
-        # seen from outside, DDS discovery of the new bridge comes on top
-        assert times[0] - first_observation < 3.0
-        rate = 1.0 / np.median(np.diff(times))
-        assert 9.0 < rate < 11.0, f"setpoint rate {rate:.2f} Hz"
-        assert len(times) >= 0.9 * 10.0 * (times[-1] - times[0])
+        # wall-clock timing of this run: asserted by the realtime test below
+        STREAMING_TIMING.update(
+            first_ms=float(probe.diagnostics["policy_node"]["first_setpoint_ms"]),
+            discovery_s=times[0] - first_observation, rate=1.0 / np.median(np.diff(times)),
+            coverage=len(times) / (10.0 * (times[-1] - times[0])))
         assert np.all(positions >= Q_MIN + 0.05 - 1e-9)
         assert np.all(positions <= Q_MAX - 0.05 + 1e-9)
         bridge_diag = probe.diagnostics["sim_bridge"]
@@ -140,6 +138,21 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
             launcher.stop(bridge)
         code = launcher.stop(policy)
     assert code == 0, (tmp_path / "policy.log").read_text()
+
+
+@pytest.mark.realtime
+def test_the_streaming_run_above_kept_its_timing():
+    """The wall-clock side of the run above (a loaded machine deselects it: -m 'not
+    realtime'): policy_node's own first-setpoint latency (first complete observation ->
+    first setpoint) within a tick + 20 ms, DDS discovery of the new bridge within 3 s, and
+    10 Hz setpoints with at most 10% of the ticks missing."""
+    if not STREAMING_TIMING:
+        pytest.skip("the streaming test did not run")
+    t = STREAMING_TIMING
+    assert 0.0 <= t["first_ms"] <= 100.0 + 20.0, f"first setpoint {t['first_ms']:.0f} ms late"
+    assert t["discovery_s"] < 3.0
+    assert 9.0 < t["rate"] < 11.0, f"setpoint rate {t['rate']:.2f} Hz"
+    assert t["coverage"] >= 0.9
 
 
 def test_bridge_rejects_bad_commands_counts_reflexes_and_publishes_the_camera(probe, tmp_path):
@@ -213,10 +226,12 @@ def test_bridge_rejects_bad_commands_counts_reflexes_and_publishes_the_camera(pr
         assert depth_info is not None and list(depth_info.k) == list(info.k)
         assert depth_info.header.frame_id == "camera_color_optical_frame"
         # rendered off the physics thread, a frame carries the stamp of its exposure, on the
-        # camera's own clock (camera_rate), and is published camera_latency (40 ms) later
+        # camera's own clock (camera_rate: regular to the microsecond, as a D435's hardware
+        # stamps; they read 89.8 / 108.5 ms apart on a loaded machine when the bridge stamped
+        # with the wall clock of its loop), and is published camera_latency (40 ms) later
         frames = np.array([f.stamp for f in probe.frames[1:-1]])
         assert len(frames) > 20
-        np.testing.assert_allclose(np.diff(frames), 0.1, atol=5e-3)  # camera_rate 10 Hz
+        np.testing.assert_allclose(np.diff(frames), 0.1, atol=1e-6)  # camera_rate 10 Hz
         delay = float(probe.diagnostics["sim_bridge"]["frame_delay_ms_p50"])
         assert delay == pytest.approx(40.0, abs=3.0)
     finally:
@@ -251,6 +266,7 @@ def test_policy_node_refuses_a_checkpoint_that_does_not_fit(tmp_path, kind):
     assert expected in log.read_text()
 
 
+@pytest.mark.realtime
 def test_faster_than_real_time_on_sim_clock(probe, tmp_path):
     """real_time_factor 3 with /clock: the policy's timer runs on sim time, 10 Hz of it."""
     config = launcher.config_file("sim.yaml")

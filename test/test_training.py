@@ -170,3 +170,16 @@ def test_an_arm_that_cannot_follow_ends_its_episode_as_a_failure_not_the_evaluat
     env.close()
     assert not result.success and 5 <= result.steps <= 7  # ended at the hold, not timed out
     assert "moved externally" in result.info["blocked"]
+
+
+def test_the_train_command_line_parses_each_field_by_its_type():
+    """Under postponed annotations str(field.type) is 'float | None': --demo-hz was a str."""
+    import argparse
+    from sfp_ros.policy.train import argument_types
+    kinds = argument_types()
+    assert kinds["demo_hz"]("15") == 15.0 and isinstance(kinds["demo_hz"]("15"), float)
+    assert kinds["steps"]("3") == 3 and kinds["aux_weight"]("0.5") == 0.5
+    assert kinds["image"]("false") is False and kinds["depth"]("true") is True
+    assert kinds["image_size"]("96x96") == "96x96"
+    with pytest.raises(argparse.ArgumentTypeError):
+        kinds["image"]("maybe")

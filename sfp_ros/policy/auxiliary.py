@@ -32,20 +32,20 @@ class FeatureAuxiliary(nn.Module):
         self.normalizer = normalizer
         self.head = nn.Linear(encoder.image_embed_dim, normalizer.dim)
         self.weight = weight
-        self.last_aux = torch.zeros(())
 
     def frame_predictions(self, batch: Batch) -> tuple[Tensor, Tensor]:
         """(conditioning (B, C), normalised feature predictions (B, H, F))."""
         cond = self.policy.encode(batch.obs_state, batch.image)
         return cond, self.head(self.policy.encoder.frame_embeddings(cond))
 
-    def forward(self, batch: Batch) -> Tensor:
+    def forward(self, batch: Batch) -> tuple[Tensor, dict[str, Tensor]]:
+        """(policy loss + weight * auxiliary loss, both parts detached: "policy", "aux")."""
         if batch.aux is None:
             raise ValueError("the batch has no task features (DatasetConfig.aux_features)")
         cond, predicted = self.frame_predictions(batch)
         loss = self.policy.loss(cond, self.policy.action_normalizer.normalize(batch.trajectory))
-        self.last_aux = F.mse_loss(predicted, self.normalizer.normalize(batch.aux))
-        return loss + self.weight * self.last_aux
+        aux = F.mse_loss(predicted, self.normalizer.normalize(batch.aux))
+        return loss + self.weight * aux, {"policy": loss.detach(), "aux": aux.detach()}
 
     @torch.no_grad()
     def feature_rmse(self, batch: Batch) -> list[float]:

@@ -101,10 +101,12 @@ class Policy(nn.Module):
     def encode(self, obs_state: Tensor, image: Tensor | None) -> Tensor:
         return self.encoder(self.obs_normalizer.normalize(obs_state), image)
 
-    def forward(self, batch: Batch) -> Tensor:
-        """Training loss for a batch (raw units in, normalised inside)."""
+    def forward(self, batch: Batch) -> tuple[Tensor, dict[str, Tensor]]:
+        """(training loss, its parts detached for logging: "policy") for a batch (raw units
+        in, normalised inside)."""
         cond = self.encode(batch.obs_state, batch.image)
-        return self.loss(cond, self.action_normalizer.normalize(batch.trajectory))
+        loss = self.loss(cond, self.action_normalizer.normalize(batch.trajectory))
+        return loss, {"policy": loss.detach()}
 
     def loss(self, cond: Tensor, trajectory: Tensor) -> Tensor:
         """cond (B, C), normalised trajectory (B, T_pred + 1, D) -> scalar loss."""

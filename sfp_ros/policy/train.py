@@ -13,6 +13,7 @@ import json
 import math
 import os
 import time
+import typing
 from datetime import timedelta
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -23,6 +24,7 @@ import torch
 import torch.distributed as dist
 import yaml
 from diffusers.optimization import get_cosine_schedule_with_warmup
+from torch import nn
 from torch.nn.parallel import DistributedDataParallel
 from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 from tqdm import tqdm
@@ -30,7 +32,7 @@ from tqdm import tqdm
 from sfp_ros.core.horizons import OBS_HORIZON, T_CHUNK, T_PRED
 from sfp_ros.core.normalizer import MinMaxNormalizer
 from sfp_ros.policy.auxiliary import FeatureAuxiliary
-from sfp_ros.policy.base import PolicyConfig
+from sfp_ros.policy.base import Policy, PolicyConfig
 from sfp_ros.policy.dataset import DatasetConfig, WindowDataset, fr3_episode_arrays
 from sfp_ros.recording.arrays import EpisodeArrays, read_array_folder
 from sfp_ros.policy.encoders import EncoderConfig
@@ -143,8 +145,51 @@ def _plot(losses: list[float], path: Path, title: str) -> None:
     plt.close(fig)
 
 
+@dataclass
+class TrainRun:
+    """Everything one training run is made of (built once per rank by build_run)."""
+
+    config: TrainConfig
+    rank: int
+    world: int
+    device: torch.device
+    data: WindowDataset
+    val: WindowDataset | None
+    train_episodes: int
+    policy: Policy
+    ema: AveragedModel
+    trainable: nn.Module  # the policy, or the policy with its training-only auxiliary head
+    model: nn.Module  # trainable, wrapped for data parallelism when world > 1
+    optimizer: torch.optim.Optimizer
+    schedule: Any
+    sampler: torch.Generator
+    described: dict[str, Any]  # the checkpoint's contract (CheckpointMeta.to_dict)
+
+    def metadata(self, **training: Any) -> dict[str, Any]:
+        """The checkpoint's metadata: its contract and this run's record."""
+        return {**self.described, "training": {**self.described["training"],
+                                               **asdict(self.config), **training}}
+
+
+@dataclass
+class TrainLog:
+    """Per step, the parts of the loss (averaged over ranks): "policy" always, "aux" with
+    the auxiliary target; seconds the loop took."""
+
+    parts: dict[str, list[float]] = field(default_factory=dict)
+    seconds: float = 0.0
+
+
 def train(config: TrainConfig) -> Path:
     """Train and write <out>/policy.safetensors (EMA weights); returns its path."""
+    run = build_run(config)
+    log = train_loop(run)
+    spread = _finish_distributed(run)
+    return save_run(run, log, spread)
+
+
+def build_run(config: TrainConfig) -> TrainRun:
+    """Data, normalisers, policy, EMA, optimiser and schedule of one rank."""
     rank, world = _distributed()
     device = _device(config.device, rank)
     if config.batch_size % world:
@@ -182,69 +227,84 @@ def train(config: TrainConfig) -> Path:
     schedule = get_cosine_schedule_with_warmup(optimizer, config.warmup_steps, config.steps)
     torch.manual_seed(config.seed + 1000 * rank)  # per-rank batch and noise streams
     sampler = torch.Generator().manual_seed(config.seed + 1000 * rank)
-    per_rank = config.batch_size // world
     described = checkpoint_meta(config, spec.method, dcfg, data, episodes, fr3).to_dict()
+    return TrainRun(config, rank, world, device, data, val, len(train_eps), policy, ema,
+                    trainable, model, optimizer, schedule, sampler, described)
 
-    def contract(**training: Any) -> dict[str, Any]:
-        """The checkpoint's metadata: its contract and this run's record."""
-        return {**described, "training": {**described["training"], **asdict(config),
-                                          **training}}
-    losses: list[float] = []
-    aux_losses: list[float] = []
+
+def train_loop(run: TrainRun) -> TrainLog:
+    """config.steps optimiser steps (EMA snapshots every save_every on rank 0)."""
+    config, log = run.config, TrainLog()
+    per_rank = config.batch_size // run.world
     start = time.perf_counter()
-    bar = tqdm(range(config.steps), desc=f"train {config.variant}", disable=rank != 0,
+    bar = tqdm(range(config.steps), desc=f"train {config.variant}", disable=run.rank != 0,
                mininterval=1.0)
     for step in bar:
-        if rank == 0 and config.save_every and step and step % config.save_every == 0:
+        if run.rank == 0 and config.save_every and step and step % config.save_every == 0:
             save_policy(Path(config.out) / "snapshots" / f"step_{step:06d}.safetensors",
-                        ema.module, contract(step=step, seconds=time.perf_counter() - start))
-        index = torch.randint(len(data), (per_rank,), generator=sampler)
-        loss = model(data.batch(index).to(device))
-        optimizer.zero_grad(set_to_none=True)
+                        run.ema.module,
+                        run.metadata(step=step, seconds=time.perf_counter() - start))
+        index = torch.randint(len(run.data), (per_rank,), generator=run.sampler)
+        loss, parts = run.model(run.data.batch(index).to(run.device))
+        run.optimizer.zero_grad(set_to_none=True)
         loss.backward()
-        optimizer.step()
-        schedule.step()
-        ema.update_parameters(policy)
-        # logged: the policy's own loss, and the auxiliary target's apart from it
-        parts = torch.stack([loss.detach(), trainable.last_aux.detach()]
-                            if trainable is not policy else [loss.detach()])
-        if world > 1:
-            dist.all_reduce(parts)
-            parts /= world
-        losses.append(float(parts[0]))
-        if trainable is not policy:
-            aux_losses.append(float(parts[1]))
-            losses[-1] -= config.aux_weight * aux_losses[-1]
-        if not math.isfinite(losses[-1]):
-            raise FloatingPointError(f"loss became {losses[-1]} at step {len(losses)}")
-        bar.set_postfix(loss=f"{losses[-1]:.4f}", refresh=False)
-    seconds = time.perf_counter() - start
-    rank_spread = 0.0
-    if world > 1:  # DDP keeps every rank's weights identical: measure it, then tear down
-        flat = torch.cat([p.detach().flatten() for p in policy.parameters()]).cpu()
-        gathered = [torch.zeros_like(flat) for _ in range(world)]
-        dist.all_gather(gathered, flat)
-        rank_spread = float(max((g - flat).abs().max() for g in gathered))
-        dist.barrier()  # every rank has finished its collectives; tear gloo down before saving
-        dist.destroy_process_group()
+        run.optimizer.step()
+        run.schedule.step()
+        run.ema.update_parameters(run.policy)
+        names = sorted(parts)
+        logged = torch.stack([parts[name] for name in names])
+        if run.world > 1:
+            dist.all_reduce(logged)
+            logged /= run.world
+        for name, value in zip(names, logged.tolist()):
+            log.parts.setdefault(name, []).append(value)
+        policy_loss = log.parts["policy"][-1]
+        if not math.isfinite(policy_loss):
+            raise FloatingPointError(f"loss became {policy_loss} at step {step + 1}")
+        bar.set_postfix(loss=f"{policy_loss:.4f}", refresh=False)
+    log.seconds = time.perf_counter() - start
+    return log
+
+
+def _finish_distributed(run: TrainRun) -> float:
+    """DDP keeps every rank's weights identical: measure the spread, then tear gloo / nccl
+    down (before saving); 0 on one process."""
+    if run.world == 1:
+        return 0.0
+    flat = torch.cat([p.detach().flatten() for p in run.policy.parameters()]).cpu()
+    gathered = [torch.zeros_like(flat) for _ in range(run.world)]
+    dist.all_gather(gathered, flat)
+    spread = float(max((g - flat).abs().max() for g in gathered))
+    dist.barrier()  # every rank has finished its collectives
+    dist.destroy_process_group()
+    return spread
+
+
+def save_run(run: TrainRun, log: TrainLog, rank_spread: float) -> Path:
+    """policy.safetensors (the EMA policy alone: no auxiliary head), loss.png and
+    train_log.json on rank 0; the policy's path on every rank."""
+    config = run.config
     out = Path(config.out)
     path = out / "policy.safetensors"
-    if rank == 0:
-        ema_policy = ema.module.eval()
-        val_loss = _validation_loss(ema_policy, val, device) if val else None
-        metadata = contract(world_size=world, seconds=seconds, rank_weight_spread=rank_spread,
+    if run.rank != 0:
+        return path
+    losses = log.parts["policy"]
+    ema_policy = run.ema.module.eval()
+    val_loss = _validation_loss(ema_policy, run.val, run.device) if run.val else None
+    metadata = run.metadata(world_size=run.world, seconds=log.seconds,
+                            rank_weight_spread=rank_spread,
                             final_loss=float(np.mean(losses[-50:])), val_loss=val_loss,
-                            train_windows=len(data), train_episodes=len(train_eps))
-        if aux_losses:
-            metadata["training"].update(aux_final_loss=float(np.mean(aux_losses[-50:])),
-                                        aux_val_rmse=_aux_rmse(trainable, val, device))
-        save_policy(path, ema_policy, metadata)  # the policy alone: no auxiliary head
-        _plot(losses, out / "loss.png", f"{config.variant} on {metadata['task']}")
-        (out / "train_log.json").write_text(json.dumps(
-            {"losses": losses, **metadata["training"]}, indent=1))
-        print(f"[train] {config.variant}: {config.steps} steps in {seconds:.1f} s, "
-              f"final loss {metadata['training']['final_loss']:.4f}, val loss "
-              f"{val_loss if val_loss is None else round(val_loss, 4)} -> {path}")
+                            train_windows=len(run.data), train_episodes=run.train_episodes)
+    if "aux" in log.parts:
+        metadata["training"].update(aux_final_loss=float(np.mean(log.parts["aux"][-50:])),
+                                    aux_val_rmse=_aux_rmse(run.trainable, run.val, run.device))
+    save_policy(path, ema_policy, metadata)
+    _plot(losses, out / "loss.png", f"{config.variant} on {metadata['task']}")
+    (out / "train_log.json").write_text(json.dumps(
+        {"losses": losses, **metadata["training"]}, indent=1))
+    print(f"[train] {config.variant}: {config.steps} steps in {log.seconds:.1f} s, "
+          f"final loss {metadata['training']['final_loss']:.4f}, val loss "
+          f"{val_loss if val_loss is None else round(val_loss, 4)} -> {path}")
     return path
 
 
@@ -313,7 +373,7 @@ def load_episodes(folder: str, config: DatasetConfig, limit: int | None = None
 def _validation_loss(policy, val: WindowDataset, device: torch.device) -> float:
     torch.manual_seed(0)
     index = torch.arange(len(val))
-    return float(np.mean([float(policy(val.batch(chunk).to(device)))
+    return float(np.mean([float(policy(val.batch(chunk).to(device))[0])
                           for chunk in index.split(512)]))
 
 
@@ -343,16 +403,35 @@ def load_config(path: str | None, overrides: dict[str, Any]) -> TrainConfig:
     return TrainConfig(**values)
 
 
+def _flag(text: str) -> bool:
+    if text.lower() in ("1", "true", "yes"):
+        return True
+    if text.lower() in ("0", "false", "no"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
+
+
+def argument_types() -> dict[str, Any]:
+    """Each TrainConfig field's command-line parser, from its resolved type hint (the
+    annotations are strings here; an optional field parses as its inner type)."""
+    parsers = {bool: _flag, int: int, float: float, str: str}
+    kinds = {}
+    for name, hint in typing.get_type_hints(TrainConfig).items():
+        if name == "params":
+            continue
+        inner = [a for a in typing.get_args(hint) if a is not type(None)] or [hint]
+        if len(inner) != 1 or inner[0] not in parsers:
+            raise TypeError(f"TrainConfig.{name}: no command-line parser for {hint}")
+        kinds[name] = parsers[inner[0]]
+    return kinds
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--config", help="YAML file of TrainConfig fields")
-    for f in fields(TrainConfig):
-        if f.name == "params":
-            continue
-        kind = {"bool": lambda s: s.lower() in ("1", "true", "yes")}.get(str(f.type), None)
-        kind = kind or {"int": int, "float": float}.get(str(f.type), str)
-        parser.add_argument(f"--{f.name.replace('_', '-')}", dest=f.name, type=kind)
+    for name, kind in argument_types().items():
+        parser.add_argument(f"--{name.replace('_', '-')}", dest=name, type=kind)
     args = vars(parser.parse_args(argv))
     config = load_config(args.pop("config"), args)
     train(config)
