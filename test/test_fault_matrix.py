@@ -4,7 +4,6 @@ what it publishes. Every row also lands in out/reliability.{json,md} (docs/relia
 """
 from __future__ import annotations
 
-import threading
 import time
 from pathlib import Path
 
@@ -12,9 +11,7 @@ import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from lifecycle_msgs.srv import ChangeState, GetState  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
@@ -25,6 +22,7 @@ from sfp_ros.ros import launcher  # noqa: E402
 from sfp_ros.ros.conversions import array_to_image  # noqa: E402
 from sfp_ros.checkpoints import PRIVILEGED_CHECKPOINT, SHIPPED_CHECKPOINT  # noqa: E402
 from sfp_ros.evaluation.probe import TopicProbe  # noqa: E402
+from sfp_ros.robot import topics  # noqa: E402
 from sfp_ros.robot.fr3 import (ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, START_POSE,  # noqa: E402
                                default_limits)
 from sim_bridge.sim.realsense import CameraConfig  # noqa: E402
@@ -38,57 +36,18 @@ NAMES = list(ARM_JOINTS + FINGER_JOINTS)
 FEATURES = [0.45, 0.1, 0.35]
 
 
-class SpunNode:
-    """A test-side node spun in a thread of its own; records every setpoint it sees as
-    (arrival, header stamp, positions)."""
-
-    def __init__(self, name: str) -> None:
-        self.node = rclpy.create_node(name)
-        self.setpoints: list[tuple[float, float, np.ndarray]] = []
-        self.node.create_subscription(JointTrajectory, TRAJECTORY, self._on_setpoint, 100)
-
-    def start(self) -> None:
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self._stop = False
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def close(self) -> None:
-        self._stop = True
-        self._thread.join()
-        self.node.destroy_node()
-
-    def _on_setpoint(self, msg: JointTrajectory) -> None:
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.setpoints.append((time.monotonic(), stamp, np.array(msg.points[0].positions)))
-
-    def wait(self, condition, timeout: float) -> bool:
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if condition():
-                return True
-            time.sleep(0.02)
-        return False
-
-
-class FakeFR3(SpunNode):
+class FakeFR3(TopicProbe):
     """franka_ros2 + realsense-ros as seen on the topics: joint states at 100 Hz (and colour
     at 15 Hz, with aligned depth of the same stamp when `depth`) of an arm that is exactly at
-    its last setpoint; `mode` / `image_mode` inject faults."""
+    its last setpoint; `mode` / `image_mode` inject faults. The shared probe records what
+    policy_node sends (setpoints, diagnostics) and spins the publishers' timers."""
 
     def __init__(self, image_shape: tuple[int, int] | None = None, depth: bool = False) -> None:
+        self.q = np.concatenate([START_POSE, [FINGER_MAX, FINGER_MAX]])  # before any callback
+        self.mode, self.image_mode = "ok", "ok"
+        self.rng = np.random.default_rng(0)
         super().__init__("fake_fr3")
         n = self.node
-        self.q = np.concatenate([START_POSE, [FINGER_MAX, FINGER_MAX]])
-        self.mode, self.image_mode = "ok", "ok"
-        self.diag: dict[str, str] = {}
-        self.diag_arrival = 0.0
-        self.rng = np.random.default_rng(0)
         self.image_shape = image_shape
         self.pub_joints = n.create_publisher(JointState, "/joint_states", 50)
         self.pub_features = n.create_publisher(Float64MultiArray, "/sfp/task_features", 10)
@@ -96,23 +55,19 @@ class FakeFR3(SpunNode):
         self.pub_info = n.create_publisher(CameraInfo, "/camera/camera/color/camera_info", 5)
         self.pub_depth = n.create_publisher(
             Image, "/camera/camera/aligned_depth_to_color/image_raw", 5) if depth else None
-        n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
         n.create_timer(0.01, self._publish_joints)
         n.create_timer(0.1, lambda: self.pub_features.publish(Float64MultiArray(data=FEATURES)))
         if image_shape:
             n.create_timer(1 / 15, self._publish_image)
-        self.start()
 
     def _on_setpoint(self, msg: JointTrajectory) -> None:
         super()._on_setpoint(msg)
-        self.q[:7] = self.setpoints[-1][2]
+        self.q[:7] = self.setpoints[-1].value
 
-    def _on_diag(self, msg: DiagnosticArray) -> None:
-        for status in msg.status:
-            if status.name == "policy_node":
-                self.diag = {kv.key: kv.value for kv in status.values}
-                self.diag["message"] = status.message
-                self.diag_arrival = time.monotonic()
+    @property
+    def diag(self) -> dict[str, str]:
+        """policy_node's last diagnostics."""
+        return self.diagnostics.get(topics.POLICY_STATUS, {})
 
     def _joint_message(self) -> JointState:
         msg = JointState()
@@ -207,12 +162,19 @@ class FakeFR3(SpunNode):
 
     def fresh_diag(self, timeout: float = 4.0) -> dict[str, str]:
         """The first policy_node diagnostics record that arrives after now."""
-        since = time.monotonic()
-        end = since + timeout
-        while time.monotonic() < end and self.diag_arrival <= since:
-            time.sleep(0.02)
-        assert self.diag_arrival > since, "no diagnostics from policy_node"
-        return dict(self.diag)
+        report = self.wait_diagnostics(topics.POLICY_STATUS, self.mark(topics.POLICY_STATUS),
+                                       lambda values: True, timeout)
+        assert report is not None, "no diagnostics from policy_node"
+        return dict(report.value)
+
+    def wait_hold(self, mark: int, key: str, timeout: float = 10.0) -> dict[str, str] | None:
+        """The first diagnostics after mark that report the hold ``key`` (hold_reason and
+        hold_input, sfp_ros.control.hold), or streaming again for key ''."""
+        reason, _, name = key.partition(".")
+        report = self.wait_diagnostics(
+            topics.POLICY_STATUS, mark,
+            lambda v: (v["hold_reason"], v["hold_input"]) == (reason, name), timeout)
+        return None if report is None else report.value
 
 
 def _count(diag: dict[str, str], key: str) -> int:
@@ -255,16 +217,26 @@ def _wait_streaming(robot: FakeFR3, timeout: float = 60.0) -> None:
 
 def _run_case(reliability, robot, log, group, case, expected, apply, hold_key,
               duration=1.0, recover=1.5):
-    """Inject one fault for `duration` s, then valid input; measure from diagnostics."""
+    """Inject one fault for `duration` s, then valid input; measure from diagnostics. Waits
+    are for policy_node's reports (the hold it names, streaming again), not for the clock;
+    only the fault's own length is a time."""
     before = robot.fresh_diag()
     offset = len(log.read_text())
+    mark = robot.mark(topics.POLICY_STATUS)
     apply()
     time.sleep(duration)
+    onset = robot.wait_hold(mark, hold_key, timeout=5.0) if hold_key else None
     robot.mode = robot.image_mode = "ok"
-    time.sleep(recover)
+    resumed = (recover - 0.5) * RATE
+    if hold_key:
+        robot.wait_hold(robot.mark(topics.POLICY_STATUS), "", timeout=10.0)
+    robot.wait(lambda: _count(robot.diag, "streamed") - _count(before, "streamed")
+               >= resumed + (0 if hold_key else duration * RATE), 10.0)
     after = robot.fresh_diag()
     held = _count(after, "hold_ticks") - _count(before, "hold_ticks")
     by_reason = _count(after, f"hold.{hold_key}") - _count(before, f"hold.{hold_key}") \
+        if hold_key else 0
+    holds = _count(after, f"holds.{hold_key}") - _count(before, f"holds.{hold_key}") \
         if hold_key else 0
     streamed = _count(after, "streamed") - _count(before, "streamed")
     # the log line for people: 'holding: <input's reason> <input>: ...'
@@ -276,10 +248,11 @@ def _run_case(reliability, robot, log, group, case, expected, apply, hold_key,
            "counts": {"hold_ticks": held, "hold_ticks_reason": by_reason, "streamed": streamed,
                       "errors_logged": errors}}
     reliability.append(row)
-    resumed = (recover - 0.5) * RATE
     if hold_key:
-        onset = duration - (STALE if hold_key.startswith("stale") else 0.0)
-        assert by_reason >= onset * RATE - 2, row  # held within two ticks of the fault
+        assert onset is not None, row  # policy_node reported this hold, typed
+        lead = duration - (STALE if hold_key.startswith("stale") else 0.0)
+        assert by_reason >= lead * RATE - 2, row  # held within two ticks of the fault
+        assert holds >= 1, row
         assert 1 <= errors <= duration + 2, row  # one clear, rate-limited error
     else:
         assert held == 0, row
@@ -428,7 +401,7 @@ def test_lifecycle_by_id_in_any_order_fuzz_and_sigint(tmp_path, reliability):
         assert not transition(3) and not transition(1)  # activate / configure while active
         _wait_streaming(robot)
         assert transition(4) and transition(2) and transition(1) and transition(3)
-        robot.diag = {}
+        robot.diagnostics.pop(topics.POLICY_STATUS, None)
         _wait_streaming(robot)  # cleanup + configure + activate streams again
         reliability.append({
             "group": "processes", "case": "lifecycle: 40 random transition ids, then cycles",
@@ -436,7 +409,8 @@ def test_lifecycle_by_id_in_any_order_fuzz_and_sigint(tmp_path, reliability):
             "observed": f"{answers[True]} succeeded, {answers[False]} refused, alive, "
                         "streams after configure + activate (cleanup cycles included)",
             "counts": {"succeeded": answers[True], "refused": answers[False]}})
-        time.sleep(2.5)  # the diagnostics timer survived the cleanups (it used to kill it)
+        robot.fresh_diag()  # the diagnostics timer survived the cleanups (it used to kill
+        robot.fresh_diag()  # it): two more of its reports
         assert policy.poll() is None, log.read_text()
 
         # fuzz: 10 000 malformed joint states into the streaming node (100 Hz)
@@ -458,7 +432,8 @@ def test_lifecycle_by_id_in_any_order_fuzz_and_sigint(tmp_path, reliability):
             fuzz.publish(msg)
             if i % 25 == 0:  # ~2500 a second: what a slow machine's node reads, not drops
                 time.sleep(0.01)
-        time.sleep(1.0)
+        robot.wait(lambda: _count(robot.diag, "rejected.joint_states")
+                   - _count(before, "rejected.joint_states") > 1000, 10.0)
         after = robot.fresh_diag()
         rejected = _count(after, "rejected.joint_states") - _count(before,
                                                                    "rejected.joint_states")
@@ -556,6 +531,12 @@ class Listener(TopicProbe):
     def streamed(self) -> int:
         return int(self.diag.get("policy_node", {}).get("streamed", "0"))
 
+    def fresh(self, name: str, timeout: float = 10.0) -> dict[str, str]:
+        """The first diagnostics of ``name`` that arrive from now on."""
+        report = self.wait_diagnostics(name, self.mark(name), lambda v: True, timeout)
+        assert report is not None, f"no diagnostics from {name}"
+        return report.value
+
 
 def _start_bridge(log, seed):
     return launcher.start("sim_bridge", launcher.config_file("sim.yaml"),
@@ -580,11 +561,12 @@ def test_process_faults_reset_clock_stop_and_time_going_back(tmp_path, reliabili
         assert listen.reset.wait_for_service(10)
         listen.wait(lambda: listen.streamed() > 25, 10)
         t_reset = time.monotonic()
+        mark = listen.mark(topics.EPISODE_STATUS)
         listen.reset.call_async(Trigger.Request())
-        listen.wait(lambda: any(t > t_reset + 2.5 for t in listen.diag_times["sim_bridge"])
-                    and listen.streamed() > 0, 15)
-        time.sleep(1.5)
-        bridge_diag = listen.diag["sim_bridge"]
+        assert listen.wait_diagnostics(topics.EPISODE_STATUS, mark, lambda v: True, 15.0)
+        streamed = listen.streamed()
+        listen.wait(lambda: listen.streamed() > streamed + 30, 15.0)  # re-armed, streaming
+        bridge_diag = listen.fresh(topics.BRIDGE_STATUS)
         after = [q for t, _, q in listen.setpoints if t > t_reset + 0.6]
         assert after, "no setpoints after the reset"
         offset = np.abs(after[0] - START_POSE).max()
@@ -603,13 +585,18 @@ def test_process_faults_reset_clock_stop_and_time_going_back(tmp_path, reliabili
         bridge.kill()
         bridge.wait()
         t_kill = time.monotonic()
-        time.sleep(3.5)
-        diags = [t for t in listen.diag_times["policy_node"] if t > t_kill]
+
+        def since_kill() -> list[float]:
+            return [t for t in listen.diag_times["policy_node"] if t > t_kill]
+        listen.wait(lambda: len(since_kill()) >= 3
+                    and listen.diag["policy_node"].get("stalled") == "True", 15.0)
+        diags, waited = since_kill(), time.monotonic() - t_kill
         stalled = listen.diag["policy_node"].get("stalled")
         reliability.append({"group": "processes", "case": "kill -9 the bridge on sim time "
                             "(/clock stops)", "expected": "no setpoints, diagnostics keep "
                             "coming and say the timer stalled",
-                            "observed": f"{len(diags)} diagnostics in 3.5 s, stalled={stalled}",
+                            "observed": f"{len(diags)} diagnostics in {waited:.1f} s, "
+                                        f"stalled={stalled}",
                             "counts": {"diagnostics": len(diags)}})
         assert len(diags) >= 2 and stalled == "True" and policy.poll() is None
         late = [t for t, _, _ in listen.setpoints if t > t_kill + 0.3]
@@ -619,9 +606,8 @@ def test_process_faults_reset_clock_stop_and_time_going_back(tmp_path, reliabili
         t_restart = time.monotonic()
         bridge2 = _start_bridge(tmp_path / "bridge2.log", 20_012)
         assert listen.wait(lambda: listen.streamed() > before + 10, 60), policy_log.read_text()
-        time.sleep(2.0)
+        diag2 = listen.fresh(topics.BRIDGE_STATUS)
         after = [q for t, _, q in listen.setpoints if t > t_restart]
-        diag2 = listen.diag["sim_bridge"]
         reliability.append({
             "group": "processes", "case": "restart the bridge (sim time jumps back to 0)",
             "expected": "hold, then resume from the measured pose with a fresh history",

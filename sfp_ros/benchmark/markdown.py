@@ -10,7 +10,171 @@ def _f(value: float, digits: int = 3) -> str:
         else f"{value:.{digits}f}"
 
 
+def _latency(results: dict[str, Any]) -> list[str]:
+    lines: list[str] = []
+    f = results["latency"]["floor"]
+    lines += ["## The forward (the floor)", "",
+              "| what | p50 | p99 |", "|---|---|---|"]
+    for key, label in (("eager_forward", "shipped network, eager torch forward"),
+                       ("streaming_step", "shipped network, streaming step (FiLM per "
+                                          "chunk, numpy state path)"),
+                       ("streaming_step_10ms_apart", "the same step, 10 ms apart (busy "
+                                                     "in between, as between ticks)"),
+                       ("plain_mlp_3x512", "plain 3x512 MLP, eager torch")):
+        if key not in f:
+            continue
+        lines.append(f"| {label} | {_f(f[key]['p50'])} | {_f(f[key]['p99'])} |")
+    lines += ["", f"Streaming step vs eager forward, max abs difference: "
+              f"{f['streaming_step_vs_eager_max_abs_error']:.1e}.", ""]
+    for obs in ("state", "image"):
+        r = results["latency"][obs]
+        lines += [f"### Methods, {obs} observations (same backbone)", "",
+                  "| method | forwards / chunk | first action p50 | p99 | per action p50 "
+                  "| p99 |", "|---|---|---|---|---|---|"]
+        for name, row in r["methods"].items():
+            lines.append(f"| {name} | {row['forwards_per_chunk']} | "
+                         f"{_f(row['first_action']['p50'])} | "
+                         f"{_f(row['first_action']['p99'])} | "
+                         f"{_f(row['per_action']['p50'])} | {_f(row['per_action']['p99'])} |")
+        lines += ["", "Time to first action, other method / SFP: " + ", ".join(
+            f"{k.split('_vs_')[1]} {v:.1f}x" for k, v in r["ratios"].items()), ""]
+    return lines
+
+
+def _ticks(results: dict[str, Any]) -> list[str]:
+    lines: list[str] = []
+    lines += ["## Controller tick without DDS (shipped policy, safety filter on)", "",
+              "| rate | tick p50 | tick p99 | max | chunk-boundary tick p50 | p99 | "
+              "filter p50 | filter p99 |", "|---|---|---|---|---|---|---|---|"]
+    for row in results["ticks"]:
+        lines.append(f"| {row['rate_hz']:g} Hz | {_f(row['tick']['p50'])} | "
+                     f"{_f(row['tick']['p99'])} | {_f(row['tick']['max'])} | "
+                     f"{_f(row['boundary_tick']['p50'])} | {_f(row['boundary_tick']['p99'])}"
+                     f" | {_f(row['filter']['p50'])} | {_f(row['filter']['p99'])} |")
+    floor = results.get("latency", {}).get("floor", {}).get("streaming_step", {}).get("p50")
+    if floor:
+        lines += ["", "Tick p99 / one streaming step p50: " + ", ".join(
+            f"{row['rate_hz']:g} Hz {row['tick']['p99'] / floor:.1f}x"
+            for row in results["ticks"]), ""]
+    lines.append("")
+    return lines
+
+
+def _nodes(results: dict[str, Any]) -> list[str]:
+    lines: list[str] = []
+    conf = results.get("nodes_config", {})
+    lines += ["## policy_node + sim_bridge over DDS (listener-side stamps)", "",
+              f"Both nodes with their defaults (config/sim.yaml): checkpoint "
+              f"`{conf.get('checkpoint')}`, the bridge's camera {conf.get('camera')}, "
+              f"realtime_priority {conf.get('realtime_priority')} (SCHED_FIFO where "
+              f"granted), {conf.get('timing')} timing.", "",
+              "| rate | setpoints | published | missed | jitter p50 | jitter p99 | "
+              "longest interval | node tick p50 | p99 | node missed | node late p99 | "
+              "reflexes |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for row in results["nodes"]:
+        n = row["node"]
+        lines.append(
+            f"| {row['rate_hz']:g} Hz | {row['setpoints']} | "
+            f"{100 * row['published_fraction']:.2f}% | {row['missed']} "
+            f"({100 * row['missed_fraction']:.3f}%) | {_f(row['jitter_ms_p50'])} | "
+            f"{_f(row['jitter_ms_p99'])} | {_f(row['interval_ms_max'], 1)} | "
+            f"{n.get('tick_ms_p50')} | {n.get('tick_ms_p99')} | {n.get('missed_ticks')} | "
+            f"{n.get('tick_late_ms_p99')} | {row['bridge_reflexes']} |")
+    lines.append("")
+    return lines
+
+
+def _boundaries(results: dict[str, Any]) -> list[str]:
+    lines: list[str] = []
+    lines += ["## Chunk boundaries (10 Hz, 8 actions a chunk)", "",
+              "Setpoint step (max over joints, rad) into the first tick of a chunk vs "
+              "inside one. `dds`: bridge + policy_node, one reach episode (6 s); "
+              "`lagging arm`: the controller without DDS on an arm whose readings stay "
+              "at the start pose (a lag that grows along the chunk).", "",
+              "| setting | chunk_start | boundary step median | p90 | in-chunk median | "
+              "boundary / in-chunk | boundaries |", "|---|---|---|---|---|---|---|"]
+    for setting, rows in results["boundaries"].items():
+        for mode, row in rows.items():
+            lines.append(f"| {setting.replace('_', ' ')} | {mode} | "
+                         f"{row['boundary_median']:.4f} | {row['boundary_p90']:.4f} | "
+                         f"{row['in_chunk_median']:.4f} | {row['ratio']:.2f} | "
+                         f"{row['boundaries']} |")
+    lines += ["", "Over DDS the bridge's trajectory controller tracks closely (a few mrad "
+              "of lag), so a chunk boundary is no larger a step than the motion inside a "
+              "chunk with either start; where the arm lags its command, the paper's "
+              "restart from the measured state steps back by the lag at every boundary "
+              "and the blended start does not.", ""]
+    return lines
+
+
+def _smoothness(results: dict[str, Any]) -> list[str]:
+    lines: list[str] = []
+    lines += ["## Smoothness: sub-stepped SFP vs its 10 Hz actions interpolated", "",
+              "Closed loop in the MuJoCo FR3 (reach, 3 seeds x 5 s). Left: the setpoint "
+              "stream's finite differences at its own rate. Right: that stream as a "
+              "position-interface controller at the 1 kHz servo executes it (linear "
+              "between setpoints, as the JTC does with position-only points) and the "
+              "bridge's libfranka-style checks on it.", "",
+              "| rate | stream | velocity p99 (rad/s) | acceleration p99 (rad/s^2) | max | "
+              "jerk p99 (rad/s^3) | max | servo acceleration max | servo jerk p99 | "
+              "would-be reflexes at the servo | reached goal |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for row in results["smoothness"]:
+        for kind in ("substepped", "interpolated"):
+            r = row[kind]
+            kinds = ", ".join(f"{k.split('_')[0]} {v}" for k, v in
+                              sorted(r["reflex_kinds"].items()))
+            lines.append(
+                f"| {row['rate_hz']:g} Hz | {kind} | {r['velocity_p99']:.3f} | "
+                f"{r['acceleration_p99']:.2f} | {r['acceleration_max']:.2f} | "
+                f"{r['jerk_p99']:.1f} | {r['jerk_max']:.1f} | "
+                f"{r['servo_acceleration_max']:.1f} | {r['servo_jerk_p99']:.1f} | "
+                f"{r['reflexes']}{f' ({kinds})' if kinds else ''} | "
+                f"{r['episodes_reaching_goal']}/{row['episodes']} |")
+    lines += ["", "A position-interface servo that interpolates linearly turns every "
+              "setpoint into a velocity corner. At 100 Hz the sub-stepped stream has ten "
+              "times as many corners as the interpolated 10 Hz one, each about ten times "
+              "smaller, so it counts more would-be reflexes at a lower peak acceleration; "
+              "sent at the servo rate (1 kHz) SFP's own stream has no corners left. The "
+              "sub-stepped acceleration and jerk maxima are the safety filter's caps "
+              "(0.8 x the FR3's). On the effort interface (the shipped "
+              "config/fr3_controllers.yaml) libfranka checks none of this.", ""]
+    return lines
+
+
+def _bridge(results: dict[str, Any]) -> list[str]:
+    lines: list[str] = []
+    lines += ["## sim_bridge with colour + aligned depth at 15 Hz", "",
+              "| camera | real-time factor | frames/s delivered | rendered | dropped | "
+              "render p50 | frame stamps = a joint-state stamp |",
+              "|---|---|---|---|---|---|---|"]
+    for row in results["bridge"]:
+        lines.append(f"| {row['size']} | {row['real_time_factor']:.3f} | "
+                     f"{row['frames_per_s']:.1f} | {row['frames_rendered']} | "
+                     f"{row['frames_dropped']} | {row['render_ms_p50']:.1f} | "
+                     f"{100 * row['frame_stamps_matching_a_physics_step']:.0f}% |")
+    lines.append("")
+    return lines
+
+
+def _startup(results: dict[str, Any]) -> list[str]:
+    lines: list[str] = []
+    row = results["startup"]
+    lines += ["## policy_node start-up (shipped checkpoint, beside a running bridge)", "",
+              "| start | exec -> active (s) | exec -> first setpoint (s) |", "|---|---|---|"]
+    lines += [f"| {i + 1} | {a:.2f} | {f:.2f} |" for i, (a, f) in
+              enumerate(zip(row["exec_to_active_s"], row["exec_to_first_setpoint_s"]))]
+    lines += ["", f"Median exec -> active {row['exec_to_active_s_median']:.2f} s (target "
+              "<= 3 s).", ""]
+    return lines
+
+
+SECTIONS = {"latency": _latency, "ticks": _ticks, "nodes": _nodes, "boundaries": _boundaries,
+            "smoothness": _smoothness, "bridge": _bridge, "startup": _startup}
+
+
 def markdown(results: dict[str, Any]) -> str:
+    """The page: a header naming the run and the machine, then each section it ran."""
     m = results["machine"]
     lines = ["# Streaming performance", "",
              f"Made by `{results['command']}` on {results['date']} in one run; ratios are "
@@ -18,135 +182,7 @@ def markdown(results: dict[str, Any]) -> str:
              f"{m['cpu']}, {m['cores']} cores, Python {m['python']}, torch {m['torch']} "
              f"({m['torch_threads']} thread), numpy {m['numpy']}, MuJoCo {m['mujoco']}; "
              "no GPU. Every figure in ms unless named otherwise.", ""]
-    if "latency" in results:
-        f = results["latency"]["floor"]
-        lines += ["## The forward (the floor)", "",
-                  "| what | p50 | p99 |", "|---|---|---|"]
-        for key, label in (("eager_forward", "shipped network, eager torch forward"),
-                           ("streaming_step", "shipped network, streaming step (FiLM per "
-                                              "chunk, numpy state path)"),
-                           ("streaming_step_10ms_apart", "the same step, 10 ms apart (busy "
-                                                         "in between, as between ticks)"),
-                           ("plain_mlp_3x512", "plain 3x512 MLP, eager torch")):
-            if key not in f:
-                continue
-            lines.append(f"| {label} | {_f(f[key]['p50'])} | {_f(f[key]['p99'])} |")
-        lines += ["", f"Streaming step vs eager forward, max abs difference: "
-                  f"{f['streaming_step_vs_eager_max_abs_error']:.1e}.", ""]
-        for obs in ("state", "image"):
-            r = results["latency"][obs]
-            lines += [f"### Methods, {obs} observations (same backbone)", "",
-                      "| method | forwards / chunk | first action p50 | p99 | per action p50 "
-                      "| p99 |", "|---|---|---|---|---|---|"]
-            for name, row in r["methods"].items():
-                lines.append(f"| {name} | {row['forwards_per_chunk']} | "
-                             f"{_f(row['first_action']['p50'])} | "
-                             f"{_f(row['first_action']['p99'])} | "
-                             f"{_f(row['per_action']['p50'])} | {_f(row['per_action']['p99'])} |")
-            lines += ["", "Time to first action, other method / SFP: " + ", ".join(
-                f"{k.split('_vs_')[1]} {v:.1f}x" for k, v in r["ratios"].items()), ""]
-    if "ticks" in results:
-        lines += ["## Controller tick without DDS (shipped policy, safety filter on)", "",
-                  "| rate | tick p50 | tick p99 | max | chunk-boundary tick p50 | p99 | "
-                  "filter p50 | filter p99 |", "|---|---|---|---|---|---|---|---|"]
-        for row in results["ticks"]:
-            lines.append(f"| {row['rate_hz']:g} Hz | {_f(row['tick']['p50'])} | "
-                         f"{_f(row['tick']['p99'])} | {_f(row['tick']['max'])} | "
-                         f"{_f(row['boundary_tick']['p50'])} | {_f(row['boundary_tick']['p99'])}"
-                         f" | {_f(row['filter']['p50'])} | {_f(row['filter']['p99'])} |")
-        floor = results.get("latency", {}).get("floor", {}).get("streaming_step", {}).get("p50")
-        if floor:
-            lines += ["", "Tick p99 / one streaming step p50: " + ", ".join(
-                f"{row['rate_hz']:g} Hz {row['tick']['p99'] / floor:.1f}x"
-                for row in results["ticks"]), ""]
-        lines.append("")
-    if "nodes" in results:
-        conf = results.get("nodes_config", {})
-        lines += ["## policy_node + sim_bridge over DDS (listener-side stamps)", "",
-                  f"Both nodes with their defaults (config/sim.yaml): checkpoint "
-                  f"`{conf.get('checkpoint')}`, the bridge's camera {conf.get('camera')}, "
-                  f"realtime_priority {conf.get('realtime_priority')} (SCHED_FIFO where "
-                  f"granted), {conf.get('timing')} timing.", "",
-                  "| rate | setpoints | published | missed | jitter p50 | jitter p99 | "
-                  "longest interval | node tick p50 | p99 | node missed | node late p99 | "
-                  "reflexes |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-        for row in results["nodes"]:
-            n = row["node"]
-            lines.append(
-                f"| {row['rate_hz']:g} Hz | {row['setpoints']} | "
-                f"{100 * row['published_fraction']:.2f}% | {row['missed']} "
-                f"({100 * row['missed_fraction']:.3f}%) | {_f(row['jitter_ms_p50'])} | "
-                f"{_f(row['jitter_ms_p99'])} | {_f(row['interval_ms_max'], 1)} | "
-                f"{n.get('tick_ms_p50')} | {n.get('tick_ms_p99')} | {n.get('missed_ticks')} | "
-                f"{n.get('tick_late_ms_p99')} | {row['bridge_reflexes']} |")
-        lines.append("")
-    if "boundaries" in results:
-        lines += ["## Chunk boundaries (10 Hz, 8 actions a chunk)", "",
-                  "Setpoint step (max over joints, rad) into the first tick of a chunk vs "
-                  "inside one. `dds`: bridge + policy_node, one reach episode (6 s); "
-                  "`lagging arm`: the controller without DDS on an arm whose readings stay "
-                  "at the start pose (a lag that grows along the chunk).", "",
-                  "| setting | chunk_start | boundary step median | p90 | in-chunk median | "
-                  "boundary / in-chunk | boundaries |", "|---|---|---|---|---|---|---|"]
-        for setting, rows in results["boundaries"].items():
-            for mode, row in rows.items():
-                lines.append(f"| {setting.replace('_', ' ')} | {mode} | "
-                             f"{row['boundary_median']:.4f} | {row['boundary_p90']:.4f} | "
-                             f"{row['in_chunk_median']:.4f} | {row['ratio']:.2f} | "
-                             f"{row['boundaries']} |")
-        lines += ["", "Over DDS the bridge's trajectory controller tracks closely (a few mrad "
-                  "of lag), so a chunk boundary is no larger a step than the motion inside a "
-                  "chunk with either start; where the arm lags its command, the paper's "
-                  "restart from the measured state steps back by the lag at every boundary "
-                  "and the blended start does not.", ""]
-    if "smoothness" in results:
-        lines += ["## Smoothness: sub-stepped SFP vs its 10 Hz actions interpolated", "",
-                  "Closed loop in the MuJoCo FR3 (reach, 3 seeds x 5 s). Left: the setpoint "
-                  "stream's finite differences at its own rate. Right: that stream as a "
-                  "position-interface controller at the 1 kHz servo executes it (linear "
-                  "between setpoints, as the JTC does with position-only points) and the "
-                  "bridge's libfranka-style checks on it.", "",
-                  "| rate | stream | velocity p99 (rad/s) | acceleration p99 (rad/s^2) | max | "
-                  "jerk p99 (rad/s^3) | max | servo acceleration max | servo jerk p99 | "
-                  "would-be reflexes at the servo | reached goal |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|"]
-        for row in results["smoothness"]:
-            for kind in ("substepped", "interpolated"):
-                r = row[kind]
-                kinds = ", ".join(f"{k.split('_')[0]} {v}" for k, v in
-                                  sorted(r["reflex_kinds"].items()))
-                lines.append(
-                    f"| {row['rate_hz']:g} Hz | {kind} | {r['velocity_p99']:.3f} | "
-                    f"{r['acceleration_p99']:.2f} | {r['acceleration_max']:.2f} | "
-                    f"{r['jerk_p99']:.1f} | {r['jerk_max']:.1f} | "
-                    f"{r['servo_acceleration_max']:.1f} | {r['servo_jerk_p99']:.1f} | "
-                    f"{r['reflexes']}{f' ({kinds})' if kinds else ''} | "
-                    f"{r['episodes_reaching_goal']}/{row['episodes']} |")
-        lines += ["", "A position-interface servo that interpolates linearly turns every "
-                  "setpoint into a velocity corner. At 100 Hz the sub-stepped stream has ten "
-                  "times as many corners as the interpolated 10 Hz one, each about ten times "
-                  "smaller, so it counts more would-be reflexes at a lower peak acceleration; "
-                  "sent at the servo rate (1 kHz) SFP's own stream has no corners left. The "
-                  "sub-stepped acceleration and jerk maxima are the safety filter's caps "
-                  "(0.8 x the FR3's). On the effort interface (the shipped "
-                  "config/fr3_controllers.yaml) libfranka checks none of this.", ""]
-    if "bridge" in results:
-        lines += ["## sim_bridge with colour + aligned depth at 15 Hz", "",
-                  "| camera | real-time factor | frames/s delivered | rendered | dropped | "
-                  "render p50 | frame stamps = a joint-state stamp |",
-                  "|---|---|---|---|---|---|---|"]
-        for row in results["bridge"]:
-            lines.append(f"| {row['size']} | {row['real_time_factor']:.3f} | "
-                         f"{row['frames_per_s']:.1f} | {row['frames_rendered']} | "
-                         f"{row['frames_dropped']} | {row['render_ms_p50']:.1f} | "
-                         f"{100 * row['frame_stamps_matching_a_physics_step']:.0f}% |")
-        lines.append("")
-    if "startup" in results:
-        row = results["startup"]
-        lines += ["## policy_node start-up (shipped checkpoint, beside a running bridge)", "",
-                  "| start | exec -> active (s) | exec -> first setpoint (s) |", "|---|---|---|"]
-        lines += [f"| {i + 1} | {a:.2f} | {f:.2f} |" for i, (a, f) in
-                  enumerate(zip(row["exec_to_active_s"], row["exec_to_first_setpoint_s"]))]
-        lines += ["", f"Median exec -> active {row['exec_to_active_s_median']:.2f} s (target "
-                  "<= 3 s).", ""]
+    for key, section in SECTIONS.items():
+        if key in results:
+            lines += section(results)
     return "\n".join(lines) + "\n"

@@ -11,8 +11,9 @@ deactivate stop streaming; the robot's controller holds the last setpoint
 cleanup    drop topics, timer and policy (configure may follow again)
 Messages are converted and handed to the controller; each tick publishes what it returns
 from pre-built messages. Diagnostics run on the steady clock, so they keep coming when
-/clock stops, and once more at deactivate; they carry holds in typed form (hold_reason,
-hold_input and the hold.<key> / holds.<key> counters of sfp_ros.control.hold).
+/clock stops, and at once at every lifecycle transition and whenever a hold begins or
+ends (events to wait on); they carry holds in typed form (hold_reason, hold_input and the
+hold.<key> / holds.<key> counters of sfp_ros.control.hold).
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ import signal
 import sys
 import time
 from collections import deque
+from dataclasses import dataclass, field
 from functools import partial
 
 import numpy as np
@@ -51,6 +53,7 @@ from sfp_ros.robot.camera import CameraInput
 from sfp_ros.robot.fr3 import ARM_DOF, FR3ObservationRule
 
 ERROR_PERIOD = 1.0  # s between repeats of the same error
+EVENT_PERIOD = 0.05  # s at least between diagnostics sent for hold changes (a flapping input)
 
 
 class PolicyNode(LifecycleNode):
@@ -70,6 +73,8 @@ class PolicyNode(LifecycleNode):
         self._first_setpoint_ms = np.nan
         self._last_error = ("", -np.inf)
         self._last_tick = -np.inf
+        self._published_holding: bool | None = None  # in the last diagnostics sent
+        self._published_at = -np.inf
         self._guard_change_state()
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics,
@@ -118,15 +123,12 @@ class PolicyNode(LifecycleNode):
         if "image" in rule.names:
             self._subs.append(self.create_subscription(Image, c.image_topic, self._on_image,
                                                        qos_profile_sensor_data))
-            self._camera_k = meta.camera_k  # of the network's input, if recorded
-            self._camera = CameraInput(rule.image_shape, rule.channels == 4, self._camera_k)
-            self._camera_lens = None
-            self._image_delay_ms: deque[float] = deque(maxlen=300)
+            self._camera = CameraStream(CameraInput(rule.image_shape, rule.channels == 4,
+                                                    meta.camera_k))
             if rule.channels == 4:
                 self._subs.append(self.create_subscription(
                     Image, c.depth_topic, self._on_depth, qos_profile_sensor_data))
-            self._camera_error = ""
-            if self._camera_k is not None:
+            if meta.camera_k is not None:  # the input's camera matrix, if recorded
                 self._subs.append(self.create_subscription(
                     CameraInfo, c.camera_info_topic, self._on_camera_info,
                     qos_profile_sensor_data))
@@ -296,8 +298,8 @@ class PolicyNode(LifecycleNode):
     def _on_image(self, msg: Image) -> None:
         if self.controller is None:
             return
-        if self._camera_error:  # a frame from another lens / resolution is not an input
-            self.controller.reject("image", self._camera_error)
+        if self._camera.error:  # a frame from another lens / resolution is not an input
+            self.controller.reject("image", self._camera.error)
             return
         self._frame("color", image_to_array, msg)
 
@@ -312,24 +314,25 @@ class PolicyNode(LifecycleNode):
         stamp = msg.header.stamp
         now = self._now()
         try:
-            image = self._camera.add(kind, stamp.sec * 1_000_000_000 + stamp.nanosec,
-                                     parse(msg))
+            image = self._camera.input.add(kind, stamp.sec * 1_000_000_000 + stamp.nanosec,
+                                           parse(msg))
         except ValueError as error:
             self.controller.reject("image", str(error))
             return
         if image is not None:
-            self._image_delay_ms.append((now - stamp_seconds(stamp)) * 1e3)
+            self._camera.delay_ms.append((now - stamp_seconds(stamp)) * 1e3)
             self.controller.update("image", image, stamp_seconds(stamp), now)
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
         """The live lens: frames are warped into the trained camera (a warning when it
         differs), refused only when its field of view cannot cover the trained one."""
         lens = (tuple(msg.k), msg.height, msg.width)
-        if lens == self._camera_lens:  # realsense-ros repeats it with every frame
+        camera = self._camera
+        if lens == camera.lens:  # realsense-ros repeats it with every frame
             return
-        self._camera_lens = lens
+        camera.lens = lens
         try:
-            difference = self._camera.set_camera(np.array(msg.k), msg.height, msg.width)
+            difference = camera.input.set_camera(np.array(msg.k), msg.height, msg.width)
             error = ""
         except ValueError as problem:
             difference, error = "", str(problem)
@@ -338,9 +341,9 @@ class PolicyNode(LifecycleNode):
         elif difference:
             self.get_logger().warn(f"{difference}: frames are warped into the trained "
                                    "camera (crop and scale from camera_info)")
-        elif self._camera_error:
+        elif camera.error:
             self.get_logger().info("camera_info covers the trained camera again")
-        self._camera_error = error
+        camera.error = error
 
     # ---- control loop -----------------------------------------------------------------------
     def _tick(self) -> None:
@@ -356,6 +359,9 @@ class PolicyNode(LifecycleNode):
         if tick.streaming and np.isnan(self._first_setpoint_ms):
             complete = self.controller.first_complete_arrival
             self._first_setpoint_ms = (self._now() - complete) * 1e3
+        if self.controller.holding != self._published_holding and \
+                time.monotonic() - self._published_at >= EVENT_PERIOD:
+            self._publish_diagnostics()  # a hold began or ended: an event to wait on
 
     def _report(self, hold: Hold) -> None:
         """For people: one line per distinct hold and at most one a second (waiting and
@@ -424,7 +430,7 @@ class PolicyNode(LifecycleNode):
                            "tick_late_ms_p99": f"{np.percentile(late, 99):.3f}",
                            "tick_late_ms_max": f"{late.max():.3f}"})
         if controller is not None and "image" in controller.rule.names:
-            delay = np.array(list(self._image_delay_ms) or [np.nan])
+            delay = np.array(list(self._camera.delay_ms) or [np.nan])
             values.update({"image_age_ms_p50": f"{np.percentile(delay, 50):.1f}",
                            "image_age_ms_max": f"{delay.max():.1f}"})
         if controller is not None:
@@ -440,6 +446,20 @@ class PolicyNode(LifecycleNode):
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(msg)
+        self._published_holding, self._published_at = holding, time.monotonic()
+
+
+@dataclass
+class CameraStream:
+    """The image input's topics, for checkpoints that have one: frames become the input
+    through CameraInput (colour and depth of one stamp), lens is the last camera_info seen
+    (K, height, width), error why frames are refused now ('' if they are not), delay_ms the
+    recent frames' age on arrival."""
+
+    input: CameraInput
+    lens: tuple | None = None
+    error: str = ""
+    delay_ms: deque = field(default_factory=lambda: deque(maxlen=300))
 
 
 def _spin_once(executor, timeout: float) -> None:
