@@ -330,6 +330,7 @@ class SimBridge(Node):
         stop = [] if stop is None else stop
         physics_steps = int(round(c.physics_hz / c.joint_state_rate))
         wall0, sim0 = time.monotonic(), self._time()
+        self._pace_epoch = (wall0, sim0)
         # the camera's own clock, as a D435 stamps in hardware: the ROS time at which the
         # pacing puts each bridge time, never the (load-dependent) moment the loop got there
         self._camera_epoch = (self.get_clock().now().nanoseconds * 1e-9, sim0,
@@ -342,7 +343,9 @@ class SimBridge(Node):
                 self.get_logger().warn("command timeout: holding the last setpoint")
             if self.pub_clock is None:
                 self._ros_offset = self.get_clock().now().nanoseconds * 1e-9 - t
-            for kind, stopped in self.core.step(t, physics_steps):
+            between = self._frames_on_time if self.render is not None and \
+                c.real_time_factor > 0 else None
+            for kind, stopped in self.core.step(t, physics_steps, between):
                 self.get_logger().warn(f"would-be reflex: {kind}", throttle_duration_sec=1.0)
                 if stopped:
                     self._log_stop(kind)
@@ -361,6 +364,17 @@ class SimBridge(Node):
                 next_diag = now + 1.0
             executor.spin_once(timeout_sec=0.0)
 
+    def _episode_wall_time(self) -> float:
+        """The episode time the wall clock has reached (pacing at real_time_factor)."""
+        wall0, sim0 = self._pace_epoch
+        return sim0 + (time.monotonic() - wall0) * self.config.real_time_factor \
+            - self.core.clock_offset
+
+    def _frames_on_time(self) -> None:
+        """Between physics steps: the frames whose publication time the wall clock has
+        reached go out now, not after the stepping (a camera publishes on its own time)."""
+        self._publish_due_frames(self._episode_wall_time())
+
     def _pace(self, executor: SingleThreadedExecutor, stop: list, wall0: float,
               sim0: float) -> None:
         """Wait for the wall clock to reach the simulated time, serving callbacks and
@@ -369,7 +383,7 @@ class SimBridge(Node):
         due = wall0 + (self._time() - sim0) / rtf
         while rclpy.ok() and not stop and (lag := due - time.monotonic()) > 0:
             if self.render is not None:
-                wall_time = sim0 + (time.monotonic() - wall0) * rtf - self.core.clock_offset
+                wall_time = self._episode_wall_time()
                 self._publish_due_frames(wall_time)
                 lag = min(lag, max(self.env.schedule.next_release() - wall_time, 0.0) / rtf)
             executor.spin_once(timeout_sec=lag)

@@ -38,12 +38,15 @@ FEATURES = [0.45, 0.1, 0.35]
 
 class FakeFR3(TopicProbe):
     """franka_ros2 + realsense-ros as seen on the topics: joint states at 100 Hz (and colour
-    at 15 Hz, with aligned depth of the same stamp when `depth`) of an arm that is exactly at
-    its last setpoint; `mode` / `image_mode` inject faults. The shared probe records what
+    at 15 Hz, with aligned depth of the same stamp when `depth`) of an arm that moves to each
+    setpoint over one setpoint interval, as the JTC does (an arm that jumped to each setpoint
+    within one 10 ms joint state moved faster than an FR3 can, and the policy rightly held on
+    it: 'joint_states jumped'); `mode` / `image_mode` inject faults. The shared probe records what
     policy_node sends (setpoints, diagnostics) and spins the publishers' timers."""
 
     def __init__(self, image_shape: tuple[int, int] | None = None, depth: bool = False) -> None:
         self.q = np.concatenate([START_POSE, [FINGER_MAX, FINGER_MAX]])  # before any callback
+        self._segment = (time.monotonic(), 0.1, START_POSE.copy(), START_POSE.copy())
         self.mode, self.image_mode = "ok", "ok"
         self.rng = np.random.default_rng(0)
         super().__init__("fake_fr3")
@@ -62,7 +65,15 @@ class FakeFR3(TopicProbe):
 
     def _on_setpoint(self, msg: JointTrajectory) -> None:
         super()._on_setpoint(msg)
-        self.q[:7] = self.setpoints[-1].value
+        now, target = time.monotonic(), self.setpoints[-1].value
+        interval = float(np.clip(now - self._segment[0], 0.005, 0.2))  # setpoints' interval
+        self._segment = (now, interval, self.q[:7].copy(), target)
+
+    def _follow(self) -> None:
+        """The arm's position now: along the segment from where it was to the setpoint."""
+        start, interval, origin, target = self._segment
+        a = min(1.0, (time.monotonic() - start) / interval)
+        self.q[:7] = origin + a * (target - origin)
 
     @property
     def diag(self) -> dict[str, str]:
@@ -99,6 +110,7 @@ class FakeFR3(TopicProbe):
         return msg
 
     def _publish_joints(self) -> None:
+        self._follow()
         if self.mode == "silence":
             return
         for _ in range(20 if self.mode == "burst" else 1):
@@ -252,7 +264,7 @@ def _run_case(reliability, robot, log, group, case, expected, apply, hold_key,
         assert onset is not None, row  # policy_node reported this hold, typed
         lead = duration - (STALE if hold_key.startswith("stale") else 0.0)
         assert by_reason >= lead * RATE - 2, row  # held within two ticks of the fault
-        assert holds >= 1, row
+        assert holds >= 1, row  # a separate hold, counted by its key
         assert 1 <= errors <= duration + 2, row  # one clear, rate-limited error
     else:
         assert held == 0, row
@@ -285,6 +297,9 @@ def _input_matrix(tmp_path, reliability, group, cases, mode_attribute, streams, 
             _run_case(reliability, robot, log, group, mode, expected,
                       lambda m=mode: setattr(robot, mode_attribute, m), hold_key)
         count, largest = _check_setpoints(robot.setpoints)
+        final = robot.fresh_diag()
+        spurious = {k: v for k, v in final.items() if k.startswith("hold.jumped")}
+        assert not spurious, spurious  # no case injects a jump: the stand-in arm never jumps
         reliability.append({"group": group, "case": "all setpoints of the run",
                             "expected": "finite, inside limits, each step <= v_max dt",
                             "observed": f"{count} setpoints, largest step {largest:.4f} rad",

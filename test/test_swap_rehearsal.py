@@ -114,17 +114,24 @@ def test_gripper_adapter_homes_grasps_and_opens_through_franka_gripper_actions(
             "gripper.homing.succeeded") == "1"), (tmp_path / "adapter.log").read_text()
         assert watch.diag["sim_bridge"]["gripper_actions"] == "True"
         command = watch.node.create_publisher(Float64, "/sfp/gripper_command", 10)
-        watch.spin(1.0)
+
+        def adapter_listens() -> bool:  # matched: a command sent now is not lost
+            return command.get_subscription_count() >= 1 and any(
+                info.node_name == "sfp_gripper_adapter" for info in
+                watch.node.get_subscriptions_info_by_topic("/sfp/gripper_command"))
+        assert watch.spin(20.0, until=adapter_listens)
         command.publish(Float64(data=0.0))  # grasp (nothing between the fingers here)
-        assert watch.spin(20.0, until=lambda: "grasp succeeded" in
-                          (tmp_path / "adapter.log").read_text())
-        watch.spin(0.5)
-        assert _gripper_width(watch) < 0.005
+
+        def succeeded(goal: str) -> bool:  # the bridge's typed count of finished goals
+            return watch.diag.get("sim_bridge", {}).get(f"gripper.{goal}.succeeded") == "1"
+        assert watch.spin(20.0, until=lambda: succeeded("grasp")), \
+            (tmp_path / "adapter.log").read_text()
+        assert watch.spin(5.0, until=lambda: _gripper_width(watch) < 0.005)
         command.publish(Float64(data=1.0))  # open
-        assert watch.spin(20.0, until=lambda: "move succeeded" in
-                          (tmp_path / "adapter.log").read_text())
-        watch.spin(0.5)
-        assert _gripper_width(watch) == pytest.approx(2 * FINGER_MAX, abs=0.005)
+        assert watch.spin(20.0, until=lambda: succeeded("move")), \
+            (tmp_path / "adapter.log").read_text()
+        assert watch.spin(5.0, until=lambda: abs(_gripper_width(watch) - 2 * FINGER_MAX)
+                          <= 0.005), _gripper_width(watch)
         assert adapter.poll() is None
     finally:
         codes = launcher.stop(adapter), launcher.stop(bridge)

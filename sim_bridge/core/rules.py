@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -195,13 +195,17 @@ class BridgeCore:
         self.gripper_results[f"{goal.name}.{'succeeded' if ok else 'failed'}"] += 1
         return goal.token, ok, error
 
-    def step(self, t: float, steps: int) -> list[tuple[str, bool]]:
+    def step(self, t: float, steps: int,
+             between: Callable[[], None] | None = None) -> list[tuple[str, bool]]:
         """``steps`` physics steps from bridge time t along the references, with the servo
         checks; returns the would-be reflexes found, each with whether it stopped the arm
-        (abort_on_reflex: the robot's reaction, the arm held where it is)."""
+        (abort_on_reflex: the robot's reaction, the arm held where it is). ``between`` runs
+        before each step (the node publishes the camera frames whose time has come)."""
         dt = 1.0 / self.config.physics_hz
         found = []
         for i in range(steps):
+            if between is not None:
+                between()
             q = self.arm.at(t + (i + 1) * dt)
             self.env.physics_step(np.concatenate([q, [self.gripper.at(t + (i + 1) * dt)]]))
             for kind in self._servo_checks(q, dt):
