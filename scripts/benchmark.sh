@@ -21,7 +21,7 @@ for task in reach pick_lift bimodal; do
   [ -d "data/state/$task" ] || exe collect --task "$task" --episodes 100 --width 0 --out data/state
   for v in $TRAIN_VARIANTS; do
     [ -f "$OUT/${task}_state/$v/policy.safetensors" ] || exe train --data "data/state/$task" \
-      --variant "$v" --steps "$STEPS" --out "$OUT/${task}_state/$v"
+      --variant "$v" --features true --steps "$STEPS" --out "$OUT/${task}_state/$v"
   done
   [ -f "$OUT/${task}_state/eval.json" ] || exe evaluate --task "$task" \
     --runs "$OUT/${task}_state" --variants $EVAL_VARIANTS --episodes "$EPISODES"

@@ -49,7 +49,7 @@ def test_the_auxiliary_target_teaches_the_encoder_to_locate_an_object():
     before = aux.feature_rmse(everything)
     optimizer = torch.optim.AdamW(aux.parameters(), lr=3e-3)
     for _ in range(400):
-        loss = aux(data.batch(torch.randint(len(data), (32,))))
+        loss, _ = aux(data.batch(torch.randint(len(data), (32,))))
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()

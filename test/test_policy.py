@@ -47,22 +47,24 @@ def test_streams_at_their_own_rates_are_paired_with_setpoints_by_stamp():
     ep.feature_time = np.arange(60) / 30.0
     ep.features = np.repeat(ep.feature_time[:, None], 3, 1)
     ep.setpoint_time = np.arange(20) * 0.1 + 0.05
-    data = WindowDataset.from_episodes([ep], DatasetConfig(t_pred=4, image=True))
+    data = WindowDataset.from_episodes([ep], DatasetConfig(t_pred=4, image=True, features=True))
     obs = data.obs_state[:, -1].numpy()  # newest observation of each window
     at = ep.setpoint_time
     assert np.allclose(obs[:, 0], np.floor((at - 0.003) / 0.01) * 0.01 + 0.003, atol=1e-6)
     assert np.allclose(obs[:, 8], np.floor(at * 30) / 30, atol=1e-6)
     assert np.array_equal(data.image[:, -1, 0, 0, 0].numpy(), np.floor(at * 15).astype(int))
-    late = _episode()
+    late = _episode()  # joint states start 0.5 s after the setpoints: the steps start there
     late.joint_time = late.joint_time + 0.5
-    with pytest.raises(ValueError, match="precedes every joint state"):
-        WindowDataset.from_episodes([late], DatasetConfig())
+    trimmed = WindowDataset.from_episodes([late], DatasetConfig())
+    assert len(trimmed) == 7  # setpoints at 0.5 ... 1.1 s
 
 
 def test_windows_start_at_the_measured_state_or_last_command_and_pad_at_the_ends():
     ep = _episode()
-    state = WindowDataset.from_episodes([ep], DatasetConfig(t_pred=4, target="state"))
-    action = WindowDataset.from_episodes([ep], DatasetConfig(t_pred=4, target="action"))
+    state = WindowDataset.from_episodes([ep], DatasetConfig(t_pred=4, target="state",
+                                                            features=True))
+    action = WindowDataset.from_episodes([ep], DatasetConfig(t_pred=4, target="action",
+                                                             features=True))
     assert len(state) == 12 and state.trajectory.shape == (12, 5, 8)
     arm = torch.as_tensor(ep.joint_positions[:, :7], dtype=torch.float32)
     assert torch.allclose(state.trajectory[3, :, :7], arm[3:8])  # measured states i..i+4

@@ -20,7 +20,7 @@ from torch import Tensor
 
 from sfp_ros.core.horizons import OBS_HORIZON, T_PRED
 from sfp_ros.recording.arrays import EpisodeArrays
-from sfp_ros.recording.episode import Episode, newest_index
+from sfp_ros.recording.episode import STAMP_SLACK, Episode, newest_index
 from sfp_ros.robot.camera import fit_image, fit_rgbd, fitted_intrinsics
 from sfp_ros.robot.fr3 import (ARM_DOF, ARM_JOINTS, FINGER_JOINTS, FR3, measured_setpoint,
                                observation_vector)
@@ -36,7 +36,8 @@ class DatasetConfig:
         target: "state" or "action" imitation.
         image: use the colour image as an observation.
         depth: add the aligned depth image as a fourth channel (needs image).
-        features: use the task feature vector as an observation.
+        features: use the task feature vector as an observation (the simulator's
+            /sfp/task_features: a robot recording has none, so off by default).
         demo_hz: control steps per second the recordings are resampled to, for recordings
             without the project's episode metadata (e.g. `ros2 bag record` on the robot).
         image_size: (h, w) network input: recorded frames go through the camera pipeline
@@ -50,7 +51,7 @@ class DatasetConfig:
     t_pred: int = T_PRED
     target: str = "state"
     image: bool = False
-    features: bool = True
+    features: bool = False
     demo_hz: float | None = None
     image_size: tuple[int, int] | None = None
     depth: bool = False
@@ -106,7 +107,10 @@ def newest_before(times: np.ndarray, at: np.ndarray, what: str, path: Path) -> n
 
 def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays:
     """An FR3 recording as arrays: joints matched by name, every stream resampled by its own
-    stamps to the control steps (the newest message at or before each step)."""
+    stamps to the control steps (the newest message at or before each step), over the span
+    in which every stream the policy needs is present. A kinesthetic recording (no
+    commands: the arm was moved by hand) has as its action at each step where the arm was
+    measured one step later, with the gripper command its fingers' motion implies."""
     names = list(episode.joint_names)
     missing = [n for n in ARM_JOINTS + FINGER_JOINTS[:1] if n not in names]
     if missing:
@@ -115,7 +119,11 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
     if not demo_hz > 0:
         raise ValueError(f"{episode.path}: no control_hz in the recording's metadata; set "
                          "the dataset's demo_hz (the rate to resample it to)")
-    at = step_times(episode, demo_hz)
+    arrival = episode.image_arrival if len(episode.image_arrival) else episode.image_time
+    if config.image and not len(arrival):
+        raise ValueError(f"{episode.path}: needs colour images")
+    at = step_times(episode, demo_hz, arrival if config.image else None,
+                    episode.feature_time if config.features or config.aux_features else None)
     joints = newest_before(episode.joint_time, at, "joint state", episode.path)
     arm = episode.joint_positions[joints][:, [names.index(n) for n in ARM_JOINTS]]
     opening = [FR3.gripper_opening(f)
@@ -127,32 +135,24 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
     obs = np.stack([observation_vector(arm[i], opening[i],
                                        features[i] if config.features else None)
                     for i in range(len(at))])
-    actions = episode.setpoints[newest_before(episode.setpoint_time, at, "setpoint",
-                                              episode.path)]
+    if episode.kinesthetic:  # where the hand took the arm next, the command its fingers imply
+        gripper = episode.gripper[newest_before(episode.gripper_time, at, "gripper",
+                                                episode.path)]
+        actions = np.column_stack([np.vstack([arm[1:], arm[-1:]]),
+                                   np.r_[gripper[1:], gripper[-1:]]])
+    else:
+        actions = episode.setpoints[newest_before(episode.setpoint_time, at, "setpoint",
+                                                  episode.path)]
     start = measured_setpoint(arm[0], opening[0])
     previous_command = np.vstack([start, actions[:-1]])  # command before step i
     state = np.column_stack([arm, previous_command[:, ARM_DOF]])
     images, camera = None, {}
     if config.image:
-        if episode.color is None:
-            raise ValueError(f"{episode.path}: needs colour images")
         # the newest frame a policy had at each step: by arrival (published / recorded),
         # as policy_node's newest frame and the evaluation's (sfp_ros.robot.camera_timing)
-        arrival = episode.image_arrival if len(episode.image_arrival) else episode.image_time
         frames = newest_before(arrival, at, "colour image", episode.path)
-        images = episode.color[frames]
-        height, width = images.shape[1:3]
-        size = config.image_size or (height, width)
-        try:
-            if config.depth:
-                if episode.depth_mm is None:
-                    raise ValueError("needs aligned depth images (depth: true)")
-                images = np.stack([fit_rgbd(c, d, size)
-                                   for c, d in zip(images, episode.depth_mm[frames])])
-            else:
-                images = np.stack([fit_image(frame, size) for frame in images])
-        except ValueError as error:
-            raise ValueError(f"{episode.path}: {error}") from error
+        images, size = _fitted_frames(episode, frames, config)
+        height, width = episode.frame_size or images.shape[1:3]
         camera = {"camera_frame": [int(height), int(width)]}
         if "camera_rate" in episode.metadata:  # the simulated camera's timing model
             camera["camera_timing"] = {"rate": float(episode.metadata["camera_rate"]),
@@ -166,13 +166,55 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
                          features=features if config.aux_features else None)
 
 
-def step_times(episode: Episode, demo_hz: float) -> np.ndarray:
-    """The control steps of a recording: its setpoint stamps when they come at the demo rate
-    (the project's recorder), else a demo-rate grid over the span of its setpoints."""
-    t = episode.setpoint_time
-    if len(t) > 1 and abs(np.median(np.diff(t)) * demo_hz - 1.0) < 0.1:
-        return t
-    return np.arange(t[0], t[-1] + 1e-9, 1.0 / demo_hz)
+def _fitted_frames(episode: Episode, frames: np.ndarray, config: DatasetConfig
+                   ) -> tuple[np.ndarray, tuple[int, int]]:
+    """The network inputs of the given frames (fitted while reading, or now) and their size."""
+    if episode.images is not None:  # read for this input already
+        size = tuple(episode.images.shape[1:3])
+        channels = 4 if config.depth else 3
+        if (config.image_size and tuple(config.image_size) != size) or \
+                episode.images.shape[3] != channels:
+            raise ValueError(f"{episode.path} was read for a {size} input with "
+                             f"{episode.images.shape[3]} channels, the dataset wants "
+                             f"{config.image_size or size} with {channels}")
+        return episode.images[frames], size
+    images = episode.color[frames]
+    size = config.image_size or tuple(images.shape[1:3])
+    try:
+        if config.depth:
+            if episode.depth_mm is None:
+                raise ValueError("needs aligned depth images (depth: true)")
+            return np.stack([fit_rgbd(c, d, size)
+                             for c, d in zip(images, episode.depth_mm[frames])]), size
+        return np.stack([fit_image(frame, size) for frame in images]), size
+    except ValueError as error:
+        raise ValueError(f"{episode.path}: {error}") from error
+
+
+def step_times(episode: Episode, demo_hz: float, frames: np.ndarray | None = None,
+               features: np.ndarray | None = None) -> np.ndarray:
+    """The control steps of a recording, inside the span where every stream it needs is
+    present (a `ros2 bag record` start often catches the arm before the camera's first
+    frame): its setpoint stamps when they come at the demo rate (the project's recorder),
+    else a demo-rate grid; a kinesthetic recording's grid spans its joint states."""
+    streams = [episode.joint_time] + [s for s in (frames, features) if s is not None]
+    t = episode.setpoint_time if not episode.kinesthetic else episode.joint_time
+    if any(len(s) == 0 for s in streams):
+        return t[:1]  # a missing stream is reported by the caller, by name
+    first = max(s[0] for s in streams)
+    last = min(s[-1] for s in streams[:1]) if episode.kinesthetic else t[-1]
+    inside = t[(t >= first - STAMP_SLACK) & (t <= last + STAMP_SLACK)]
+    if len(inside) == 0:
+        raise ValueError(f"{episode.path}: no step where every stream is present (the "
+                         f"last setpoint / joint state at {t[-1]:.3f} s, all streams from "
+                         f"{first:.3f} s)")
+    if not episode.kinesthetic and len(inside) > 1 and \
+            abs(np.median(np.diff(inside)) * demo_hz - 1.0) < 0.1:
+        return inside
+    # offsets from the start, not np.arange(start, ...): its step is (start + step) - start,
+    # off by ~1e-7 s at wall-clock stamps (~1.7e9 s) and drifting a microsecond a second
+    steps = int(np.floor((inside[-1] - inside[0]) * demo_hz + 1e-6)) + 1
+    return inside[0] + np.arange(steps) / demo_hz
 
 
 class WindowDataset:

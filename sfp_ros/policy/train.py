@@ -51,7 +51,10 @@ class TrainConfig:
         data: folder of *.mcap episodes (or .npz arrays, or Push-T's zarr store).
         out: output folder (policy.safetensors, loss.png).
         variant: method variant name (sfp_state, dp_ddpm, ...).
-        image / features: observations used besides joints and gripper.
+        image: the colour image as an observation.
+        features: the task features as an observation; None: the data's own state
+            observation (on for Push-T's store and .npz arrays, off for FR3 recordings:
+            a robot has no /sfp/task_features, only the simulator publishes them).
         depth: the aligned depth image as a fourth image channel.
         demo_hz: resample recordings without episode metadata (rosbag2 from the robot)
             to this control rate (Hz).
@@ -67,6 +70,9 @@ class TrainConfig:
         val_episodes: episodes held out (the normaliser never sees them).
         save_every: also write the EMA weights every this many steps to
             <out>/snapshots/step_NNNNNN.safetensors (0: only the final policy).
+        keep_failed: also train on episodes labelled unsuccessful (skipped by default).
+        dry_run: describe the data (per episode: duration, stream rates, dropped frames,
+            action range; <out>/dataset.png) and stop before training.
         seed, device ("auto": cuda when available).
     """
 
@@ -74,7 +80,7 @@ class TrainConfig:
     out: str
     variant: str = "sfp_state"
     image: bool = False
-    features: bool = True
+    features: bool | None = None
     depth: bool = False
     demo_hz: float | None = None
     image_size: str | None = None
@@ -96,6 +102,8 @@ class TrainConfig:
     save_every: int = 0
     seed: int = 0
     device: str = "auto"
+    keep_failed: bool = False
+    dry_run: bool = False
     params: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -181,11 +189,37 @@ class TrainLog:
 
 
 def train(config: TrainConfig) -> Path:
-    """Train and write <out>/policy.safetensors (EMA weights); returns its path."""
+    """Train and write <out>/policy.safetensors (EMA weights); returns its path (with
+    dry_run: describe the data, write <out>/dataset.png and return its path)."""
+    if config.dry_run:
+        return describe_data(config)
     run = build_run(config)
     log = train_loop(run)
     spread = _finish_distributed(run)
     return save_run(run, log, spread)
+
+
+def describe_data(config: TrainConfig) -> Path:
+    """Per episode what training would see (sfp_ros.policy.dataset_info), and a plot."""
+    from sfp_ros.policy import dataset_info
+    dcfg = dataset_config(config)
+    if is_recording_folder(config.data):
+        episodes = read_folder(config.data, load_images=dcfg.image,
+                               keep_failed=config.keep_failed,
+                               image_size=dcfg.image_size if dcfg.image else None,
+                               depth=dcfg.depth if dcfg.image else False,
+                               limit=config.episodes or None)
+        arrays = [fr3_episode_arrays(e, dcfg) for e in episodes]
+        dataset_info.print_table([dataset_info.describe_episode(e, a)
+                                  for e, a in zip(episodes, arrays)])
+    else:
+        arrays, _ = load_episodes(config.data, dcfg, config.episodes or None)
+    steps = sum(len(a.actions) for a in arrays)
+    path = Path(config.out) / "dataset.png"
+    dataset_info.plot(arrays, path)
+    print(f"[dataset] {len(arrays)} episodes, {steps} steps ({config.val_episodes} held out "
+          f"for validation); plot {path}")
+    return path
 
 
 def build_run(config: TrainConfig) -> TrainRun:
@@ -195,11 +229,9 @@ def build_run(config: TrainConfig) -> TrainRun:
     if config.batch_size % world:
         raise ValueError(f"batch_size {config.batch_size} must divide by {world} processes")
     spec = variant(config.variant)
-    dcfg = DatasetConfig(obs_horizon=config.obs_horizon, t_pred=config.t_pred,
-                         target=spec.target, image=config.image, features=config.features,
-                         demo_hz=config.demo_hz, image_size=config.input_size(),
-                         depth=config.depth, aux_features=config.aux_weight > 0)
-    episodes, fr3 = load_episodes(config.data, dcfg, config.episodes or None)
+    dcfg = dataset_config(config)
+    episodes, fr3 = load_episodes(config.data, dcfg, config.episodes or None,
+                                  config.keep_failed)
     if len(episodes) <= config.val_episodes:
         raise ValueError(f"{config.data}: {len(episodes)} episodes, need > val_episodes")
     train_eps = episodes[config.val_episodes:]
@@ -352,20 +384,40 @@ def episode_seeds(episodes: list[EpisodeArrays]) -> list[int]:
     return sorted({int(e.metadata["seed"]) for e in episodes if "seed" in e.metadata})
 
 
-def load_episodes(folder: str, config: DatasetConfig, limit: int | None = None
-                  ) -> tuple[list[EpisodeArrays], bool]:
+def is_recording_folder(folder: str) -> bool:
+    """MCAP FR3 recordings (the project's, or `ros2 bag record` directories)."""
+    return any(Path(folder).glob("*.mcap")) or any(Path(folder).glob("*/metadata.yaml"))
+
+
+def dataset_config(config: TrainConfig) -> DatasetConfig:
+    """The windows a run trains on (features None resolved from the data's kind)."""
+    features = config.features
+    if features is None:
+        features = not is_recording_folder(config.data)
+    return DatasetConfig(obs_horizon=config.obs_horizon, t_pred=config.t_pred,
+                         target=variant(config.variant).target, image=config.image,
+                         features=features, demo_hz=config.demo_hz,
+                         image_size=config.input_size(), depth=config.depth,
+                         aux_features=config.aux_weight > 0)
+
+
+def load_episodes(folder: str, config: DatasetConfig, limit: int | None = None,
+                  keep_failed: bool = False) -> tuple[list[EpisodeArrays], bool]:
     """Episodes of a folder: MCAP FR3 recordings, Push-T's zarr store, or .npz arrays of any
-    other task.
+    other task. Recordings are read for the network input (frames fitted as they are read),
+    bad files and unsuccessful episodes skipped with a line each (read_folder).
 
     Returns the (first ``limit``) episodes and whether they are FR3 episodes."""
     if is_zarr(folder):
         return read_pusht_zarr(folder, config.image, config.features, limit), False
-    if any(Path(folder).glob("*.mcap")) or any(Path(folder).glob("*/metadata.yaml")):
-        episodes = read_folder(folder, load_images=config.image)
+    if is_recording_folder(folder):
+        episodes = read_folder(folder, load_images=config.image, keep_failed=keep_failed,
+                               image_size=config.image_size if config.image else None,
+                               depth=config.depth if config.image else False, limit=limit)
         streams = ", ".join(f"{topic} {s['messages']} msgs at {s['rate_hz']:g} Hz"
                             for topic, s in describe(episodes[0]).items())
         print(f"[train] {len(episodes)} recordings; the first has: {streams}")
-        return [fr3_episode_arrays(e, config) for e in episodes[:limit]], True
+        return [fr3_episode_arrays(e, config) for e in episodes], True
     return read_array_folder(folder, load_images=config.image)[:limit], False
 
 

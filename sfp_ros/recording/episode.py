@@ -25,7 +25,8 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from sfp_ros.recording.msgdefs import message_definition
-from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, gripper_opening
+from sfp_ros.robot.camera import FramePairs, fit_image, fit_rgbd
+from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, FINGER_MAX
 from sfp_ros.robot.topics import (CAMERA_INFO, COLOR, DEPTH, FEATURES, GRIPPER, JOINT_STATES,
                                   OPTICAL_FRAME, SETPOINT, SUCCESS)
 
@@ -155,16 +156,24 @@ def remove_unfinished(folder: str | Path) -> list[Path]:
 
 @dataclass
 class Episode:
-    """Arrays of one episode; times are seconds from the first message.
+    """Arrays of one recording; times are seconds (header stamps, else the recording time).
 
     Attributes:
         joint_names: names as recorded (matched by name, never by position).
         joint_time, joint_positions (N, J), joint_velocities (N, J), joint_efforts (N, J).
-        setpoint_time, setpoints (M, ARM_DOF + 1): arm setpoint + gripper command.
+        setpoint_time, setpoints (M, ARM_DOF + 1): arm setpoint + the gripper command in
+            force (M = 0 for a kinesthetic recording: the arm was moved by hand).
+        gripper_time, gripper (G,): the gripper command, recorded or, without
+            /sfp/gripper_command, inferred from the fingers' motion (gripper_from_fingers).
         feature_time, features (L, F): task features.
-        image_time, color (K, H, W, 3) uint8, depth_mm (K, H, W) uint16, camera_k (3, 3):
-            image_time are the frames' stamps (exposure), image_arrival when they were
-            recorded (published), which is when a policy could have had them.
+        success: the episode's label (metadata "success", else /sim/task_success);
+            labelled: whether it has one (a plain robot bag has none).
+        image_time, image_arrival: each complete frame's stamp (exposure) and when it was
+            recorded (published: when a policy could have had it; for colour + depth the
+            later of the two).
+        color (K, H, W, 3) uint8, depth_mm (K, H, W) uint16: frames as recorded; or, read
+            for a network input (image_size), images (K, h, w, C) uint8 already fitted and
+            frame_size (H, W) the recorded size. camera_k (3, 3): the recorded camera.
     """
 
     path: Path
@@ -179,11 +188,21 @@ class Episode:
     feature_time: np.ndarray
     features: np.ndarray
     success: bool
+    labelled: bool = False
+    gripper_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    gripper: np.ndarray = field(default_factory=lambda: np.zeros(0))
     image_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
     image_arrival: np.ndarray = field(default_factory=lambda: np.zeros(0))
     color: np.ndarray | None = None
     depth_mm: np.ndarray | None = None
+    images: np.ndarray | None = None
+    frame_size: tuple[int, int] | None = None
     camera_k: np.ndarray | None = None
+
+    @property
+    def kinesthetic(self) -> bool:
+        """No commands moved the arm: its measured path is the demonstration."""
+        return len(self.setpoint_time) == 0
 
 
 def _stamp_or_log_time(msg, log_time_ns: int) -> float:
@@ -192,6 +211,10 @@ def _stamp_or_log_time(msg, log_time_ns: int) -> float:
     if header is not None and (header.stamp.sec or header.stamp.nanosec):
         return header.stamp.sec + header.stamp.nanosec * 1e-9
     return log_time_ns * 1e-9
+
+
+def _stamp_ns(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 def _episode_metadata(path: Path) -> dict[str, str]:
@@ -205,92 +228,195 @@ def _episode_metadata(path: Path) -> dict[str, str]:
     return {}
 
 
+STAMP_SLACK = 1e-6  # s
+
+
 def newest_index(times: np.ndarray, at: np.ndarray) -> np.ndarray:
     """Index of the newest message stamped at or before each time in ``at`` (-1: none yet);
-    streams recorded at their own rates and clocks are paired by stamp, never by index."""
-    return np.searchsorted(times, at + 1e-9, side="right") - 1
+    streams recorded at their own rates and clocks are paired by stamp, never by index.
+    "At" has a microsecond's slack: wall-clock stamps (~1.7e9 s) carry ~0.2 us of float
+    rounding, and a step computed on a grid must still see a message stamped on it."""
+    return np.searchsorted(times, at + STAMP_SLACK, side="right") - 1
 
 
-def read_episode(path: str | Path, load_images: bool = True) -> Episode:
+GRIPPER_MOTION = 0.002  # m a finger travels before its motion counts as a command
+
+
+def gripper_from_fingers(finger: np.ndarray, finger_max: float) -> np.ndarray:
+    """The open (1) / close (0) command a recording without /sfp/gripper_command implies:
+    the direction the fingers last moved by more than GRIPPER_MOTION. Closed on an object
+    the fingers stop at its width (a 30 mm cube: opening 0.375), and that reading as the
+    target would never grasp; the motion says what was commanded."""
+    command = np.empty(len(finger))
+    state = 1.0 if len(finger) and finger[0] > finger_max / 2 else 0.0
+    extreme = finger[0] if len(finger) else 0.0
+    for i, value in enumerate(finger):
+        if state == 1.0:
+            extreme = max(extreme, value)
+            if value < extreme - GRIPPER_MOTION:
+                state, extreme = 0.0, value
+        else:
+            extreme = min(extreme, value)
+            if value > extreme + GRIPPER_MOTION:
+                state, extreme = 1.0, value
+        command[i] = state
+    return command
+
+
+class _EpisodeReader:
+    """One recording's messages into arrays, a method per topic. Frames are paired colour
+    with depth by stamp (FramePairs, as policy_node pairs them: a colour frame without its
+    depth is no frame) and, for a network input (image_size), fitted as they are read so
+    memory stays bounded by the training resolution."""
+
+    def __init__(self, image_size: tuple[int, int] | None, depth: bool | None) -> None:
+        self.image_size = None if image_size is None else tuple(image_size)
+        self.depth = depth
+        self.names: list[str] | None = None
+        self.joints, self.setpoints, self.grippers, self.features = [], [], [], []
+        self.frames, self.success, self.camera_k = [], None, None
+        self.frame_size: tuple[int, int] | None = None
+        self.pairs = FramePairs() if depth is not False else None
+        self.arrival: dict[int, float] = {}  # colour / depth log time by stamp (ns)
+
+    def joint_states(self, ros, t: float, log_time: float) -> None:
+        self.names = self.names or list(ros.name)
+        index = {n: i for i, n in enumerate(ros.name)}
+        if set(self.names) - set(index) or len(ros.position) != len(ros.name):
+            return  # a partial message (e.g. only the gripper's joints)
+        order = [index[n] for n in self.names]
+
+        def ordered(values) -> np.ndarray:
+            return np.asarray(values)[order] if len(values) else np.zeros(len(order))
+        self.joints.append((t, ordered(ros.position), ordered(ros.velocity),
+                            ordered(ros.effort)))
+
+    def setpoint(self, ros, t: float, log_time: float) -> None:
+        if ros.points:
+            order = [list(ros.joint_names).index(n) for n in ARM_JOINTS]
+            self.setpoints.append((t, np.asarray(ros.points[-1].positions)[order]))
+
+    def gripper(self, ros, t: float, log_time: float) -> None:
+        self.grippers.append((log_time, float(ros.data)))  # Float64 has no stamp
+
+    def task_features(self, ros, t: float, log_time: float) -> None:
+        self.features.append((log_time, list(ros.data)))
+
+    def task_success(self, ros, t: float, log_time: float) -> None:
+        self.success = bool(self.success) or bool(ros.data)
+
+    def camera_info(self, ros, t: float, log_time: float) -> None:
+        self.camera_k = np.array(ros.k, dtype=np.float64).reshape(3, 3)
+
+    def color(self, ros, t: float, log_time: float) -> None:
+        frame = np.asarray(ros.data, np.uint8).reshape(ros.height, ros.width, -1)[..., :3]
+        self._frame("color", ros, frame, log_time)
+
+    def aligned_depth(self, ros, t: float, log_time: float) -> None:
+        if self.pairs is not None:
+            frame = np.asarray(ros.data, np.uint8).view("<u2").reshape(ros.height, ros.width)
+            self._frame("depth", ros, frame, log_time)
+
+    def _frame(self, kind: str, ros, frame: np.ndarray, log_time: float) -> None:
+        stamp = _stamp_ns(ros)
+        self.frame_size = self.frame_size or tuple(frame.shape[:2])
+        if self.pairs is None:  # colour only
+            self._keep(stamp, log_time, frame, None)
+            return
+        self.arrival[stamp] = max(self.arrival.get(stamp, log_time), log_time)
+        pair = self.pairs.add(kind, stamp, frame)
+        if pair is not None:
+            self._keep(stamp, self.arrival.pop(stamp), *pair)
+        for old in [s for s in self.arrival if s < stamp - 1_000_000_000]:
+            del self.arrival[old]  # frames that never got their partner
+
+    def _keep(self, stamp: int, arrival: float, color: np.ndarray,
+              depth: np.ndarray | None) -> None:
+        if self.image_size is not None:
+            image = fit_image(color, self.image_size) if depth is None else \
+                fit_rgbd(color, depth, self.image_size)
+            self.frames.append((stamp * 1e-9, arrival, image, None))
+        else:
+            self.frames.append((stamp * 1e-9, arrival, color, depth))
+
+    def episode(self, path: Path, metadata: dict[str, str]) -> Episode:
+        if not self.joints:
+            raise ValueError(f"episode {path} has no joint states on {JOINT_STATES}")
+        names = self.names
+        joint_time = np.array([j[0] for j in self.joints])
+        finger = np.array([j[1][names.index(FINGER_JOINTS[0])] for j in self.joints]) \
+            if FINGER_JOINTS[0] in names else None
+        if self.grippers:
+            gripper_time = np.array([g[0] for g in self.grippers])
+            gripper = np.array([g[1] for g in self.grippers])
+        elif finger is not None:
+            gripper_time, gripper = joint_time, gripper_from_fingers(finger, FINGER_MAX)
+        else:
+            gripper_time, gripper = np.zeros(0), np.zeros(0)
+        setpoint_time = np.array([s[0] for s in self.setpoints])
+        arm = np.array([s[1] for s in self.setpoints]).reshape(-1, len(ARM_JOINTS))
+        in_force = gripper[np.maximum(newest_index(gripper_time, setpoint_time), 0)] \
+            if len(gripper) else np.ones(len(setpoint_time))  # before any: the first
+        label = metadata.get("success")
+        success = label == "True" if label is not None else bool(self.success)
+        episode = Episode(
+            path=path, metadata=metadata, joint_names=names, joint_time=joint_time,
+            joint_positions=np.array([j[1] for j in self.joints]),
+            joint_velocities=np.array([j[2] for j in self.joints]),
+            joint_efforts=np.array([j[3] for j in self.joints]),
+            setpoint_time=setpoint_time, setpoints=np.column_stack([arm, in_force]),
+            gripper_time=gripper_time, gripper=gripper,
+            feature_time=np.array([f[0] for f in self.features]),
+            features=np.array([f[1] for f in self.features]), success=success,
+            labelled=label is not None or self.success is not None, camera_k=self.camera_k)
+        if self.frames:
+            episode.image_time = np.array([f[0] for f in self.frames])
+            episode.image_arrival = np.array([f[1] for f in self.frames])
+            episode.frame_size = self.frame_size
+            stack = np.stack([f[2] for f in self.frames])
+            if self.image_size is not None:
+                episode.images = stack
+            else:
+                episode.color = stack
+                if self.frames[0][3] is not None:
+                    episode.depth_mm = np.stack([f[3] for f in self.frames])
+        return episode
+
+
+HANDLERS = {JOINT_STATES: _EpisodeReader.joint_states, SETPOINT: _EpisodeReader.setpoint,
+            GRIPPER: _EpisodeReader.gripper, FEATURES: _EpisodeReader.task_features,
+            SUCCESS: _EpisodeReader.task_success, COLOR: _EpisodeReader.color,
+            DEPTH: _EpisodeReader.aligned_depth, CAMERA_INFO: _EpisodeReader.camera_info}
+
+
+def read_episode(path: str | Path, load_images: bool = True,
+                 image_size: tuple[int, int] | None = None,
+                 depth: bool | None = None) -> Episode:
     """Decode one recording: a project episode (.mcap), a `ros2 bag record` MCAP file without
     its metadata.yaml, or a rosbag2 directory. One reader (rosbags, with the ROS 2 Jazzy
-    typestore) for all; every stream keeps its own stamps. Raises ValueError naming the
-    problem for damaged or foreign files."""
+    typestore) for all; every stream keeps its own stamps. image_size: fit each frame to
+    that network input as it is read (bounded memory); depth: pair colour with aligned
+    depth (None: when the recording has it; False: colour only). Raises ValueError naming
+    the problem for damaged or foreign files."""
     path = Path(path)
-    joints, setpoints, grippers, features, colors, depths = [], [], [], [], [], []
-    names: list[str] | None = None
-    success, camera_k = False, None
+    reader = _EpisodeReader(image_size, depth)
     try:
         metadata = _episode_metadata(path)
-        with Reader(path) as reader:
-            wanted = [c for c in reader.connections if c.topic in SCHEMAS
+        with Reader(path) as bag:
+            topics = {c.topic for c in bag.connections}
+            if depth is None and DEPTH not in topics:
+                reader.pairs = None  # colour only: nothing to pair with
+            if depth and load_images and DEPTH not in topics:
+                raise ValueError(f"no aligned depth frames on {DEPTH}")
+            wanted = [c for c in bag.connections if c.topic in HANDLERS
                       and (load_images or c.topic not in (COLOR, DEPTH))]
-            for connection, log_time, raw in reader.messages(connections=wanted):
+            for connection, log_time, raw in bag.messages(connections=wanted):
                 ros = TYPESTORE.deserialize_cdr(raw, connection.msgtype)
-                topic, t = connection.topic, _stamp_or_log_time(ros, log_time)
-                if topic == JOINT_STATES:
-                    names = names or list(ros.name)
-                    index = {n: i for i, n in enumerate(ros.name)}
-                    if set(names) - set(index) or len(ros.position) != len(ros.name):
-                        continue  # a partial message (e.g. only the gripper's joints)
-                    order = [index[n] for n in names]
-                    joints.append((t, np.asarray(ros.position)[order],
-                                   np.asarray(ros.velocity)[order] if len(ros.velocity)
-                                   else np.zeros(len(names)),
-                                   np.asarray(ros.effort)[order] if len(ros.effort)
-                                   else np.zeros(len(names))))
-                elif topic == SETPOINT and ros.points:
-                    point = ros.points[-1]
-                    order = [list(ros.joint_names).index(n) for n in ARM_JOINTS]
-                    setpoints.append((t, np.asarray(point.positions)[order]))
-                elif topic == GRIPPER:
-                    grippers.append((log_time * 1e-9, float(ros.data)))
-                elif topic == FEATURES:
-                    features.append((log_time * 1e-9, list(ros.data)))
-                elif topic == SUCCESS:
-                    success = success or bool(ros.data)
-                elif topic == COLOR:
-                    colors.append((t, np.asarray(ros.data, np.uint8).reshape(
-                        ros.height, ros.width, -1)[..., :3], log_time * 1e-9))
-                elif topic == DEPTH:
-                    depths.append(np.asarray(ros.data, np.uint8).view("<u2").reshape(
-                        ros.height, ros.width))
-                elif topic == CAMERA_INFO:
-                    camera_k = np.array(ros.k, dtype=np.float64).reshape(3, 3)
+                HANDLERS[connection.topic](reader, ros, _stamp_or_log_time(ros, log_time),
+                                           log_time * 1e-9)
     except Exception as error:  # mcap / rosbags raise several types for damaged files
         raise ValueError(f"cannot read episode {path}: {error}") from error
-    if not joints or not setpoints:
-        raise ValueError(f"episode {path} has no joint states or setpoints on "
-                         f"{JOINT_STATES} / {SETPOINT}")
-    setpoint_time = np.array([s[0] for s in setpoints])
-    if grippers:  # the gripper command in force at each setpoint
-        gripper_time = np.array([g[0] for g in grippers])
-        gripper = np.array([g[1] for g in grippers])[
-            np.maximum(newest_index(gripper_time, setpoint_time), 0)]  # before any: the first
-    else:  # a recording without /sfp/gripper_command: the opening the fingers had
-        finger = names.index(FINGER_JOINTS[0])
-        joint_time = np.array([j[0] for j in joints])
-        fingers = np.array([j[1][finger] for j in joints])
-        gripper = np.array([gripper_opening(fingers[i]) for i in
-                            np.maximum(newest_index(joint_time, setpoint_time), 0)])
-    episode = Episode(
-        path=path, metadata=metadata, joint_names=names,
-        joint_time=np.array([j[0] for j in joints]),
-        joint_positions=np.array([j[1] for j in joints]),
-        joint_velocities=np.array([j[2] for j in joints]),
-        joint_efforts=np.array([j[3] for j in joints]),
-        setpoint_time=setpoint_time,
-        setpoints=np.column_stack([np.array([s[1] for s in setpoints]), gripper]),
-        feature_time=np.array([f[0] for f in features]),
-        features=np.array([f[1] for f in features]), success=success,
-    )
-    if colors:
-        episode.image_time = np.array([c[0] for c in colors])
-        episode.image_arrival = np.array([c[2] for c in colors])
-        episode.color = np.stack([c[1] for c in colors])
-        episode.depth_mm = np.stack(depths) if depths else None
-        episode.camera_k = camera_k
-    return episode
+    return reader.episode(path, metadata)
 
 
 def describe(episode: Episode) -> dict[str, dict[str, float]]:
@@ -305,11 +431,34 @@ def describe(episode: Episode) -> dict[str, dict[str, float]]:
     return found
 
 
-def read_folder(folder: str | Path, load_images: bool = True) -> list[Episode]:
-    """All finished recordings of a folder, sorted by name: *.mcap files and rosbag2
-    directories (with metadata.yaml); .part files of crashed runs are skipped."""
+def read_folder(folder: str | Path, load_images: bool = True, keep_failed: bool = False,
+                image_size: tuple[int, int] | None = None, depth: bool | None = None,
+                limit: int | None = None) -> list[Episode]:
+    """The finished recordings of a folder, sorted by name: *.mcap files and rosbag2
+    directories (with metadata.yaml); .part files of crashed runs are never read. A file
+    that cannot be read, or an episode labelled unsuccessful (unless keep_failed), is
+    skipped with one line naming it and why; ValueError if none is left. limit: stop after
+    that many episodes (image_size, depth: read_episode's)."""
     folder = Path(folder)
     paths = sorted([*folder.glob("*.mcap"), *(p.parent for p in folder.glob("*/metadata.yaml"))])
     if not paths:
         raise ValueError(f"no .mcap episodes or rosbag2 directories in {folder}")
-    return [read_episode(p, load_images) for p in paths]
+    episodes, skipped = [], []
+    for path in paths:
+        if limit is not None and len(episodes) >= limit:
+            break
+        try:
+            episode = read_episode(path, load_images, image_size, depth)
+        except ValueError as error:
+            skipped.append(f"skipped {path}: {error}")
+        else:
+            if episode.labelled and not episode.success and not keep_failed:
+                skipped.append(f"skipped {path}: labelled unsuccessful (keep_failed to "
+                               "train on it)")
+            else:
+                episodes.append(episode)
+    for line in skipped:
+        print(f"[recording] {line}")
+    if not episodes:
+        raise ValueError(f"no readable episodes in {folder}: " + "; ".join(skipped))
+    return episodes
