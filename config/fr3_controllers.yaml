@@ -31,6 +31,11 @@
       fr3_arm_controller:
         type: joint_trajectory_controller/JointTrajectoryController
 
+      # kinesthetic teaching (README "Teach a new task"): the arm follows the hand, no
+      # setpoint moves it; switched to from fr3_arm_controller and back
+      gravity_compensation_example_controller:
+        type: franka_example_controllers/GravityCompensationExampleController
+
 /**:
   franka_robot_state_broadcaster:
     ros__parameters:

@@ -54,10 +54,10 @@ def smoothness_run(rate: float, seconds: float) -> dict[str, Any]:
     rollout, for ``seconds`` whether or not the goal is reached."""
     from sfp_ros.control.streaming import ControlConfig
     from sfp_ros.evaluation.rollout import run_policy_episode
-    from sfp_ros.tasks.fr3_sim import FR3TaskEnv
+    from sfp_ros.tasks import make_task_env
     loaded = shipped()
     meta = loaded.meta
-    env = FR3TaskEnv("reach", rate, None, meta.observed_features)
+    env = make_task_env("reach", rate, meta.observed_features)
     per = meta.substeps(rate)  # fine ticks per demo step
     slow = InterpolatingEnv(env, per)
     fine = ControlConfig(control_rate=rate, substeps=per)

@@ -32,5 +32,13 @@ def policy_node() -> int:
     return _run("sfp_ros.nodes.policy_node", "policy_node")
 
 
+def recorder() -> int:
+    return _run("sfp_ros.nodes.recorder", "recorder")
+
+
+def teleop() -> int:
+    return _run("sfp_ros.nodes.teleop", "teleop")
+
+
 def sim_bridge() -> int:
     return _run("sim_bridge.node", "sim_bridge")

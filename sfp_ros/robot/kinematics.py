@@ -44,6 +44,15 @@ class FR3Kinematics:
         pin.framesForwardKinematics(self.model, self.data, self._full(q_arm))
         return self.data.oMf[self.tcp_id].copy()
 
+    def jacobian(self, q_arm: np.ndarray) -> np.ndarray:
+        """(6, ARM_DOF): the TCP's linear and angular velocity, in base-frame axes, per joint
+        velocity."""
+        full = self._full(q_arm)
+        pin.computeJointJacobians(self.model, self.data, full)
+        pin.framesForwardKinematics(self.model, self.data, full)
+        return pin.getFrameJacobian(self.model, self.data, self.tcp_id,
+                                    pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:, :ARM_DOF]
+
     def solve(self, target: pin.SE3, q_init: np.ndarray,
               config: IKConfig = IKConfig()) -> tuple[np.ndarray, float]:
         """Damped least squares on the 6-D TCP error; returns (q, final error norm)."""
