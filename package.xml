@@ -14,6 +14,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
@@ -25,6 +26,7 @@
   <exec_depend>controller_manager</exec_depend>
   <!-- the real robot: franka_ros2 (jazzy) built in the same workspace -->
   <exec_depend>franka_bringup</exec_depend>
+  <exec_depend>franka_example_controllers</exec_depend>
   <exec_depend>franka_msgs</exec_depend>
   <exec_depend>joint_trajectory_controller</exec_depend>
   <!-- Python (rosdep keys); torch, diffusers, safetensors, mcap: requirements-robot.txt -->

@@ -47,7 +47,7 @@ def test_every_import_of_the_package_is_declared():
     package = (ROOT / "package.xml").read_text()
     declared = {"torch": "torch", "safetensors": "safetensors", "diffusers": "diffusers",
                 "tqdm": "tqdm", "mcap": "mcap", "mcap_ros2": "mcap-ros2-support",
-                "rosbags": "rosbags"}
+                "rosbags": "rosbags", "pinocchio": "pin"}  # FR3 kinematics (teleop)
     system = {"numpy": "python3-numpy", "yaml": "python3-yaml",
               "matplotlib": "python3-matplotlib", "rclpy": "rclpy",
               "lifecycle_msgs": "lifecycle_msgs", "sensor_msgs": "sensor_msgs",
@@ -55,8 +55,9 @@ def test_every_import_of_the_package_is_declared():
               "diagnostic_msgs": "diagnostic_msgs", "builtin_interfaces": "builtin_interfaces",
               "ament_index_python": "ament_index_python", "std_srvs": "std_srvs",
               "rosgraph_msgs": "rosgraph_msgs", "franka_msgs": "franka_msgs",
-              "launch": "launch", "launch_ros": "launch_ros", "rcl_interfaces": "rcl_interfaces"}
-    sim_only = {"mujoco", "pinocchio", "imageio", "gymnasium", "gym_pusht", "pygame",
+              "launch": "launch", "launch_ros": "launch_ros", "rcl_interfaces": "rcl_interfaces",
+              "geometry_msgs": "geometry_msgs"}
+    sim_only = {"mujoco", "imageio", "gymnasium", "gym_pusht", "pygame",
                 "pymunk", "shapely", "cv2", "zarr"}  # simulators, benchmarks (requirements.txt)
     files = [p for p in (ROOT / "sfp_ros").rglob("*.py")] + list((ROOT / "launch").glob("*.py"))
     imported = set()

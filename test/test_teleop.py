@@ -95,9 +95,11 @@ def test_teleop_drives_the_bridge_along_a_twist_and_closes_the_gripper(tmp_path)
         start = probe.joints[-1].value
         twist = Twist()
         twist.linear.x = 1.0
-        for _ in range(60):  # 2 s at 30 Hz, as the spacenav driver streams
+        pushed = time.monotonic()
+        for _ in range(60):  # about 2 s at 30 Hz, as the spacenav driver streams
             twist_pub.publish(twist)
             time.sleep(1 / 30)
+        pushed = time.monotonic() - pushed
         joy = Joy()
         joy.axes, joy.buttons = [0.0] * 6, [1, 0]
         joy_pub.publish(joy)
@@ -105,7 +107,9 @@ def test_teleop_drives_the_bridge_along_a_twist_and_closes_the_gripper(tmp_path)
         end = probe.joints[-1].value
         moved = KINEMATICS.tcp_pose(end[:7]).translation - \
             KINEMATICS.tcp_pose(start[:7]).translation
-        assert 0.12 < moved[0] < 0.22 and np.abs(moved[1:]).max() < 0.02, moved
+        # 0.1 m/s while pushed (less the ramp up and the controller's lag)
+        assert 0.6 * 0.1 * pushed < moved[0] < 1.1 * 0.1 * pushed, (moved, pushed)
+        assert np.abs(moved[1:]).max() < 0.02, moved
         bridge_diag = probe.diagnostics["sim_bridge"]
         assert bridge_diag["reflexes"] == "0" and bridge_diag["commands_rejected"] == "0"
     finally:
