@@ -42,7 +42,7 @@ from sfp_ros.robot.camera_timing import CameraTiming
 from sim_bridge.sim.render_worker import RenderWorker
 from sim_bridge.sim.env import EnvConfig, FR3Env
 from sim_bridge.sim.controllers import validate_trajectory
-from sim_bridge.core.rules import BridgeCore, CoreConfig, GripperGoal
+from sim_bridge.core.rules import BridgeCore, CoreConfig, GripperGoal, Rejection
 from sim_bridge.core.reflex import INTERFACE_KINDS
 
 
@@ -161,8 +161,8 @@ class SimBridge(Node):
             f"{camera_text}, real-time factor {c.real_time_factor:g}")
 
     # ---- commands (executor thread) -------------------------------------------------------
-    def _reject(self, reason: str) -> None:
-        self.core.reject(reason)
+    def _reject(self, kind: Rejection, reason: str) -> None:
+        self.core.reject(kind, reason)
         self._log_rejection(reason)
 
     def _log_rejection(self, reason: str) -> None:
@@ -176,7 +176,7 @@ class SimBridge(Node):
                  for p in msg.points],
                 stamp_seconds(msg.header.stamp))
         except ValueError as error:
-            self._reject(f"malformed trajectory: {error}")
+            self._reject(Rejection.MALFORMED, f"malformed trajectory: {error}")
             return
         self._pending.append(("trajectory", trajectory))
 
@@ -185,12 +185,13 @@ class SimBridge(Node):
         if values.size == ARM_DOF and np.isnan(values).all():
             return  # the forward controller's "no command"
         if values.size != ARM_DOF:
-            self._reject(f"wrong length: forward command has {values.size} values, need {ARM_DOF}")
+            self._reject(Rejection.WRONG_LENGTH, f"wrong length: forward command has "
+                         f"{values.size} values, need {ARM_DOF}")
             return
         try:
             FR3Env.check_setpoint(np.concatenate([values, [1.0]]))
         except ValueError as error:
-            self._reject(str(error))
+            self._reject(Rejection.OUTSIDE_LIMITS, str(error))
             return
         self._pending.append(("forward", values))
 
@@ -261,7 +262,8 @@ class SimBridge(Node):
 
     def _on_gripper(self, msg: Float64) -> None:
         if not (np.isfinite(msg.data) and 0.0 <= msg.data <= 1.0):
-            self._reject(f"gripper command must be in [0, 1], got {msg.data}")
+            self._reject(Rejection.GRIPPER_RANGE,
+                         f"gripper command must be in [0, 1], got {msg.data}")
             return
         self._pending.append(("gripper", float(msg.data)))
 

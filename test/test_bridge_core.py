@@ -64,7 +64,7 @@ def test_a_reflex_stops_the_arm_refuses_commands_until_recovery(core):
     assert core.inject_reflex() and not core.inject_reflex()  # already stopped
     stopped = core.observation.joint_positions[:7].copy()
     reason = core.command("forward", here, core.time())
-    assert "reflex" in reason and sum(core.rejected.values()) == 1
+    assert "reflex" in reason and core.rejected == {"robot_stopped": 1}
     run(core, 0.3)
     assert np.abs(core.observation.joint_positions[:7] - stopped).max() < 0.02  # held
     core.recover()

@@ -5,79 +5,18 @@ import shutil
 
 import numpy as np
 import pytest
-from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
 
+from robot_bags import T0, Bag, write_bag
 from sfp_ros.policy.dataset import DatasetConfig, WindowDataset, fr3_episode_arrays
 from sfp_ros.recording.episode import describe, read_episode, read_folder
-from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, START_POSE
-
-STORE = get_typestore(Stores.ROS2_JAZZY)
-T0 = 1_700_000_000.0  # wall-clock stamps, as on the robot
+from sfp_ros.robot.fr3 import FINGER_MAX
 
 
-def _time(t):
-    Time = STORE.types["builtin_interfaces/msg/Time"]
-    return Time(sec=int(t), nanosec=int(round((t % 1) * 1e9)) % 1_000_000_000)
-
-
-def _header(t, frame=""):
-    return STORE.types["std_msgs/msg/Header"](stamp=_time(t), frame_id=frame)
-
-
-def _arm(t):
-    """The demonstrated motion: joint 1 = 0.1 * time since the start."""
-    q = START_POSE.copy()
-    q[0] = 0.1 * (t - T0)
-    return q
-
-
-def _write_bag(path, seconds=3.0):
-    """Joint states at 100 Hz (arm + gripper merged, in another order), colour at 15 Hz,
-    trajectories (stamp 0) at 10 Hz, gripper commands at 2 Hz; each logged 3 ms after its
-    stamp, as `ros2 bag record` logs arrival times."""
-    JointState = STORE.types["sensor_msgs/msg/JointState"]
-    Image = STORE.types["sensor_msgs/msg/Image"]
-    Trajectory = STORE.types["trajectory_msgs/msg/JointTrajectory"]
-    Point = STORE.types["trajectory_msgs/msg/JointTrajectoryPoint"]
-    Float64 = STORE.types["std_msgs/msg/Float64"]
-    Duration = STORE.types["builtin_interfaces/msg/Duration"]
-    names = list(FINGER_JOINTS + ARM_JOINTS[::-1])
-    messages = []
-    for k in range(int(seconds * 100)):
-        t = T0 + k / 100 + 0.0005
-        q = _arm(t)
-        position = np.r_[FINGER_MAX / 2, FINGER_MAX / 2, q[::-1]]
-        messages.append(("/joint_states", "sensor_msgs/msg/JointState", t, JointState(
-            header=_header(t), name=names, position=position, velocity=np.zeros(9),
-            effort=np.zeros(9))))
-    for k in range(int(seconds * 15)):
-        t = T0 + k / 15
-        data = np.full((8, 8, 3), k, np.uint8).reshape(-1)
-        messages.append(("/camera/camera/color/image_raw", "sensor_msgs/msg/Image", t, Image(
-            header=_header(t, "camera_color_optical_frame"), height=8, width=8,
-            encoding="rgb8", is_bigendian=0, step=24, data=data)))
-    for k in range(int(seconds * 10)):
-        t = T0 + 0.02 + k / 10
-        point = Point(positions=_arm(t + 0.1), velocities=np.zeros(0),
-                      accelerations=np.zeros(0), effort=np.zeros(0),
-                      time_from_start=Duration(sec=0, nanosec=100_000_000))
-        messages.append(("/fr3_arm_controller/joint_trajectory",
-                         "trajectory_msgs/msg/JointTrajectory", t, Trajectory(
-                             header=_header(0.0), joint_names=list(ARM_JOINTS),
-                             points=[point])))
-    for k in range(int(seconds * 2)):
-        t = T0 + k / 2
-        messages.append(("/sfp/gripper_command", "std_msgs/msg/Float64", t,
-                         Float64(data=1.0 if k % 2 == 0 else 0.0)))
-    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        connections = {}
-        for topic, msgtype, t, msg in sorted(messages, key=lambda m: m[2]):
-            if topic not in connections:
-                connections[topic] = writer.add_connection(topic, msgtype, typestore=STORE)
-            writer.write(connections[topic], int((t + 0.003) * 1e9),
-                         STORE.serialize_cdr(msg, msgtype))
-    return path
+def _write_bag(path):
+    """Joint states at 100 Hz (arm + gripper merged, in another order, fingers at half
+    stroke), colour at 15 Hz, trajectories (stamp 0) at 10 Hz, gripper commands at 2 Hz;
+    each logged 3 ms after its stamp, as `ros2 bag record` logs arrival times."""
+    return write_bag(path, Bag(fingers=lambda s: FINGER_MAX / 2))
 
 
 @pytest.mark.parametrize("with_metadata", [True, False])

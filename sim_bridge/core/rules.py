@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass, replace
+from enum import Enum
 from typing import Any, Callable
 
 import numpy as np
@@ -23,6 +24,17 @@ from sim_bridge.core.robot_mode import RobotMode
 HOMING_SPEED = 0.1  # m/s, franka_gripper's homing
 GOAL_MARGIN = 0.2  # s after the fingers' planned arrival before a goal's result is read
 MOVE_TOLERANCE = 0.005  # m: a move goal that ends further from its width failed (blocked)
+
+
+class Rejection(Enum):
+    """Why a command was refused: a closed set, counted by value in the diagnostics."""
+
+    MALFORMED = "malformed"            # a trajectory the JTC refuses (joint set, points, times)
+    EXPIRED = "expired"                # a trajectory that ends in the past
+    WRONG_LENGTH = "wrong_length"      # a forward command of another size than the arm
+    OUTSIDE_LIMITS = "outside_limits"  # a forward command not finite or outside the limits
+    GRIPPER_RANGE = "gripper_range"    # a gripper opening outside [0, 1]
+    ROBOT_STOPPED = "robot_stopped"    # the robot is in reflex mode (until error recovery)
 
 
 @dataclass(frozen=True)
@@ -103,9 +115,10 @@ class BridgeCore:
         self._last_command_time, self.holding = -np.inf, False
         self._settled_at = t + self.config.reset_settle_time
 
-    def reject(self, reason: str) -> str:
-        """Count a refused command by the reason's first words; returns the reason."""
-        self.rejected[reason.split(":")[0]] += 1
+    def reject(self, kind: Rejection, reason: str) -> str:
+        """Count a refused command by its kind (diagnostics: rejected.<kind>); returns the
+        reason, for people."""
+        self.rejected[kind.value] += 1
         return reason
 
     def command(self, kind: str, command: Any, t: float, ros_offset: float = 0.0) -> str:
@@ -116,7 +129,7 @@ class BridgeCore:
             self.gripper.retarget(t, float(command), self.config.gripper_segment_time)
             return ""
         if self.robot.refusal():
-            return self.reject(self.robot.refusal())
+            return self.reject(Rejection.ROBOT_STOPPED, self.robot.refusal())
         if t < self._settled_at:
             self.ignored_after_reset += 1
             return ""
@@ -128,7 +141,7 @@ class BridgeCore:
                 self.arm.follow(replace(command, stamp=stamp),
                                 self.observation.joint_positions[:ARM_DOF], t)
             except ValueError as error:
-                return self.reject(f"rejected trajectory: {error}")
+                return self.reject(Rejection.EXPIRED, f"rejected trajectory: {error}")
         else:
             self.arm.write(np.asarray(command, dtype=np.float64))
         self._last_command_time = t
