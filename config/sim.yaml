@@ -30,6 +30,8 @@ sim_bridge:
     reset_settle_time: 0.3    # s after /sim/reset in which arm commands in flight are ignored
     abort_on_reflex: false    # true: a would-be reflex stops the arm until error recovery,
                               # as the robot does (counted either way)
+    guiding_damping: 100.0    # N s/m of the hand-guided arm (/sim/guiding on): a hand's force
+                              # on /sim/hand_wrench moves the TCP at force / damping
     trajectory_topic: /fr3_arm_controller/joint_trajectory
     forward_topic: /fr3_position_controller/commands
     gripper_topic: /sfp/gripper_command

@@ -24,6 +24,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Wrench
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -31,7 +32,7 @@ from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Bool, Float64, Float64MultiArray
-from std_srvs.srv import Trigger
+from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from sfp_ros.ros.conversions import array_to_image, duration_to_seconds, stamp_seconds
@@ -72,6 +73,7 @@ class BridgeConfig:
     trajectory_interface: str = CoreConfig.trajectory_interface
     reset_settle_time: float = CoreConfig.reset_settle_time
     abort_on_reflex: bool = CoreConfig.abort_on_reflex
+    guiding_damping: float = CoreConfig.guiding_damping
     trajectory_topic: str = FR3.setpoint_topic
     forward_topic: str = FR3.forward_topic
     gripper_topic: str = FR3.gripper_topic
@@ -153,6 +155,8 @@ class SimBridge(Node):
         self.gripper_actions = self._create_gripper_servers()
         self.create_service(Trigger, topics.SIM_RESET, self._on_reset)
         self.create_service(Trigger, topics.SIM_INJECT_REFLEX, self._on_inject_reflex)
+        self.create_service(SetBool, topics.SIM_GUIDING, self._on_guiding)
+        self.create_subscription(Wrench, topics.SIM_HAND_WRENCH, self._on_hand_wrench, 10)
         self.pub_robot_state = self._create_robot_state()
         camera_text = f"{c.camera_width}x{c.camera_height} at {c.camera_rate:g} Hz" \
             if camera else "off"
@@ -250,6 +254,19 @@ class SimBridge(Node):
         handle.succeed()
         return ErrorRecovery.Result()
 
+    def _on_guiding(self, request: SetBool.Request, response: SetBool.Response):
+        """Kinesthetic teaching, as gravity compensation on the FR3: the arm follows the hand
+        (/sim/hand_wrench) and no command topic moves it; off: it holds, commands move it."""
+        self._pending.append(("guiding", bool(request.data)))
+        response.success = True
+        response.message = "guiding: the arm follows the hand" if request.data else \
+            "guiding off: commands move the arm"
+        return response
+
+    def _on_hand_wrench(self, msg: Wrench) -> None:
+        self._pending.append(("hand_wrench", np.array(
+            [msg.force.x, msg.force.y, msg.force.z, msg.torque.x, msg.torque.y, msg.torque.z])))
+
     def _on_inject_reflex(self, request: Trigger.Request, response: Trigger.Response):
         """A reflex now (a collision, for rehearsing the recovery): the arm stops."""
         self._pending.append(("inject_reflex", None))
@@ -310,6 +327,11 @@ class SimBridge(Node):
             elif kind == "inject_reflex":
                 if self.core.inject_reflex():
                     self._log_stop("collision, injected")
+            elif kind == "guiding":
+                self.core.set_guiding(command)
+                self.get_logger().info(f"guiding {'on' if command else 'off'}")
+            elif kind == "hand_wrench":
+                self.core.guide(command)
             elif kind == "recover":
                 self.core.recover()
                 self.get_logger().info("error recovery: the robot is idle again")
@@ -476,7 +498,8 @@ class SimBridge(Node):
                   "commands_rejected": str(total_rejected),
                   "ignored_after_reset": str(self.core.ignored_after_reset),
                   "reflexes": str(self.core.reflexes.total),
-                  "robot_mode": self.core.robot.mode, "reflex_aborts": str(self.core.robot.aborts)}
+                  "robot_mode": self.core.robot.mode, "reflex_aborts": str(self.core.robot.aborts),
+                  "guiding": str(self.core.guiding)}
         values["gripper_actions"] = str(self.gripper_actions)
         if self.render is not None:
             render_ms = np.array(self.render.render_s[-100:] or [0.0]) * 1e3

@@ -95,3 +95,25 @@ def test_franka_gripper_goal_rules(core):
     assert out == [("w", False, f"width 0.2 outside [0, {2 * FINGER_MAX}]")]
     assert core.gripper_results == {"homing.succeeded": 1, "move.succeeded": 1,
                                     "grasp.succeeded": 1}
+
+
+def test_hand_guiding_moves_the_arm_along_the_hand_and_refuses_commands(core):
+    """Kinesthetic teaching rehearsed: the arm gives way to a hand's force at force /
+    damping, no command moves it meanwhile, and it holds where the hand left it."""
+    from sfp_ros.robot.kinematics import FR3Kinematics
+    kinematics = FR3Kinematics()
+    start = kinematics.tcp_pose(core.observation.joint_positions[:7]).translation
+    core.set_guiding(True)
+    core.guide(np.array([10.0, 0.0, 0.0, 0.0, 0.0, 0.0]))  # 10 N along +x: 0.1 m/s
+    refused = core.command("forward", core.observation.joint_positions[:7] + 0.01,
+                           core.time())
+    assert "hand-guided" in refused and core.rejected == {"guiding": 1}
+    run(core, 1.0)
+    moved = kinematics.tcp_pose(core.observation.joint_positions[:7]).translation - start
+    assert moved[0] == pytest.approx(0.1, rel=0.15) and np.abs(moved[1:]).max() < 0.01
+    core.guide(np.zeros(6))
+    core.set_guiding(False)
+    here = core.observation.joint_positions[:7].copy()
+    run(core, 0.5)
+    assert np.abs(core.observation.joint_positions[:7] - here).max() < 2e-3  # held
+    assert core.command("forward", here, core.time()) == ""  # commands move it again

@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 import time
 
+import numpy as np
 import pytest
 
 from sfp_ros.policy.dataset import DatasetConfig, fr3_episode_arrays
@@ -63,8 +64,12 @@ rclpy = pytest.importorskip("rclpy")
 @pytest.mark.ros
 def test_the_recorder_records_the_bridge_over_dds_and_survives_kill_9(tmp_path):
     """What a user does: start the robot (here the bridge), the recorder, then start / stop
-    / keep by service; kill -9 while recording and start it again: the episode is there."""
-    from std_srvs.srv import Trigger
+    / keep by service while guiding the arm by hand (the bridge's guiding mode: a hand's
+    force moves it, as under gravity compensation); kill -9 while recording and start it
+    again: the episode is there."""
+    from geometry_msgs.msg import Wrench
+    from std_srvs.srv import SetBool, Trigger
+    from sfp_ros.robot.kinematics import FR3Kinematics
     from sfp_ros.evaluation.probe import TopicProbe
     from sfp_ros.ros import launcher
     out = tmp_path / "demos"
@@ -77,12 +82,21 @@ def test_the_recorder_records_the_bridge_over_dds_and_survives_kill_9(tmp_path):
     clients = {name: probe.node.create_client(Trigger, f"/sfp_recorder/{name}")
                for name in ("start", "stop", "keep_success", "discard")}
 
+    guiding = probe.node.create_client(SetBool, "/sim/guiding")
+    hand = probe.node.create_publisher(Wrench, "/sim/hand_wrench", 10)
+
     def call(name: str) -> Trigger.Response:
         return probe.call(clients[name], Trigger.Request(), timeout=30.0)
     try:
         assert probe.wait(lambda: len(probe.frames) > 10 and len(probe.joints) > 100, 60.0)
+        assert probe.call(guiding, SetBool.Request(data=True), timeout=30.0).success
         assert call("start").success
-        time.sleep(2.0)  # the demonstration lasts 2 s
+        push = Wrench()
+        push.force.x = 10.0  # 10 N: 0.1 m/s at the bridge's guiding damping
+        for _ in range(100):  # the demonstration: 2 s of a hand pushing along +x
+            hand.publish(push)
+            time.sleep(0.02)
+        hand.publish(Wrench())
         assert call("stop").success
         answer = call("keep_success")
         assert answer.success and "episode_0000.mcap" in answer.message, answer.message
@@ -97,7 +111,10 @@ def test_the_recorder_records_the_bridge_over_dds_and_survives_kill_9(tmp_path):
         assert "camera_k./camera/camera/color/camera_info" in episode.metadata
         arrays = fr3_episode_arrays(episode, DatasetConfig(image=True, depth=True,
                                                            image_size=(24, 32)))
-        assert len(arrays.actions) >= 15  # 10 Hz over the recorded span, kinesthetic
+        assert episode.kinesthetic and len(arrays.actions) >= 15  # 10 Hz, the measured path
+        kinematics = FR3Kinematics()
+        path = np.array([kinematics.tcp_pose(a[:7]).translation for a in arrays.actions])
+        assert path[-1, 0] - path[0, 0] > 0.1, path[[0, -1]]  # the hand took it along +x
         # kill -9 in the middle of an episode: at most flush_period (1 s) is lost
         assert call("start").success
         started = time.monotonic()

@@ -18,6 +18,8 @@ POLICY_STATUS = "policy_node"  # state, hold_reason, hold_input, hold.<key>, hol
 BRIDGE_STATUS = "sim_bridge"  # episode, success, reflexes, frames, ...
 EPISODE_STATUS = "sim_bridge/episode"  # once per reset: episode, seed, success, progress
 SIM_RESET = "/sim/reset"  # std_srvs/Trigger: the bridge's next episode
+SIM_GUIDING = "/sim/guiding"  # std_srvs/SetBool: kinesthetic teaching on / off (the bridge)
+SIM_HAND_WRENCH = "/sim/hand_wrench"  # geometry_msgs/Wrench: the hand on the TCP, base axes
 SIM_INJECT_REFLEX = "/sim/inject_reflex"  # std_srvs/Trigger: a collision reflex, rehearsed
 POLICY_LIFECYCLE = "/policy_node/change_state"
 # franka_ros2 jazzy: franka_robot_state_broadcaster's state (franka_msgs/FrankaRobotState,

@@ -15,7 +15,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from sfp_ros.robot.fr3 import ARM_DOF, GRIPPER_WIDTH
+from sfp_ros.robot.fr3 import ARM_DOF, GRIPPER_WIDTH, Q_MAX, Q_MIN
 from sim_bridge.sim.controllers import ArmReference, GripperRamp
 from sim_bridge.sim.env import FR3Env
 from sim_bridge.core.reflex import INTERFACE_KINDS, ReflexMonitor
@@ -35,6 +35,7 @@ class Rejection(Enum):
     OUTSIDE_LIMITS = "outside_limits"  # a forward command not finite or outside the limits
     GRIPPER_RANGE = "gripper_range"    # a gripper opening outside [0, 1]
     ROBOT_STOPPED = "robot_stopped"    # the robot is in reflex mode (until error recovery)
+    GUIDING = "guiding"                # the arm is hand-guided: no command topic moves it
 
 
 @dataclass(frozen=True)
@@ -50,6 +51,8 @@ class CoreConfig:
         abort_on_reflex: a would-be reflex stops the arm until error recovery (as the robot).
         trajectory_interface: the JTC's command interface ("effort", "position", ...: which
             libfranka checks apply, sim_bridge.core.reflex.INTERFACE_KINDS).
+        guiding_damping: N s/m (and N m s/rad) of the hand-guided arm: a hand's force f
+            moves the TCP at f / damping, as the arm under gravity compensation gives way.
     """
 
     seed: int = 0
@@ -59,6 +62,7 @@ class CoreConfig:
     reset_settle_time: float = 0.3
     abort_on_reflex: bool = False
     trajectory_interface: str = "effort"
+    guiding_damping: float = 100.0
 
 
 @dataclass(frozen=True)
@@ -91,6 +95,9 @@ class BridgeCore:
         self._settled_at = -np.inf  # arm commands before this (s) belong to the old episode
         self._last_command_time = -np.inf
         self._goal: tuple[GripperGoal, float] | None = None  # running goal, result due at
+        self.guiding = False  # kinesthetic teaching: the arm follows the hand's wrench
+        self.hand_wrench = np.zeros(6)
+        self._kinematics = None  # loaded on the first guided step
         self.observation = env.reset(config.seed)
         self._start_episode()
 
@@ -130,6 +137,9 @@ class BridgeCore:
             return ""
         if self.robot.refusal():
             return self.reject(Rejection.ROBOT_STOPPED, self.robot.refusal())
+        if self.guiding:
+            return self.reject(Rejection.GUIDING, "the arm is hand-guided (guiding mode, as "
+                               "under gravity compensation): commands do not move it")
         if t < self._settled_at:
             self.ignored_after_reset += 1
             return ""
@@ -208,6 +218,33 @@ class BridgeCore:
         self.gripper_results[f"{goal.name}.{'succeeded' if ok else 'failed'}"] += 1
         return goal.token, ok, error
 
+    def set_guiding(self, on: bool) -> None:
+        """Kinesthetic teaching on (the arm follows hand_wrench, commands are refused) or off
+        (the arm holds where the hand left it; commands move it again)."""
+        self.guiding = bool(on)
+        self.hand_wrench = np.zeros(6)
+        self.arm.hold(self.observation.joint_positions[:ARM_DOF])
+        self.reflexes.reset(self.arm.at(self.time()))
+
+    def guide(self, wrench: np.ndarray) -> None:
+        """The hand's force (N) and torque (N m) on the TCP, base axes (ignored unless
+        guiding); the arm gives way at wrench / guiding_damping."""
+        wrench = np.asarray(wrench, np.float64)
+        self.hand_wrench = wrench if np.isfinite(wrench).all() else np.zeros(6)
+
+    def _guided_reference(self, dt: float) -> None:
+        """Admittance of the hand-guided arm: TCP velocity = wrench / damping, mapped onto
+        the joints (damped least squares), kept inside the joint limits."""
+        if self._kinematics is None:
+            from sfp_ros.robot.kinematics import FR3Kinematics
+            self._kinematics = FR3Kinematics()
+        q = self.arm.at(0.0)
+        velocity = self.hand_wrench / self.config.guiding_damping
+        if velocity.any():
+            jac = self._kinematics.jacobian(q)
+            dq = jac.T @ np.linalg.solve(jac @ jac.T + 1e-3 * np.eye(6), velocity)
+            self.arm.hold(np.clip(q + dq * dt, Q_MIN + 0.05, Q_MAX - 0.05))
+
     def step(self, t: float, steps: int,
              between: Callable[[], None] | None = None) -> list[tuple[str, bool]]:
         """``steps`` physics steps from bridge time t along the references, with the servo
@@ -219,6 +256,8 @@ class BridgeCore:
         for i in range(steps):
             if between is not None:
                 between()
+            if self.guiding:
+                self._guided_reference(dt)
             q = self.arm.at(t + (i + 1) * dt)
             self.env.physics_step(np.concatenate([q, [self.gripper.at(t + (i + 1) * dt)]]))
             for kind in self._servo_checks(q, dt):
