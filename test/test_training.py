@@ -6,6 +6,7 @@ import sys
 
 import numpy as np
 import pytest
+import torch
 
 from sfp_ros.control.streaming import ControlConfig
 from sfp_ros.core.checkpoint import load_checkpoint
@@ -36,8 +37,8 @@ def _train(args, nproc=1):
 
 
 def test_torchrun_two_processes_train_the_same_model_as_one(demos, tmp_path):
-    common = ["--data", str(demos), "--variant", "sfp_state", "--steps", "400",
-              "--batch-size", "64", "--hidden-dim", "64", "--val-episodes", "2",
+    common = ["--data", str(demos), "--variant", "sfp_state", "--features", "true",
+              "--steps", "400", "--batch-size", "64", "--hidden-dim", "64", "--val-episodes", "2",
               "--warmup-steps", "10"]
     _train(common + ["--out", str(tmp_path / "one")])
     _train(common + ["--out", str(tmp_path / "ddp")], nproc=2)
@@ -183,3 +184,42 @@ def test_the_train_command_line_parses_each_field_by_its_type():
     assert kinds["image_size"]("96x96") == "96x96"
     with pytest.raises(argparse.ArgumentTypeError):
         kinds["image"]("maybe")
+
+
+def test_a_resumed_run_ends_with_the_weights_of_one_that_never_stopped(
+        demos, tmp_path, monkeypatch):
+    """A crash after step 12 of 20 (state saved every 10), then --resume: optimiser, EMA,
+    schedule and random streams go on as if nothing happened, bit for bit."""
+    from safetensors.torch import load_file
+    from sfp_ros.policy.dataset import WindowDataset
+    from sfp_ros.policy.train import TrainConfig, train
+    common = dict(data=str(demos), variant="sfp_state", features=True, steps=20,
+                  batch_size=16, hidden_dim=32, val_episodes=1, warmup_steps=2, save_every=10)
+    whole = load_file(train(TrainConfig(out=str(tmp_path / "whole"), **common)))
+    batch, calls = WindowDataset.batch, []
+
+    def crash_at_step_13(self, index):
+        calls.append(1)
+        if len(calls) == 13:
+            raise KeyboardInterrupt("the machine went down")
+        return batch(self, index)
+    monkeypatch.setattr(WindowDataset, "batch", crash_at_step_13)
+    with pytest.raises(KeyboardInterrupt):
+        train(TrainConfig(out=str(tmp_path / "crashed"), **common))
+    monkeypatch.setattr(WindowDataset, "batch", batch)
+    resumed = load_file(train(TrainConfig(out=str(tmp_path / "crashed"), resume=True,
+                                          **common)))
+    assert whole.keys() == resumed.keys()
+    assert all(torch.equal(whole[k], resumed[k]) for k in whole)
+    logs = [json.loads((tmp_path / run / "train_log.json").read_text())["losses"]
+            for run in ("whole", "crashed")]
+    assert logs[0] == logs[1] and len(logs[0]) == 20
+
+
+def test_each_torchrun_process_takes_the_gpu_of_its_local_rank():
+    from sfp_ros.policy.train import device_name
+    assert device_name("cuda", 3, 4) == "cuda:3"  # a bare "cuda" put every rank on GPU 0
+    assert device_name("auto", 5, 4) == "cuda:1" and device_name("auto", 1, 0) == "cpu"
+    assert device_name("cuda:2", 0, 4) == "cuda:2" and device_name("cpu", 3, 4) == "cpu"
+    with pytest.raises(ValueError, match="no CUDA"):
+        device_name("cuda", 0, 0)

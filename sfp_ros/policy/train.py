@@ -69,11 +69,15 @@ class TrainConfig:
         episodes: train and validate on the first this many episodes only (0: all).
         val_episodes: episodes held out (the normaliser never sees them).
         save_every: also write the EMA weights every this many steps to
-            <out>/snapshots/step_NNNNNN.safetensors (0: only the final policy).
+            <out>/snapshots/step_NNNNNN.safetensors, and the whole training state to
+            <out>/resume/ (0: only the final policy).
+        resume: go on from <out>/resume/ (after a crash): the same weights as a run that
+            never stopped.
         keep_failed: also train on episodes labelled unsuccessful (skipped by default).
         dry_run: describe the data (per episode: duration, stream rates, dropped frames,
             action range; <out>/dataset.png) and stop before training.
-        seed, device ("auto": cuda when available).
+        seed, device ("auto": cuda when available; under torchrun each process takes the
+            GPU of its LOCAL_RANK).
     """
 
     data: str
@@ -104,6 +108,7 @@ class TrainConfig:
     device: str = "auto"
     keep_failed: bool = False
     dry_run: bool = False
+    resume: bool = False
     params: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -130,10 +135,25 @@ def _distributed() -> tuple[int, int]:
     return (dist.get_rank() if world > 1 else 0), world
 
 
-def _device(name: str, rank: int) -> torch.device:
+def device_name(name: str, local_rank: int, cuda_devices: int) -> str:
+    """The device of one process: under torchrun each takes the GPU of its LOCAL_RANK on its
+    machine ("auto" and a bare "cuda" alike: a bare "cuda" put every rank on GPU 0);
+    "cuda:N" and "cpu" are taken as given."""
     if name == "auto":
-        name = f"cuda:{rank % torch.cuda.device_count()}" if torch.cuda.is_available() else "cpu"
-    return torch.device(name)
+        name = "cuda" if cuda_devices else "cpu"
+    if name == "cuda":
+        if not cuda_devices:
+            raise ValueError("device cuda asked for, but torch sees no CUDA device")
+        name = f"cuda:{local_rank % cuda_devices}"
+    return name
+
+
+def _device(name: str) -> torch.device:
+    count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+    device = torch.device(device_name(name, int(os.environ.get("LOCAL_RANK", "0")), count))
+    if device.type == "cuda":
+        torch.cuda.set_device(device)
+    return device
 
 
 def _plot(losses: list[float], path: Path, title: str) -> None:
@@ -225,7 +245,7 @@ def describe_data(config: TrainConfig) -> Path:
 def build_run(config: TrainConfig) -> TrainRun:
     """Data, normalisers, policy, EMA, optimiser and schedule of one rank."""
     rank, world = _distributed()
-    device = _device(config.device, rank)
+    device = _device(config.device)
     if config.batch_size % world:
         raise ValueError(f"batch_size {config.batch_size} must divide by {world} processes")
     spec = variant(config.variant)
@@ -269,13 +289,17 @@ def train_loop(run: TrainRun) -> TrainLog:
     config, log = run.config, TrainLog()
     per_rank = config.batch_size // run.world
     start = time.perf_counter()
-    bar = tqdm(range(config.steps), desc=f"train {config.variant}", disable=run.rank != 0,
+    bar = tqdm(total=config.steps, desc=f"train {config.variant}", disable=run.rank != 0,
                mininterval=1.0)
-    for step in bar:
-        if run.rank == 0 and config.save_every and step and step % config.save_every == 0:
-            save_policy(Path(config.out) / "snapshots" / f"step_{step:06d}.safetensors",
-                        run.ema.module,
-                        run.metadata(step=step, seconds=time.perf_counter() - start))
+    first = resume_state(run, log) if config.resume else 0
+    bar.update(first)
+    for step in range(first, config.steps):
+        if config.save_every and step and step % config.save_every == 0 and step != first:
+            if run.rank == 0:
+                save_policy(Path(config.out) / "snapshots" / f"step_{step:06d}.safetensors",
+                            run.ema.module,
+                            run.metadata(step=step, seconds=time.perf_counter() - start))
+            save_state(run, log, step)
         index = torch.randint(len(run.data), (per_rank,), generator=run.sampler)
         loss, parts = run.model(run.data.batch(index).to(run.device))
         run.optimizer.zero_grad(set_to_none=True)
@@ -293,9 +317,50 @@ def train_loop(run: TrainRun) -> TrainLog:
         policy_loss = log.parts["policy"][-1]
         if not math.isfinite(policy_loss):
             raise FloatingPointError(f"loss became {policy_loss} at step {step + 1}")
+        bar.update(1)
         bar.set_postfix(loss=f"{policy_loss:.4f}", refresh=False)
+    bar.close()
     log.seconds = time.perf_counter() - start
     return log
+
+
+def _state_path(run: TrainRun) -> Path:
+    return Path(run.config.out) / "resume" / f"rank_{run.rank}.pt"
+
+
+def save_state(run: TrainRun, log: TrainLog, step: int) -> None:
+    """Everything a run needs to go on after a crash as if it had not stopped: weights,
+    EMA, optimiser, schedule, this rank's random streams and the losses so far."""
+    path = _state_path(run)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    state = {"step": step, "model": run.trainable.state_dict(), "ema": run.ema.state_dict(),
+             "optimizer": run.optimizer.state_dict(), "schedule": run.schedule.state_dict(),
+             "torch_rng": torch.get_rng_state(), "sampler": run.sampler.get_state(),
+             "cuda_rng": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
+             "losses": log.parts}
+    tmp = path.with_suffix(".tmp")
+    torch.save(state, tmp)
+    tmp.replace(path)  # a crash while saving keeps the previous state
+
+
+def resume_state(run: TrainRun, log: TrainLog) -> int:
+    """Restore the last saved state (save_every); returns its step (0: none saved yet)."""
+    path = _state_path(run)
+    if not path.exists():
+        print(f"[train] nothing to resume in {path.parent}: starting at step 0")
+        return 0
+    state = torch.load(path, map_location=run.device, weights_only=False)
+    run.trainable.load_state_dict(state["model"])
+    run.ema.load_state_dict(state["ema"])
+    run.optimizer.load_state_dict(state["optimizer"])
+    run.schedule.load_state_dict(state["schedule"])
+    torch.set_rng_state(state["torch_rng"].cpu())
+    run.sampler.set_state(state["sampler"].cpu())
+    if state["cuda_rng"]:
+        torch.cuda.set_rng_state_all(state["cuda_rng"])
+    log.parts = {k: list(v) for k, v in state["losses"].items()}
+    print(f"[train] resumed at step {state['step']} from {path}")
+    return int(state["step"])
 
 
 def _finish_distributed(run: TrainRun) -> float:
