@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sfp_ros.control.teleop import TeleopConfig, TeleopMapping
+from sfp_ros.control.teleop_mapping import TeleopConfig, TeleopMapping
 from sfp_ros.robot.fr3 import START_POSE, default_limits
 from sfp_ros.robot.kinematics import FR3Kinematics
 

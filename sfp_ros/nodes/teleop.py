@@ -6,8 +6,8 @@
 
 A geometry_msgs/Twist (each axis about -1..1, base frame) becomes a TCP velocity, then one
 damped least-squares IK step and the safety filter policy_node streams through
-(sfp_ros.control.teleop), published on the trajectory controller at `rate`; a Joy button
-closes (close_button) or opens (open_button) the gripper on /sfp/gripper_command. It starts
+(sfp_ros.control.teleop_mapping), published on the trajectory controller at `rate`; a Joy
+button closes (close_button) or opens (open_button) the gripper on /sfp/gripper_command. It starts
 from the measured joints, stops when the Twist goes quiet, and holds (publishes nothing)
 while the joint states are stale or invalid.
 """
@@ -27,11 +27,12 @@ from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
-from sfp_ros.control.teleop import TeleopConfig, TeleopMapping
+from sfp_ros.control.teleop_mapping import TeleopConfig, TeleopMapping
 from sfp_ros.robot.fr3 import ARM_DOF, FR3, default_limits
 from sfp_ros.ros.conversions import positions_by_name, trajectory_message
 
 STALE_JOINTS = 0.25  # s: older joint states hold the teleop (no setpoint), as policy_node
+RESYNC = 0.2  # rad between the last setpoint and the arm: start again from the arm
 
 
 class Teleop(Node):
@@ -99,6 +100,11 @@ class Teleop(Node):
                                         "the measured pose", throttle_duration_sec=1.0)
             self.mapping.filter.forget()
             return
+        if self.mapping.started and np.abs(self.mapping.filter.setpoint[:ARM_DOF]
+                                           - self.measured[:ARM_DOF]).max() > RESYNC:
+            self.get_logger().warn("the arm is far from the last setpoint (reset or moved "
+                                   "by hand): teleop restarts from the measured pose")
+            self.mapping.filter.forget()
         if not self.mapping.started:
             self.mapping.reset(self.measured)
             self.gripper = float(self.measured[ARM_DOF] > 0.5)

@@ -1,0 +1,47 @@
+"""The teaching loop rehearsed over DDS with the user's tools only (the short form): a
+scripted operator demonstrates through teleop and by hand while the recorder records;
+training on those recordings needs no flag about the simulator; the policy is scored by
+`trials`' loop against the bridge. (Its success is not the point here: two demonstrations.)"""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+pytestmark = pytest.mark.ros
+
+CAMERA = {"camera_width": 32, "camera_height": 24}
+
+
+def test_record_by_teleop_and_by_hand_train_on_it_and_run_trials(tmp_path):
+    from sfp_ros.evaluation.rehearsal import rehearse
+    from sfp_ros.policy.io import read_meta
+    from sfp_ros.policy.train import TrainConfig, train
+    from sfp_ros.recording.episode import read_folder
+    teleop = rehearse("reach", 2, tmp_path / "teleop", "teleop", tmp_path / "logs_t", 7000,
+                      CAMERA)
+    hand = rehearse("reach", 1, tmp_path / "hand", "kinesthetic", tmp_path / "logs_h", 7100,
+                    CAMERA)
+    assert all(reached for reached, _ in teleop + hand), (teleop, hand)
+    episodes = read_folder(tmp_path / "teleop", image_size=(16, 16), depth=True)
+    assert len(episodes) == 2 and all(e.success and not e.kinesthetic for e in episodes)
+    assert all(len(e.images) > 20 for e in episodes)  # colour + depth, paired
+    topics = {t for e in episodes for t in e.metadata if t.startswith("rate.")}
+    assert "rate./sfp/task_features" not in topics  # the operator's eyes are not recorded
+    (guided,) = read_folder(tmp_path / "hand", load_images=False)
+    assert guided.kinesthetic and guided.metadata["mode"] == "kinesthetic"
+    path = train(TrainConfig(data=str(tmp_path / "teleop"), out=str(tmp_path / "run"),
+                             image=True, depth=True, image_size="16x16", steps=5,
+                             batch_size=8, hidden_dim=16, val_episodes=1))
+    meta = read_meta(path)
+    assert meta.uses_features is False and meta.aux_features is False  # pixels + joints
+    from sfp_ros.evaluation.dds import run_dds_episodes
+    results, diagnostics, codes, _ = run_dds_episodes(
+        "reach", path, 1, 7200, tmp_path / "logs_trials", bridge_params=CAMERA)
+    assert codes == {"policy_node": 0, "sim_bridge": 0}
+    assert len(results) == 1 and len(results[0].times) > 20  # streamed from pixels + joints
+    assert results[0].seed == 7200 and not results[0].holds, results[0].line(0)
+    assert json.dumps(results[0].record())  # what trials.json keeps of it
+    assert np.isfinite(np.array(results[0].positions)).all()
