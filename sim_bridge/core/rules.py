@@ -232,18 +232,17 @@ class BridgeCore:
         wrench = np.asarray(wrench, np.float64)
         self.hand_wrench = wrench if np.isfinite(wrench).all() else np.zeros(6)
 
-    def _guided_reference(self, dt: float) -> None:
+    def _guided_velocity(self) -> np.ndarray:
         """Admittance of the hand-guided arm: TCP velocity = wrench / damping, mapped onto
-        the joints (damped least squares), kept inside the joint limits."""
+        the joints (damped least squares) at the arm's pose; the joint velocity (rad/s)."""
+        velocity = self.hand_wrench / self.config.guiding_damping
+        if not velocity.any():
+            return np.zeros(ARM_DOF)
         if self._kinematics is None:
             from sfp_ros.robot.kinematics import FR3Kinematics
             self._kinematics = FR3Kinematics()
-        q = self.arm.at(0.0)
-        velocity = self.hand_wrench / self.config.guiding_damping
-        if velocity.any():
-            jac = self._kinematics.jacobian(q)
-            dq = jac.T @ np.linalg.solve(jac @ jac.T + 1e-3 * np.eye(6), velocity)
-            self.arm.hold(np.clip(q + dq * dt, Q_MIN + 0.05, Q_MAX - 0.05))
+        jac = self._kinematics.jacobian(self.arm.at(0.0))
+        return jac.T @ np.linalg.solve(jac @ jac.T + 1e-3 * np.eye(6), velocity)
 
     def step(self, t: float, steps: int,
              between: Callable[[], None] | None = None) -> list[tuple[str, bool]]:
@@ -253,11 +252,13 @@ class BridgeCore:
         before each step (the node publishes the camera frames whose time has come)."""
         dt = 1.0 / self.config.physics_hz
         found = []
+        guided = self._guided_velocity() if self.guiding else None  # once a call (~10 ms)
         for i in range(steps):
             if between is not None:
                 between()
-            if self.guiding:
-                self._guided_reference(dt)
+            if guided is not None and guided.any():  # the hand moves the reference
+                self.arm.hold(np.clip(self.arm.at(0.0) + guided * dt, Q_MIN + 0.05,
+                                      Q_MAX - 0.05))
             q = self.arm.at(t + (i + 1) * dt)
             self.env.physics_step(np.concatenate([q, [self.gripper.at(t + (i + 1) * dt)]]))
             for kind in self._servo_checks(q, dt):
