@@ -105,7 +105,8 @@ def test_the_recorder_records_the_bridge_over_dds_and_survives_kill_9(tmp_path):
         assert episode.metadata["task"] == "reach" and episode.success
         assert episode.metadata["mode"] == "kinesthetic"
         seconds = episode.joint_time[-1] - episode.joint_time[0]
-        assert 1.5 < seconds < 3.0 and len(episode.joint_time) > 0.9 * 100 * seconds, (seconds, len(episode.joint_time), episode.metadata)
+        assert 1.5 < seconds < 3.0, (seconds, episode.metadata)
+        assert len(episode.joint_time) > 0.9 * 100 * seconds
         assert len(episode.images) > 0.8 * 30 * seconds  # colour paired with its depth
         assert float(episode.metadata["rate./joint_states"]) == pytest.approx(100, rel=0.2)
         assert "camera_k./camera/camera/color/camera_info" in episode.metadata
