@@ -127,6 +127,7 @@ def test_the_recorder_records_the_bridge_over_dds_and_survives_kill_9(tmp_path):
         recorder = launcher.start("recorder", None, params, log=tmp_path / "recorder2.log")
         assert probe.wait(lambda: (out / "episode_0001.mcap").exists(), 60.0), \
             (tmp_path / "recorder2.log").read_text()
+        assert clients["start"].wait_for_service(60.0)  # up again: its services answer
         recovered = read_episode(out / "episode_0001.mcap", load_images=False)
         assert recovered.metadata["recovered"] == "true"
         kept = recovered.joint_time[-1] - recovered.joint_time[0]

@@ -90,8 +90,8 @@ def test_teleop_drives_the_bridge_along_a_twist_and_closes_the_gripper(tmp_path)
     twist_pub = probe.node.create_publisher(Twist, "/spacenav/twist", 10)
     joy_pub = probe.node.create_publisher(Joy, "/spacenav/joy", 10)
     try:
-        assert probe.wait(lambda: len(probe.setpoints) > 10, 60.0), \
-            (tmp_path / "teleop.log").read_text()
+        assert probe.wait(lambda: len(probe.setpoints) > 10 and len(probe.joints) > 10,
+                          60.0), (tmp_path / "teleop.log").read_text()
         start = probe.joints[-1].value
         twist = Twist()
         twist.linear.x = 1.0

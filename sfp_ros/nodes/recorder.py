@@ -173,6 +173,9 @@ def main(argv: list[str] | None = None) -> int:
     rclpy.init(args=argv)
     try:
         node = Recorder()
+    except KeyboardInterrupt:  # Ctrl-C while starting: nothing is recording yet
+        rclpy.try_shutdown()
+        return 0
     except (ValueError, OSError) as error:
         print(f"[recorder] {error}", file=sys.stderr)
         rclpy.try_shutdown()
