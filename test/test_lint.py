@@ -26,5 +26,5 @@ def test_docs_name_no_machine_paths():
 
 
 def test_the_path_check_sees_a_machine_path():
-    assert MACHINE_PATH.findall("train --data /work/main/../shared/x.zarr")
+    assert MACHINE_PATH.findall("train --data /home/me/sfp_ros/../shared/x.zarr")
     assert not MACHINE_PATH.findall("train --data ../shared/x.zarr out/pusht/state")

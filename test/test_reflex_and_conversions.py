@@ -161,3 +161,17 @@ def test_colour_and_depth_pair_by_stamp_in_either_order_and_older_frames_go():
     assert pairs.add("depth", 300, "d300") is None  # c300 was dropped
     assert pairs.add("depth", 500, "d500") == ("c500", "d500")
     assert pairs.add("depth", 400, "d400") is None  # c400 was older than that pair: gone
+
+
+def test_a_header_stamp_reads_from_cdr_bytes_as_rclpy_decodes_it():
+    """The recorder stamps its frame statistics without decoding a 640x480 frame."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import CameraInfo, Image
+    from sfp_ros.ros.conversions import cdr_header_stamp
+    for msg in (Image(height=480, width=640, encoding="rgb8", step=1920,
+                      data=bytes(480 * 1920)), CameraInfo(height=480, width=640)):
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 1_700_000_123, 456_789_012
+        cdr = serialize_message(msg)
+        decoded = deserialize_message(cdr, type(msg)).header.stamp
+        assert cdr_header_stamp(cdr) == decoded.sec + decoded.nanosec * 1e-9
+        assert cdr_header_stamp(cdr) == pytest.approx(1_700_000_123.456789012, abs=1e-6)

@@ -146,17 +146,15 @@ def evaluate_checkpoint(path: Path, name: str, run: EvalRun,
     # state policies render only the filmed episodes, in an env of their own
     film_env = env if meta.uses_image or not video else make_task_env(
         task, hz, features, run.camera(meta, filming=True))
-    video_dir = run.video_dir
-    chunk_start = run.chunk_start
     control = ControlConfig(control_rate=hz, substeps=meta.substeps(hz),
-                            chunk_start=chunk_start)
+                            chunk_start=run.chunk_start)
     results = []
     with torch.inference_mode():
         for i in tqdm(range(episodes), desc=f"{task}/{name}", leave=False):
             result = run_policy_episode(film_env if i < video else env, loaded.policy, meta,
                                         seed + i, control, record_video=i < video)
-            if i < video and video_dir is not None:
-                save_video(result.frames, video_dir / f"{task}_{name}_{seed + i}.mp4", hz)
+            if i < video and run.video_dir is not None:
+                save_video(result.frames, run.video_dir / f"{task}_{name}_{seed + i}.mp4", hz)
             result.frames = []
             results.append(result)
     env.close()
@@ -165,7 +163,7 @@ def evaluate_checkpoint(path: Path, name: str, run: EvalRun,
     summary = summarize(results, loaded.policy.forwards_per_chunk())
     summary.update(task=task, variant=name, checkpoint=str(path), control_hz=hz,
                    observation=observation_kind(meta), train_seconds=meta.train_seconds,
-                   chunk_start=chunk_start)
+                   chunk_start=run.chunk_start)
     return summary
 
 

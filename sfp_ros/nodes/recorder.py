@@ -33,6 +33,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from sfp_ros.recording.session import Refused, Session, SessionConfig
 from sfp_ros.robot.fr3 import FR3
+from sfp_ros.ros.conversions import cdr_header_stamp
 
 STATUS_PERIOD = 0.5  # s between status lines on a terminal (5 s into a log)
 
@@ -93,11 +94,10 @@ class Recorder(Node):
         def receive(cdr: bytes) -> None:
             now_ns = self.get_clock().now().nanoseconds
             stamp = None
-            if msg_type in (Image, CameraInfo):
-                msg = deserialize_message(cdr, msg_type)  # small next to the copy it makes
-                stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-                if msg_type is CameraInfo:
-                    self.session.cameras[topic] = list(msg.k)
+            if msg_type is Image:  # its stamp, without decoding (and copying) the frame
+                stamp = cdr_header_stamp(cdr)
+            elif msg_type is CameraInfo:
+                self.session.cameras[topic] = list(deserialize_message(cdr, CameraInfo).k)
             with self._lock:
                 try:
                     self.session.record(topic, datatype, cdr, time.monotonic(), now_ns, stamp)

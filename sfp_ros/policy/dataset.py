@@ -202,8 +202,7 @@ def step_times(episode: Episode, demo_hz: float, frames: np.ndarray | None = Non
     if any(len(s) == 0 for s in streams):
         return t[:1]  # a missing stream is reported by the caller, by name
     first = max(s[0] for s in streams)
-    last = min(s[-1] for s in streams[:1]) if episode.kinesthetic else t[-1]
-    inside = t[(t >= first - STAMP_SLACK) & (t <= last + STAMP_SLACK)]
+    inside = t[t >= first - STAMP_SLACK]
     if len(inside) == 0:
         raise ValueError(f"{episode.path}: no step where every stream is present (the "
                          f"last setpoint / joint state at {t[-1]:.3f} s, all streams from "

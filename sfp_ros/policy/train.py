@@ -38,7 +38,7 @@ from sfp_ros.recording.arrays import EpisodeArrays, read_array_folder
 from sfp_ros.policy.encoders import EncoderConfig
 from sfp_ros.policy.io import build_policy, save_policy
 from sfp_ros.policy.variants import variant
-from sfp_ros.recording.episode import describe, read_folder
+from sfp_ros.recording.episode import Episode, describe, read_folder
 from sfp_ros.recording.pusht_zarr import is_zarr, read_pusht_zarr
 from sfp_ros.robot.camera import parse_size
 from sfp_ros.robot.checkpoint_meta import CheckpointMeta
@@ -224,11 +224,8 @@ def describe_data(config: TrainConfig) -> Path:
     from sfp_ros.policy import dataset_info
     dcfg = dataset_config(config)
     if is_recording_folder(config.data):
-        episodes = read_folder(config.data, load_images=dcfg.image,
-                               keep_failed=config.keep_failed,
-                               image_size=dcfg.image_size if dcfg.image else None,
-                               depth=dcfg.depth if dcfg.image else False,
-                               limit=config.episodes or None)
+        episodes = read_recordings(config.data, dcfg, config.episodes or None,
+                                   config.keep_failed)
         arrays = [fr3_episode_arrays(e, dcfg) for e in episodes]
         dataset_info.print_table([dataset_info.describe_episode(e, a)
                                   for e, a in zip(episodes, arrays)])
@@ -466,6 +463,15 @@ def dataset_config(config: TrainConfig) -> DatasetConfig:
                          aux_features=config.aux_weight > 0)
 
 
+def read_recordings(folder: str, config: DatasetConfig, limit: int | None,
+                    keep_failed: bool) -> list[Episode]:
+    """A folder's FR3 recordings read for the network input (frames fitted as they are read,
+    colour paired with depth only when the input has a depth channel)."""
+    return read_folder(folder, load_images=config.image, keep_failed=keep_failed,
+                       image_size=config.image_size if config.image else None,
+                       depth=config.depth if config.image else False, limit=limit)
+
+
 def load_episodes(folder: str, config: DatasetConfig, limit: int | None = None,
                   keep_failed: bool = False) -> tuple[list[EpisodeArrays], bool]:
     """Episodes of a folder: MCAP FR3 recordings, Push-T's zarr store, or .npz arrays of any
@@ -476,9 +482,7 @@ def load_episodes(folder: str, config: DatasetConfig, limit: int | None = None,
     if is_zarr(folder):
         return read_pusht_zarr(folder, config.image, config.features, limit), False
     if is_recording_folder(folder):
-        episodes = read_folder(folder, load_images=config.image, keep_failed=keep_failed,
-                               image_size=config.image_size if config.image else None,
-                               depth=config.depth if config.image else False, limit=limit)
+        episodes = read_recordings(folder, config, limit, keep_failed)
         streams = ", ".join(f"{topic} {s['messages']} msgs at {s['rate_hz']:g} Hz"
                             for topic, s in describe(episodes[0]).items())
         print(f"[train] {len(episodes)} recordings; the first has: {streams}")

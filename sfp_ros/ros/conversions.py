@@ -1,6 +1,7 @@
 """Message <-> numpy conversions (no cv_bridge): joints by name, images, setpoints."""
 from __future__ import annotations
 
+import struct
 from typing import Sequence
 
 import numpy as np
@@ -121,3 +122,12 @@ def trajectory_target(msg: JointTrajectory, names: Sequence[str]) -> tuple[np.nd
                          f"{len(msg.joint_names)} joints")
     values = np.array([point.positions[index[n]] for n in names], dtype=np.float64)
     return values, duration_to_seconds(point.time_from_start)
+
+
+def cdr_header_stamp(cdr: bytes) -> float:
+    """header.stamp (s) of a serialized message whose first field is a std_msgs/Header
+    (Image, CameraInfo, ...), read from the CDR bytes: a 4-byte encapsulation header
+    (byte 1: 1 little-endian, 0 big-endian), then int32 sec and uint32 nanosec."""
+    order = "<" if cdr[1] == 1 else ">"
+    sec, nanosec = struct.unpack_from(f"{order}iI", cdr, 4)
+    return sec + nanosec * 1e-9
