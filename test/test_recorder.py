@@ -89,6 +89,7 @@ def test_the_recorder_records_the_bridge_over_dds_and_survives_kill_9(tmp_path):
         return probe.call(clients[name], Trigger.Request(), timeout=30.0)
     try:
         assert probe.wait(lambda: len(probe.frames) > 10 and len(probe.joints) > 100, 60.0)
+        probe.settle([*clients.values(), guiding], timeout=30.0)
         assert probe.call(guiding, SetBool.Request(data=True), timeout=30.0).success
         assert call("start").success
         push = Wrench()
@@ -151,7 +152,7 @@ def test_the_recorder_refuses_to_start_without_room_for_an_episode(tmp_path):
     probe = TopicProbe("recorder_probe")
     try:
         client = probe.node.create_client(Trigger, "/sfp_recorder/start")
-        answer = probe.call(client, Trigger.Request(), timeout=30.0)
+        answer = probe.call(client, Trigger.Request(), timeout=30.0, resend=5.0)  # refused
         assert not answer.success and "GB free" in answer.message, answer.message
         assert not [p for p in tmp_path.iterdir() if p.suffix in (".mcap", ".part")]
     finally:

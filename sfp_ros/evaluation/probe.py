@@ -30,6 +30,8 @@ from trajectory_msgs.msg import JointTrajectory
 from sfp_ros.robot import topics
 from sfp_ros.ros.conversions import image_to_array, stamp_seconds
 
+SETTLE_S = 1.0  # s between a service appearing and a client's first request (see call)
+
 
 class Sample(NamedTuple):
     """arrival: this process's monotonic clock (s); stamp: the message's header stamp (s)."""
@@ -63,6 +65,7 @@ class TopicProbe:
         self.reset_client = n.create_client(Trigger, topics.SIM_RESET)
         self._executor = SingleThreadedExecutor()
         self._executor.add_node(n)
+        self._settled: set[int] = set()  # clients whose server has had time to see them
         self._stop = False
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
@@ -118,14 +121,37 @@ class TopicProbe:
             time.sleep(0.01)
         return bool(condition())
 
-    def call(self, client, request, timeout: float = 10.0):
-        """A service call answered within timeout seconds, else RuntimeError."""
-        if not client.wait_for_service(timeout_sec=timeout):
-            raise RuntimeError(f"service {client.srv_name} not available")
-        future = client.call_async(request)
-        if not self.wait(future.done, timeout) or future.result() is None:
+    def call(self, client, request, timeout: float = 10.0, resend: float | None = None):
+        """A service call answered within timeout seconds, else RuntimeError.
+
+        A server that has not yet discovered this client's reply reader drops the reply
+        (Fast DDS waits 100 ms for it; rclpy only warns), so a client's first call waits
+        SETTLE_S after the service appears (settle). resend (s): for a request that is safe to
+        repeat, send it again whenever that long passes without a reply."""
+        self.settle([client], timeout)
+        end = time.monotonic() + timeout
+        while True:
+            future = client.call_async(request)
+            left = end - time.monotonic()
+            if self.wait(future.done, left if resend is None else min(resend, left)):
+                break
+            client.remove_pending_request(future)
+            if time.monotonic() >= end:
+                raise RuntimeError(f"service {client.srv_name} did not answer")
+        if future.result() is None:
             raise RuntimeError(f"service {client.srv_name} did not answer")
         return future.result()
+
+    def settle(self, clients, timeout: float) -> None:
+        """Wait until every client's service is up, then once SETTLE_S for those not yet
+        settled (so that several clients of one server cost one wait, before timing starts)."""
+        for client in clients:
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise RuntimeError(f"service {client.srv_name} not available")
+        fresh = [client for client in clients if id(client) not in self._settled]
+        if fresh:
+            time.sleep(SETTLE_S)
+            self._settled.update(id(client) for client in fresh)
 
     def transition(self, transition_id: int, timeout: float = 90.0) -> bool:
         """A lifecycle transition of policy_node (configure loads torch: slow when busy)."""

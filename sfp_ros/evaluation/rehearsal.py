@@ -84,6 +84,7 @@ class Operator:
         if not self.probe.wait(lambda: self.goal is not None and bool(self.probe.joints),
                                30.0):
             raise RuntimeError("no goal on /sfp/task_features or no joint states")
+        self.probe.settle([*self.recorder.values(), self.guiding], 30.0)
         if self.mode == "kinesthetic":
             self.probe.call(self.guiding, self.SetBool.Request(data=True), 30.0)
         self._record("start")

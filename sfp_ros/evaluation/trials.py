@@ -288,6 +288,7 @@ class RecorderLink:
             raise RuntimeError(f"recorder {name}: {answer.message}")
 
     def start(self) -> None:
+        self.probe.settle(list(self.clients.values()), EVENT_TIMEOUT)
         self._call("start")
 
     def finish(self, success: bool) -> None:
