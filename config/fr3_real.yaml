@@ -54,7 +54,8 @@ policy_node:
     max_stamp_offset: 0.5     # s; needs the robot PC and this PC on one clock (chrony / PTP)
     max_tracking_error: 0.2   # rad from the last setpoint: moved by hand -> re-arm
     rearm_ticks: 3
-    chunk_start: blend
+    chunk_start: crossfade
+    crossfade_actions: 4
     plan_ahead: 0.005
     timing: deadline
     spin_wait: 0.0005

@@ -63,7 +63,9 @@ policy_node:
     max_stamp_offset: 0.5     # s; a message stamped further from the node's clock is invalid
     max_tracking_error: 0.3   # rad from the last setpoint: moved externally -> re-arm
     rearm_ticks: 3            # valid ticks in a row before streaming resumes after a fault
-    chunk_start: blend        # blend: no step at chunk boundaries | measured: the paper's
+    chunk_start: crossfade    # crossfade: no step, no kink at chunk boundaries | blend: no
+                              # step | measured: the paper's (a step of the tracking lag)
+    crossfade_actions: 4      # demo actions the old chunk's flow fades into the new one
     plan_ahead: 0.005         # s; sub-stepping encodes the next chunk's observation early
     timing: deadline          # deadline: absolute steady-clock deadlines | timer (rclpy)
     spin_wait: 0.0005         # s busy-waited before each deadline (sleeps wake late)

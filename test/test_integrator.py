@@ -63,7 +63,8 @@ def test_misuse_raises_clear_errors():
 
 
 @pytest.mark.parametrize("kwargs", [{"t_chunk": 17}, {"t_chunk": 0}, {"substeps": 0},
-                                    {"t_pred": 0}, {"sigma0": -1.0}])
+                                    {"t_pred": 0}, {"sigma0": -1.0}, {"overlap": 9},
+                                    {"overlap": -1}])
 def test_bad_config_is_rejected(kwargs):
     with pytest.raises(ValueError):
         IntegratorConfig(**kwargs)
@@ -87,6 +88,32 @@ def test_the_prepared_chunk_gives_the_eager_network_s_actions(substeps, batch):
     b = torch.stack(list(prepared.stream(start, cond)))
     assert a.shape == (8, batch, 8)
     assert torch.allclose(a, b, atol=1e-5, rtol=0), (a - b).abs().max()
+
+
+@pytest.mark.parametrize("prepared", [False, True])
+def test_a_continued_chunk_is_the_longer_chunk_it_would_have_been(prepared):
+    """The finished chunk's flow continued past its end (the crossfade's old flow) equals
+    integrating one chunk of t_chunk + overlap actions with the same conditioning, while
+    the integrator itself starts the next chunk."""
+    from sfp_ros.core.networks import VelocityMLP, VelocityNetConfig
+    torch.manual_seed(1)
+    net = VelocityMLP(VelocityNetConfig(state_dim=3, cond_dim=4, hidden_dim=32,
+                                        num_blocks=2)).eval()
+    prepare = net.prepare_chunk if prepared else None
+    short = StreamingIntegrator(FLOW, net, IntegratorConfig(t_pred=16, t_chunk=8, substeps=2,
+                                                            overlap=4), prepare=prepare)
+    long = StreamingIntegrator(FLOW, net, IntegratorConfig(t_pred=16, t_chunk=12, substeps=2),
+                               prepare=prepare)
+    start, cond = torch.randn(1, 3), torch.randn(1, 4)
+    whole = torch.stack(list(long.stream(start, cond)))
+    assert short.continuation() is None  # nothing finished yet
+    first = list(short.stream(start, cond))
+    tail = short.continuation()
+    short.start_chunk(torch.randn(1, 3), torch.randn(1, 4))  # the next chunk meanwhile
+    rest = [tail.step() for _ in range(8)][1::2]  # two sub-steps an action
+    assert torch.allclose(torch.stack(first + rest), whole, atol=1e-6, rtol=0)
+    with pytest.raises(RuntimeError, match="chunk finished"):
+        tail.step()  # a continuation ends with the prediction horizon it was given
 
 
 def test_the_numpy_state_path_equals_the_shipped_network_and_follows_weight_updates():

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from sfp_ros.evaluation.stream_metrics import (boundary_steps, reflexes, servo_stream,
-                                               smoothness, timing)
+from sfp_ros.evaluation.stream_metrics import (boundary_steps, phase_curvature, reflexes,
+                                               servo_stream, smoothness, timing)
 from sfp_ros.robot.fr3 import START_POSE
 
 
@@ -43,3 +43,29 @@ def test_boundary_steps_find_the_step_at_every_chunk_start():
     assert b["boundary_median"] == pytest.approx(0.006)
     assert b["in_chunk_median"] == pytest.approx(0.001)
     assert b["ratio"] == pytest.approx(6.0)
+
+
+@pytest.mark.parametrize("substeps", [1, 10])
+def test_phase_curvature_finds_a_kink_at_chunk_boundaries_not_at_demo_steps(substeps):
+    """A stream that bends by 0.004 rad at every demo step and by 0.012 at every chunk
+    boundary (8 demo steps a chunk): the boundary bends 3x what a demo step does; the same
+    stream without the extra bend at boundaries reads 1."""
+    chunk = 8 * substeps
+    ticks = 10 * chunk + 2
+    bends = np.zeros(ticks)
+    bends[::substeps] = 0.004  # the velocity changes into every demo step's first tick
+    velocity = 0.01 + np.cumsum(np.where(np.arange(ticks) % (2 * substeps) == 0, 1, -1)
+                                * bends)
+    kinked = bends.copy()
+    kinked[chunk::chunk] = 0.012
+    kinked_velocity = 0.01 + np.cumsum(np.where(np.arange(ticks) % (2 * substeps) == 0, 1,
+                                                -1) * kinked)
+    streams = {}
+    for name, v in (("even", velocity), ("kinked", kinked_velocity)):
+        q = np.tile(START_POSE, (ticks, 1))
+        q[1:, 2] += np.cumsum(v[:-1])
+        streams[name] = phase_curvature(q, chunk, substeps)
+    assert streams["kinked"]["ratio"] == pytest.approx(3.0, rel=0.05)
+    assert streams["even"]["ratio"] == pytest.approx(1.0, rel=0.05)
+    with pytest.raises(ValueError, match="two chunks"):
+        phase_curvature(np.zeros((chunk, 7)), chunk, substeps)

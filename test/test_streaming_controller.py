@@ -301,3 +301,43 @@ def test_planning_ahead_encodes_on_a_worker_and_changes_nothing_for_steady_input
     assert len(ahead) == 4 and not ahead[0].startswith("sfp-plan")  # the first: inline
     assert all(n.startswith("sfp-plan") for n in ahead[1:]), ahead
     np.testing.assert_allclose(streams[0.005], streams[0.0], atol=1e-9)
+
+
+def _reach_streams(loaded, rate, chunk_start, seeds, seconds):
+    """Closed-loop reach setpoint streams (the evaluation's rollout, the MuJoCo FR3)."""
+    from sfp_ros.evaluation.rollout import run_policy_episode
+    from sfp_ros.tasks import make_task_env
+    meta = loaded.meta
+    env = make_task_env("reach", rate, meta.observed_features)
+    config = ControlConfig(control_rate=rate, substeps=meta.substeps(rate),
+                           **({} if chunk_start is None else {"chunk_start": chunk_start}))
+    with torch.inference_mode():
+        results = [run_policy_episode(env, loaded.policy, meta, seed, config,
+                                      max_steps=int(seconds * rate), stop_on_success=False)
+                   for seed in seeds]
+    env.close()
+    return results
+
+
+@pytest.mark.parametrize("rate, seconds", [(10.0, 12.0), (100.0, 6.0)])
+def test_the_default_chunk_start_bends_the_stream_no_more_at_a_boundary_than_elsewhere(
+        loaded, rate, seconds):
+    """The paper's chunked execution kinks the setpoint stream at every chunk boundary (the
+    new chunk's flow starts with another velocity); 'blend' removes the step, not the kink.
+    The default (crossfade: the finished chunk's flow fades into the new one) keeps the
+    boundary's mean |Δ²q| within 1.3x of a demo step's inside a chunk, and every episode
+    still reaches its goal."""
+    from sfp_ros.evaluation.stream_metrics import phase_curvature
+    seeds = range(96_000, 96_006)  # far from the checkpoint's training seeds
+    per = loaded.meta.substeps(rate)
+    ratios, reached = {}, {}
+    for mode in ("blend", None):
+        results = _reach_streams(loaded, rate, mode, seeds, seconds)
+        figures = [phase_curvature(r.setpoints[:, :7], loaded.meta.t_chunk * per, per)
+                   for r in results]
+        ratios[mode] = np.mean([f["boundary"] for f in figures]) \
+            / np.mean([f["other"] for f in figures])
+        reached[mode] = sum(r.success for r in results)
+    assert ratios["blend"] > 1.6, ratios  # the kink is there to be removed
+    assert ratios[None] <= 1.3, ratios
+    assert reached[None] == reached["blend"] == len(seeds), reached

@@ -85,25 +85,38 @@ def _nodes(results: dict[str, Any]) -> list[str]:
 
 
 def _boundaries(results: dict[str, Any]) -> list[str]:
-    lines: list[str] = []
-    lines += ["## Chunk boundaries (10 Hz, 8 actions a chunk)", "",
-              "Setpoint step (max over joints, rad) into the first tick of a chunk vs "
-              "inside one. `dds`: bridge + policy_node, one reach episode (6 s); "
-              "`lagging arm`: the controller without DDS on an arm whose readings stay "
-              "at the start pose (a lag that grows along the chunk).", "",
-              "| setting | chunk_start | boundary step median | p90 | in-chunk median | "
-              "boundary / in-chunk | boundaries |", "|---|---|---|---|---|---|---|"]
-    for setting, rows in results["boundaries"].items():
-        for mode, row in rows.items():
-            lines.append(f"| {setting.replace('_', ' ')} | {mode} | "
-                         f"{row['boundary_median']:.4f} | {row['boundary_p90']:.4f} | "
-                         f"{row['in_chunk_median']:.4f} | {row['ratio']:.2f} | "
-                         f"{row['boundaries']} |")
-    lines += ["", "Over DDS the bridge's trajectory controller tracks closely (a few mrad "
-              "of lag), so a chunk boundary is no larger a step than the motion inside a "
-              "chunk with either start; where the arm lags its command, the paper's "
-              "restart from the measured state steps back by the lag at every boundary "
-              "and the blended start does not.", ""]
+    boundaries = results["boundaries"]
+    lines = ["## Chunk boundaries (8 actions a chunk)", "",
+             "Reach over DDS (bridge + policy_node, the shipped camera checkpoint, "
+             f"{boundaries.get('seconds', 20):g} s from the first setpoint, bridge seed "
+             f"{boundaries.get('seed', '')}, setpoints as an independent listener received "
+             "them), each `chunk_start`. Step: the setpoint step (max over joints, rad) into "
+             "a chunk's first tick against inside a chunk. Kink: the mean |Δ²q| (max over "
+             "joints) at the boundary against the same at a demo step inside a chunk (at "
+             "100 Hz the flow bends at every demo step: its demonstrations are piecewise "
+             "linear).", "",
+             "| rate | chunk_start | step at boundary (median) | in-chunk step | step ratio | "
+             "kink at boundary | at a demo step | kink ratio | reached | holds | missed |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for row in boundaries["dds"].values():
+        kink = row["kink"]
+        lines.append(f"| {row['rate_hz']:g} Hz | {row['chunk_start']} | "
+                     f"{row['boundary_median']:.4f} | {row['in_chunk_median']:.4f} | "
+                     f"{row['ratio']:.2f} | {kink['boundary']:.5f} | {kink['other']:.5f} | "
+                     f"**{kink['ratio']:.2f}** | {'yes' if row['success'] else 'no'} | "
+                     f"{row['holds']} | {row['missed']} |")
+    lines += ["", "Without DDS, on an arm whose readings stay at the start pose while the "
+              "command moves on (a lag that grows along the chunk), 10 Hz:", "",
+              "| chunk_start | boundary step median | in-chunk median | boundary / in-chunk |",
+              "|---|---|---|---|"]
+    for mode, row in boundaries["lagging_arm"].items():
+        lines.append(f"| {mode} | {row['boundary_median']:.4f} | {row['in_chunk_median']:.4f}"
+                     f" | {row['ratio']:.2f} |")
+    lines += ["", "`measured` (the paper's execution) steps back by the tracking lag at "
+              "every boundary; `blend` removes the step but not the kink (the new chunk's "
+              "flow starts with another velocity); `crossfade` (the default) fades the "
+              "finished chunk's flow, integrated on past its end, into the new one, so "
+              "neither position nor velocity jumps.", ""]
     return lines
 
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from sfp_ros.benchmark.common import SEEDS
 from sfp_ros.evaluation.probe import TopicProbe
+from sfp_ros.robot.fr3 import ARM_DOF
 from sfp_ros.ros import launcher
 
 
@@ -43,7 +44,7 @@ def node_run(probe: TopicProbe, logs: Path, rate: float, seconds: float,
         if not probe.wait(lambda: len(probe.setpoints) > start, 90.0):
             raise RuntimeError(f"no setpoints at {rate:g} Hz; see {logs}/{tag}_policy.log")
         time.sleep(warmup)
-        first = len(probe.setpoints)
+        first = len(probe.setpoints) if warmup > 0 else start  # 0: from the first one
         time.sleep(seconds)
         stream = probe.setpoints[first:]
         probe.wait(lambda: "policy_node" in probe.diagnostics, 3.0)
@@ -59,6 +60,7 @@ def node_run(probe: TopicProbe, logs: Path, rate: float, seconds: float,
                                              "missed_ticks", "tick_late_ms_p99",
                                              "tick_late_ms_max", "timing", "streamed")},
            "bridge_reflexes": bridge.get("reflexes"), "exit_codes": codes,
+           "holds": sum(int(v) for k, v in diag.items() if k.startswith("holds.")),
            "success": probe.success}
     out["positions"] = np.array([s.value for s in stream])
     return out
@@ -85,18 +87,29 @@ def _stream_timing(stamps: np.ndarray, rate: float, seconds: float) -> dict[str,
     return timing(stamps, 1.0 / rate, expected=int(round(seconds * rate)))
 
 
-def boundary_runs(probe: TopicProbe, logs: Path, seconds: float) -> dict[str, Any]:
-    """10 Hz reach over DDS (bridge: JTC on the effort interface): chunk-boundary vs in-chunk
-    setpoint steps over the whole run, for the paper's chunk start and the blended one."""
+def boundary_runs(probe: TopicProbe, logs: Path, seconds: float,
+                  rates: tuple[float, ...] = (10.0, 100.0)) -> dict[str, Any]:
+    """Reach over DDS (the shipped camera checkpoint, the bridge's JTC on the effort
+    interface), every chunk_start at each rate: the setpoint steps into a chunk's first
+    tick vs inside a chunk, and the kinks (mean |Δ²q| at the boundary against a demo step
+    inside a chunk), over the stream from its first setpoint (each chunk's phase known:
+    a run without holds)."""
     from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
-    from sfp_ros.evaluation.stream_metrics import boundary_steps
+    from sfp_ros.control.streaming import CHUNK_STARTS
+    from sfp_ros.evaluation.stream_metrics import boundary_steps, phase_curvature
     from sfp_ros.policy.io import read_meta
-    chunk = read_meta(SHIPPED_CHECKPOINT).t_chunk
+    meta = read_meta(SHIPPED_CHECKPOINT)
     out = {}
-    for mode in ("measured", "blend"):
-        run = node_run(probe, logs, 10.0, seconds, {"chunk_start": mode}, warmup=0.0)
-        out[mode] = {**boundary_steps(run.pop("positions"), chunk), "success": run["success"],
-                     "missed": run["missed"]}
+    for rate in rates:
+        per = meta.substeps(rate)
+        for mode in CHUNK_STARTS:
+            run = node_run(probe, logs, rate, seconds, {"chunk_start": mode}, warmup=0.0)
+            q = run.pop("positions")[:, :ARM_DOF]
+            out[f"{rate:g} Hz {mode}"] = {
+                **boundary_steps(q, meta.t_chunk * per),
+                "kink": phase_curvature(q, meta.t_chunk * per, per), "rate_hz": rate,
+                "chunk_start": mode, "success": run["success"], "missed": run["missed"],
+                "holds": run["holds"]}
     return out
 
 

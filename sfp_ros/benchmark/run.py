@@ -57,8 +57,10 @@ def run(sections: tuple[str, ...], quick: bool, logs: Path) -> dict[str, Any]:
                 results["nodes"] = runs
                 results["nodes_config"] = nodes.nodes_configuration()
             if "boundaries" in sections:
-                results["boundaries"] = {"dds": nodes.boundary_runs(probe, logs, 6.0),
-                                         "lagging_arm": lagging_arm_boundaries()}
+                results["boundaries"] = {
+                    "dds": nodes.boundary_runs(probe, logs, 20.0 * max(scale, 0.3)),
+                    "lagging_arm": lagging_arm_boundaries(),
+                    "seconds": 20.0 * max(scale, 0.3), "seed": nodes.SEEDS[0]}
             if "bridge" in sections:
                 results["bridge"] = [nodes.bridge_run(probe, logs, w, h, 15.0 * max(scale, 0.4))
                                      for w, h in ((96, 96), (640, 480))]

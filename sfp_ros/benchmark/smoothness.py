@@ -97,13 +97,13 @@ def smoothness_run(rate: float, seconds: float) -> dict[str, Any]:
 def lagging_arm_boundaries() -> dict[str, Any]:
     """The same without DDS on an arm that lags its command (readings stay at the start
     pose while the command moves on, no filter): the lag step at each chunk start."""
-    from sfp_ros.control.streaming import ControlConfig, StreamingController
+    from sfp_ros.control.streaming import CHUNK_STARTS, ControlConfig, StreamingController
     from sfp_ros.evaluation.stream_metrics import boundary_steps
     from sfp_ros.robot.fr3 import FINGER_MAX, FR3ObservationRule, START_POSE
     loaded = shipped()
     out = {}
     joints = np.concatenate([START_POSE, [FINGER_MAX]])
-    for mode in ("measured", "blend"):
+    for mode in CHUNK_STARTS:
         controller = StreamingController(loaded.policy, loaded.meta,
                                          FR3ObservationRule(loaded.meta.observed_features, None),
                                          ControlConfig(chunk_start=mode), None)

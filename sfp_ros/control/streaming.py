@@ -9,9 +9,9 @@ Per tick:
   demo-step boundary           -> push the newest observation into the history (sampled
                                   plan_ahead early when sub-stepping, where the next chunk is
                                   planned on a worker thread)
-  chunk boundary               -> start the chunk from the measured state (state imitation;
-                                  its offset from the last command fades out over the chunk,
-                                  chunk_start) or the last command (action imitation)
+  chunk boundary               -> start the chunk from the measured state (state imitation)
+                                  or the last command (action imitation); the finished
+                                  chunk's flow fades into the new one (chunk_start)
   one next_action (one Euler sub-step for SFP) -> safety filter -> the setpoint to publish
 
 A reading that jumps faster than the arm can move, or an arm far from its last command, means
@@ -37,6 +37,9 @@ from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 from sfp_ros.robot.observation_rule import ObservationRule
 
 
+CHUNK_STARTS = ("crossfade", "blend", "measured")
+
+
 @dataclass(frozen=True)
 class ControlConfig:
     """Attributes:
@@ -49,12 +52,20 @@ class ControlConfig:
         max_tracking_error: arm further than this (rad) from the last command -> re-arm.
         rearm_ticks: after a fault, streaming resumes on the rearm_ticks-th valid tick in a
             row (and once braking has stopped).
-        chunk_start: how a state-imitation chunk joins the stream: "blend" (the flow starts
-            at the measured state, as trained; the offset from the last command is added to
-            its output and faded out over the chunk with a half cosine, so the stream has no
-            step at the boundary and ends the chunk on the measured-state flow) or
-            "measured" (the paper's execution: a step of the tracking lag every chunk).
-            Action imitation starts from the last command either way.
+        chunk_start: how a chunk joins the stream. "crossfade": the new chunk starts as
+            trained (state imitation: at the measured state; action imitation: at the last
+            command) while the finished chunk's flow is continued past its end (its
+            horizon is t_pred, it executed t_chunk); the stream cross-fades from the old
+            flow to the new over crossfade_actions actions with a half cosine, so neither
+            position nor velocity steps at a boundary (one more forward a tick meanwhile;
+            the first chunk after a start or a hold begins as "blend"). "blend" (state
+            imitation): the flow starts at the measured state and the offset from the last
+            command is added to its output and faded out over the chunk (no step, but a
+            kink: the velocity changes at once). "measured": the paper's execution, a step
+            of the tracking lag every chunk. Action imitation starts from the last command
+            with "blend" and "measured".
+        crossfade_actions: demo actions a crossfade lasts (1 .. min(t_chunk, t_pred -
+            t_chunk)).
         plan_ahead: when sub-stepping, observations are sampled and the next chunk planned
             (the observation encoded, SFP's FiLM conditioning computed) this long (s, rounded
             up to whole ticks, less than one demo step) before the chunk boundary, on a
@@ -69,7 +80,8 @@ class ControlConfig:
     max_stamp_offset: float = 0.5
     max_tracking_error: float = 0.3
     rearm_ticks: int = 3
-    chunk_start: str = "blend"
+    chunk_start: str = "crossfade"
+    crossfade_actions: int = 4
     plan_ahead: float = 0.005
 
     def __post_init__(self) -> None:
@@ -80,9 +92,11 @@ class ControlConfig:
                 raise ValueError(f"{name} must be > 0, got {value}")
         if self.substeps < 1 or self.rearm_ticks < 1:
             raise ValueError("substeps and rearm_ticks must be >= 1")
-        if self.chunk_start not in ("blend", "measured"):
-            raise ValueError(f"chunk_start must be 'blend' or 'measured', got "
+        if self.chunk_start not in CHUNK_STARTS:
+            raise ValueError(f"chunk_start must be one of {CHUNK_STARTS}, got "
                              f"{self.chunk_start!r}")
+        if self.crossfade_actions < 1:
+            raise ValueError(f"crossfade_actions must be >= 1, got {self.crossfade_actions}")
         if not (np.isfinite(self.plan_ahead) and self.plan_ahead >= 0):
             raise ValueError(f"plan_ahead must be >= 0, got {self.plan_ahead}")
 
@@ -194,6 +208,11 @@ class StreamingController:
         policy.set_substeps(config.substeps)  # also back to 1 after a faster controller
         self._lead = config.lead_ticks
         self._steps_per_chunk = policy.config.t_chunk * config.substeps
+        longest = min(policy.config.t_chunk, policy.config.t_pred - policy.config.t_chunk)
+        if config.chunk_start == "crossfade" and config.crossfade_actions > longest:
+            raise ValueError(f"crossfade_actions must be <= min(t_chunk, t_pred - t_chunk) = "
+                             f"{longest} for this policy, got {config.crossfade_actions}")
+        self._crossfade_ticks = config.crossfade_actions * config.substeps
         self._planner = ThreadPoolExecutor(1, "sfp-plan") if self._lead else None
         self._plan: Future | None = None
         self.stats = ControlStats()
@@ -214,6 +233,7 @@ class StreamingController:
         self._plan = None
         self._offset: np.ndarray | None = None  # blended chunk start: command - measured
         self._chunk_tick = 0
+        self._tail = None  # crossfade: the finished chunk's continuation (see chunk_start)
         self.fault: Hold | None = None  # the robot stopped itself: hold until it is cleared
         if self.filter is not None:
             self.filter.forget()  # unknown pose until the first reading
@@ -350,8 +370,11 @@ class StreamingController:
             state_start = self.meta.target == "state"
             start = torch.as_tensor(state if state_start else self.command,
                                     dtype=torch.float32, device=policy.device).unsqueeze(0)
-            self._offset = self.command - state if state_start and \
-                self.config.chunk_start == "blend" else None
+            mode = self.config.chunk_start
+            self._tail = policy.continuation() if mode == "crossfade" else None
+            if mode == "crossfade" and self._tail is None:
+                mode = "blend"  # the first chunk: nothing to fade from
+            self._offset = self.command - state if state_start and mode == "blend" else None
             self._chunk_tick = 0
             if self._plan is not None:  # planned ahead of the boundary
                 plan, self._plan = self._plan.result(), None
@@ -359,10 +382,17 @@ class StreamingController:
             else:
                 policy.begin_chunk(*self.history.tensors(policy.device), start)
         action = policy.next_action()[0].double().cpu().numpy()
+        self._chunk_tick += 1
         if self._offset is not None:
-            self._chunk_tick += 1
             fade = 0.5 * (1.0 + math.cos(math.pi * self._chunk_tick / self._steps_per_chunk))
             action = action + fade * self._offset
+        if self._tail is not None:
+            old = self._tail()[0].double().cpu().numpy()
+            fade = 0.5 * (1.0 + math.cos(math.pi * self._chunk_tick
+                                         / (self._crossfade_ticks + 1)))
+            action = fade * old + (1.0 - fade) * action
+            if self._chunk_tick == self._crossfade_ticks:
+                self._tail = None
         return action
 
     def _plan_chunk(self, scheduling: tuple[int, int], obs_state: torch.Tensor,
@@ -378,7 +408,7 @@ class StreamingController:
             self.stats.started[hold.key] = self.stats.started.get(hold.key, 0) + 1
         self.holding, self.hold, self._valid_ticks = True, hold, 0
         self.policy.clear_chunk()
-        self.history, self._plan = None, None
+        self.history, self._plan, self._tail = None, None, None
         if lost_pose:
             self.command = None
             if self.filter is not None:
@@ -405,7 +435,7 @@ class StreamingController:
         self.command = start
         self.history = ObservationHistory(self.meta.obs_horizon, self.meta.uses_image)
         self.policy.clear_chunk()
-        self._tick_index, self._plan = 0, None
+        self._tick_index, self._plan, self._tail = 0, None, None
         self.holding, self.hold = False, None
         self.stats.rearms += not self._first_start
         self._first_start = False

@@ -7,7 +7,7 @@ afford.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable, Iterator
 
 import torch
@@ -28,12 +28,15 @@ class IntegratorConfig:
         t_chunk: actions executed open loop per chunk; the chunk spans [0, t_chunk / t_pred].
         substeps: Euler sub-steps per action (dt = 1 / (t_pred * substeps)).
         sigma0: std of the initial noise at test time (0 gives deterministic execution).
+        overlap: actions past the chunk's end its flow can be continued for (a hand-over
+            into the next chunk, see continuation); at most t_pred - t_chunk.
     """
 
     t_pred: int = T_PRED
     t_chunk: int = T_CHUNK
     substeps: int = 1
     sigma0: float = 0.0
+    overlap: int = 0
 
     def __post_init__(self) -> None:
         if self.t_pred < 1:
@@ -44,6 +47,9 @@ class IntegratorConfig:
             raise ValueError(f"substeps must be >= 1, got {self.substeps}")
         if self.sigma0 < 0.0:
             raise ValueError(f"sigma0 must be >= 0, got {self.sigma0}")
+        if not 0 <= self.overlap <= self.t_pred - self.t_chunk:
+            raise ValueError(f"overlap must be in [0, t_pred - t_chunk = "
+                             f"{self.t_pred - self.t_chunk}], got {self.overlap}")
 
     @property
     def steps_per_chunk(self) -> int:
@@ -114,7 +120,7 @@ class StreamingIntegrator:
         times = self._times
         if times is None or times.dtype != cond.dtype or times.device != cond.device:
             times = torch.tensor([k / (c.t_pred * c.substeps)  # as self.t, exactly
-                                  for k in range(c.steps_per_chunk)],
+                                  for k in range((c.t_chunk + c.overlap) * c.substeps)],
                                  dtype=cond.dtype, device=cond.device)
             self._times = times
         return self.prepare(times, cond, cond.dtype)
@@ -149,6 +155,19 @@ class StreamingIntegrator:
             action = self.step()
             if self._step % self.config.substeps == 0:
                 yield action
+
+    def continuation(self) -> "StreamingIntegrator | None":
+        """The finished chunk's flow, integrated on past the chunk's end for ``overlap``
+        actions with the chunk's conditioning (None before a chunk finished); the next
+        chunk may start here meanwhile."""
+        c = self.config
+        if self._x is None or not self.chunk_done or c.overlap == 0:
+            return None
+        tail = StreamingIntegrator(self.flow, self.velocity,
+                                   replace(c, t_chunk=c.t_chunk + c.overlap, overlap=0))
+        tail._x, tail._cond, tail._step = self._x, self._cond, self._step
+        tail._chunk_step = self._chunk_step
+        return tail
 
     def state(self) -> Tensor:
         """The full flow state (B, S) (includes z for the latent variant)."""

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from sfp_ros.control.streaming import ControlConfig
+from sfp_ros.control.streaming import CHUNK_STARTS, ControlConfig
 from sfp_ros.policy.io import load_policy, read_meta
 from sfp_ros.robot.camera import parse_size
 from sfp_ros.robot.checkpoint_meta import CheckpointMeta
@@ -103,7 +103,7 @@ class EvalRun:
     control_rate: Hz (None: the demo rate; a multiple runs SFP Euler sub-steps).
     camera_frame / lens / timing: render another camera unit (h, w; fx, fy, cx, cy) or time
         the camera otherwise (None: as recorded, the D435 model).
-    chunk_start: how a state-imitation chunk joins the stream (ros-free only).
+    chunk_start: how a chunk joins the stream (ros-free only).
     video, video_size, video_dir: film the first ``video`` episodes into video_dir.
     allow_seed_overlap: evaluate on training seeds (not a result).
     """
@@ -231,9 +231,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--camera-lens", help="fx,fy,cx,cy (px): render another camera unit's "
                         "lens (its camera_info K) at --camera-size; frames are warped into "
                         "the trained camera as policy_node warps them")
-    parser.add_argument("--chunk-start", choices=("blend", "measured"),
-                        default=ControlConfig.chunk_start, help="how a state-imitation chunk "
-                        "joins the stream (policy_node's chunk_start; ros-free only)")
+    parser.add_argument("--chunk-start", choices=CHUNK_STARTS,
+                        default=ControlConfig.chunk_start, help="how a chunk joins the "
+                        "stream (policy_node's chunk_start; ros-free only)")
     parser.add_argument("--logs", type=Path, help="node logs of --transport dds")
     parser.add_argument("--allow-seed-overlap", action="store_true",
                         help="evaluate on seeds the checkpoint was trained on (not a result)")

@@ -92,3 +92,29 @@ def boundary_steps(q: np.ndarray, steps_per_chunk: int, first: int = 0) -> dict[
     return {"boundary_median": float(np.median(b)), "boundary_p90": float(np.percentile(b, 90)),
             "in_chunk_median": float(np.median(c)), "ratio": float(np.median(b) / np.median(c)),
             "boundaries": int(b.size)}
+
+
+def phase_curvature(q: np.ndarray, steps_per_chunk: int, substeps: int = 1, first: int = 0
+                    ) -> dict[str, float]:
+    """Chunk-boundary kinks: the mean |Δ²q| (max over joints, rad) of the setpoints by
+    their phase in the chunk. A boundary (the first tick b of a chunk, b - first a multiple
+    of steps_per_chunk) bends the stream at b - 1 and b: "boundary" is the larger of those
+    two phases' means. "other" is the mean over the same two phases of every other demo
+    step in the chunk (with substeps > 1 the flow bends at every demo-step knot of the
+    piecewise-linear trajectories it learned, chunk boundary or not), so ratio says how
+    much more a chunk boundary bends the stream than a demo step inside a chunk does."""
+    q = np.asarray(q, dtype=np.float64)
+    demo_steps = steps_per_chunk // substeps
+    if steps_per_chunk % substeps or demo_steps < 3:
+        raise ValueError("need a whole number of demo steps a chunk, at least 3")
+    bend = np.abs(q[2:] - 2.0 * q[1:-1] + q[:-2]).max(axis=1)  # centred on ticks 1..n-2
+    phase = (np.arange(1, len(q) - 1) - first) % steps_per_chunk
+    if len(bend) < 2 * steps_per_chunk:
+        raise ValueError("stream too short: need two chunks")
+    means = np.array([bend[phase == p].mean() for p in range(steps_per_chunk)])
+    knots = np.arange(1, demo_steps) * substeps  # first ticks of the chunk's demo steps
+    boundary = max(means[steps_per_chunk - 1], means[0])
+    other = float(np.mean([max(means[k - 1], means[k]) for k in knots])) \
+        if substeps > 1 else float(means[1:steps_per_chunk - 1].mean())
+    return {"boundary": float(boundary), "other": other, "ratio": float(boundary / other),
+            "worst_phase_ratio": float(means.max() / means.mean())}

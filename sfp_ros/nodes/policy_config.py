@@ -33,7 +33,8 @@ class PolicyNodeConfig:
             between this PC and the controller's cannot reject it) or "now" (this node's
             clock is the start time; the JTC rejects a trajectory that ends in its past).
         stale_timeout, image_stale_timeout, max_stamp_offset, max_tracking_error,
-            rearm_ticks, chunk_start, plan_ahead: the streaming controller's (ControlConfig's
+            rearm_ticks, chunk_start, crossfade_actions, plan_ahead: the streaming
+            controller's (ControlConfig's
             fields, defaults and documentation; control() passes them on by name).
         timing: "deadline" (ticks at absolute steady-clock deadlines, messages handled in
             between in the same thread) or "timer" (an rclpy timer; always on sim time,
@@ -82,6 +83,7 @@ class PolicyNodeConfig:
     max_tracking_error: float = ControlConfig.max_tracking_error
     rearm_ticks: int = ControlConfig.rearm_ticks
     chunk_start: str = ControlConfig.chunk_start
+    crossfade_actions: int = ControlConfig.crossfade_actions
     plan_ahead: float = ControlConfig.plan_ahead
     timing: str = "deadline"
     spin_wait: float = SPIN_WAIT

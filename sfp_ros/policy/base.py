@@ -11,7 +11,7 @@ Time to first action is therefore begin_chunk + one next_action for every method
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Callable
 
 import torch
 from torch import Tensor, nn
@@ -143,6 +143,21 @@ class Policy(nn.Module):
     def chunk_done(self) -> bool:
         raise NotImplementedError
 
+    @torch.no_grad()
+    def continuation(self) -> Callable[[], Tensor] | None:
+        """The chunk just finished, continued past its end (its horizon is t_pred, it
+        executes t_chunk): a function giving its next setpoint (B, D, raw) each call, for
+        (t_pred - t_chunk) * substeps calls, while the next chunk runs; None when no chunk
+        has finished. For a velocity-continuous hand-over between chunks."""
+        tail = self.tail()
+        if tail is None:
+            return None
+        return lambda: self.action_normalizer.unnormalize(tail())
+
+    def tail(self) -> Callable[[], Tensor] | None:
+        """continuation in normalised units."""
+        raise NotImplementedError
+
     def forwards_per_chunk(self) -> int:
         """Head forwards spent per chunk (for latency reports)."""
         raise NotImplementedError
@@ -182,6 +197,13 @@ class ChunkPolicy(Policy):
     @property
     def chunk_done(self) -> bool:
         return self._chunk is None or self._index >= self.config.t_chunk
+
+    def tail(self) -> Callable[[], Tensor] | None:
+        """The generated actions past the executed ones (free: they exist already)."""
+        if self._chunk is None or not self.chunk_done:
+            return None
+        rest = iter(self._chunk[:, self.config.t_chunk:].unbind(1))
+        return lambda: next(rest)
 
     def flat(self, trajectory: Tensor) -> Tensor:
         """Future knots (B, T_pred + 1, D) -> (B, T_pred * D), the chunk being modelled."""

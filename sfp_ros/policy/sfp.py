@@ -5,7 +5,7 @@ One next_action() = one Euler step = one network forward.
 """
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 import torch
 from torch import Tensor
@@ -36,17 +36,16 @@ class StreamingFlowPolicy(Policy):
         self.net = VelocityMLP(VelocityNetConfig(
             state_dim=self.flow.state_dim(c.action_dim), cond_dim=self.cond_dim,
             hidden_dim=c.hidden_dim, num_blocks=c.num_blocks))
-        self.integrator = StreamingIntegrator(
-            self.flow, self.net,
-            IntegratorConfig(t_pred=c.t_pred, t_chunk=c.t_chunk, substeps=p["substeps"]),
-            prepare=self.net.prepare_chunk)
+        self.set_substeps(p["substeps"])
 
     def set_substeps(self, substeps: int) -> None:
-        """Euler sub-steps per demo action, for a control loop faster than the demo rate."""
+        """Euler sub-steps per demo action, for a control loop faster than the demo rate
+        (the flow is prepared for the whole horizon, so a chunk can be continued)."""
         c = self.config
         self.integrator = StreamingIntegrator(
             self.flow, self.net,
-            IntegratorConfig(t_pred=c.t_pred, t_chunk=c.t_chunk, substeps=substeps),
+            IntegratorConfig(t_pred=c.t_pred, t_chunk=c.t_chunk,
+                             substeps=substeps, overlap=c.t_pred - c.t_chunk),
             prepare=self.net.prepare_chunk)
 
     def loss(self, cond: Tensor, trajectory: Tensor) -> Tensor:
@@ -76,6 +75,11 @@ class StreamingFlowPolicy(Policy):
     @property
     def chunk_done(self) -> bool:
         return self.integrator.chunk_done
+
+    def tail(self) -> Callable[[], Tensor] | None:
+        """The finished chunk's flow integrated on (one Euler sub-step, one forward, a call)."""
+        tail = self.integrator.continuation()
+        return None if tail is None else tail.step
 
     def forwards_per_chunk(self) -> int:
         return self.integrator.config.steps_per_chunk
