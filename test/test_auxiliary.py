@@ -1,4 +1,5 @@
-"""The training-only task-feature target of camera policies (sfp_ros.policy.auxiliary)."""
+"""The training-only targets of camera policies' image encoders (sfp_ros.policy.auxiliary):
+the simulator's task features, or the keypoint any recording holds."""
 import numpy as np
 import pytest
 import torch
@@ -7,9 +8,11 @@ from sfp_ros.core.checkpoint import load_checkpoint
 from sfp_ros.core.normalizer import MinMaxNormalizer
 from sfp_ros.policy.auxiliary import FeatureAuxiliary
 from sfp_ros.policy.base import PolicyConfig
-from sfp_ros.policy.dataset import DatasetConfig, WindowDataset, fr3_episode_arrays
+from sfp_ros.policy.dataset import (DatasetConfig, WindowDataset, demo_keypoint,
+                                    fr3_episode_arrays)
 from sfp_ros.policy.encoders import EncoderConfig
 from sfp_ros.policy.io import build_policy
+from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 from sfp_ros.policy.train import TrainConfig, train
 from sfp_ros.recording.arrays import EpisodeArrays
 from sfp_ros.recording.episode import read_folder
@@ -35,7 +38,7 @@ def test_the_auxiliary_target_teaches_the_encoder_to_locate_an_object():
     """Held-out episodes: the head locates the square to well under a pixel after training,
     from an error of several pixels before (the gradient reaches the CNN)."""
     rng = np.random.default_rng(0)
-    config = DatasetConfig(obs_horizon=2, t_pred=4, image=True, aux_features=True)
+    config = DatasetConfig(obs_horizon=2, t_pred=4, image=True, aux_target="task_features")
     data = WindowDataset(_square_episodes(48, rng), config)
     held_out = WindowDataset(_square_episodes(16, rng), config)
     encoder = EncoderConfig(obs_dim=2, obs_horizon=2, image_shape=data.image_shape,
@@ -62,26 +65,53 @@ def test_aux_windows_carry_the_recorded_features_and_the_checkpoint_has_no_head(
     collect(["--task", "reach", "--episodes", "2", "--width", "32", "--height", "24",
              "--out", str(tmp_path)])
     episode = read_folder(tmp_path / "reach", load_images=True)[0]
-    config = DatasetConfig(image=True, features=False, aux_features=True, image_size=(16, 16))
-    arrays = fr3_episode_arrays(episode, config)
-    assert arrays.obs.shape[1] == 8  # joints + gripper: the features are no input
-    windows = WindowDataset([arrays], config)
     goal = episode.features[0]
-    np.testing.assert_allclose(windows.aux.numpy(), np.broadcast_to(goal, windows.aux.shape),
-                               atol=1e-6)  # the reach goal stands still
+    for target, atol in (("task_features", 1e-6), ("keypoint", 0.02)):
+        config = DatasetConfig(image=True, features=False, aux_target=target,
+                               image_size=(16, 16))
+        arrays = fr3_episode_arrays(episode, config)
+        assert arrays.obs.shape[1] == 8  # joints + gripper: the features are no input
+        windows = WindowDataset([arrays], config)
+        # the reach goal stands still, and the demonstration ends there (within 2 cm)
+        aux = windows.aux.numpy()[..., :3]
+        np.testing.assert_allclose(aux, np.broadcast_to(goal, aux.shape), atol=atol)
 
-    def run(name, aux_weight):
+    def run(name, **kwargs):
         path = train(TrainConfig(data=str(tmp_path / "reach"), out=str(tmp_path / name),
                                  steps=3, batch_size=4, hidden_dim=16, image=True,
                                  features=False, val_episodes=1, image_size="16x16",
-                                 aux_weight=aux_weight))
+                                 **kwargs))
         return load_checkpoint(path)
 
-    with_aux, without = run("aux", 1.0), run("plain", 0.0)
+    with_aux, without = run("aux", aux_weight=1.0), run("plain")
     assert sorted(with_aux.tensors) == sorted(without.tensors)
     training = with_aux.config["training"]
-    assert len(training["aux_val_rmse"]) == 3 and training["aux_final_loss"] > 0
-    assert with_aux.config["dataset"]["aux_features"] is True
+    assert len(training["aux_val_rmse"]) == 5 and training["aux_final_loss"] > 0  # x y z, yaw
+    meta = CheckpointMeta.from_dict(with_aux.config)
+    assert meta.aux_target == "keypoint" and meta.simulator_only == ()
+    privileged = CheckpointMeta.from_dict(
+        run("sim", aux_weight=1.0, aux_target="task_features").config)
+    assert privileged.simulator_only == ("/sfp/task_features",)
+
+
+def test_a_pick_demonstration_s_keypoint_is_where_the_gripper_closed_on_the_cube(tmp_path):
+    """Any recording locates its object: the TCP where the gripper first closed, by
+    forward kinematics of the joint states, lies at the cube the simulator put there."""
+    collect(["--task", "pick_lift", "--episodes", "1", "--width", "32", "--height", "24",
+             "--out", str(tmp_path)])
+    episode = read_folder(tmp_path / "pick_lift", load_images=True)[0]
+    config = DatasetConfig(image=True, aux_target="keypoint", image_size=(16, 16))
+    assert not config.reads_features  # nothing the simulator alone publishes
+    keypoint = fr3_episode_arrays(episode, config).features
+    cube = episode.features[0]  # x, y, z, cos 4 yaw, sin 4 yaw
+    assert np.ptp(keypoint, axis=0).max() == 0.0  # one per demonstration
+    assert np.linalg.norm(keypoint[0, :2] - cube[:2]) < 0.01, (keypoint[0], cube)
+    assert abs(keypoint[0, 2] - cube[2]) < 0.03, (keypoint[0], cube)
+    # the hand turned to the cube's faces: its yaw from the start pose is the cube's (mod 90°)
+    start = demo_keypoint(episode.joint_positions[:1, :7], np.ones(1))
+    turned = np.arctan2(keypoint[0, 4], keypoint[0, 3]) - np.arctan2(start[4], start[3])
+    off = np.angle(np.exp(1j * (4 * turned - np.arctan2(cube[4], cube[3]))))
+    assert abs(off) < 0.2, (turned, cube)
 
 
 def test_aux_weight_needs_an_image_policy():

@@ -36,7 +36,7 @@ def test_record_by_teleop_and_by_hand_train_on_it_and_run_trials(tmp_path):
                              image=True, depth=True, image_size="16x16", steps=5,
                              batch_size=8, hidden_dim=16, val_episodes=1))
     meta = read_meta(path)
-    assert meta.uses_features is False and meta.aux_features is False  # pixels + joints
+    assert meta.simulator_only == ()  # pixels + joints
     from sfp_ros.evaluation.dds import run_dds_episodes
     results, diagnostics, codes, _ = run_dds_episodes(
         "reach", path, 1, 7200, tmp_path / "logs_trials", bridge_params=CAMERA)

@@ -34,13 +34,19 @@ def node_run(probe: TopicProbe, logs: Path, rate: float, seconds: float,
              extra: dict | None = None, warmup: float = 2.0,
              bridge: dict | None = None) -> dict[str, Any]:
     """Bridge + policy_node (defaults of config/sim.yaml, setpoints stamped at publish) for
-    ``seconds`` after ``warmup``; the stream as the probe received it."""
+    ``seconds`` after ``warmup``; the stream as the probe received it. warmup 0: from the
+    very first setpoint (the node is activated once the probe has its publisher, so the
+    stream's ticks count from the first chunk's start)."""
     params = {"control_rate": rate, "trajectory_stamp": "now", **(extra or {})}
+    if warmup == 0:
+        params["autostart"] = False
     tag = f"{rate:g}hz" + "".join(f"_{v}" for v in (extra or {}).values())
     probe.diagnostics.clear()
     probe.success, start = False, len(probe.setpoints)
     procs = _start_nodes(logs, tag, {"seed": SEEDS[0], **(bridge or {})}, params)
     try:
+        if warmup == 0:
+            _activate_once_heard(probe)
         if not probe.wait(lambda: len(probe.setpoints) > start, 90.0):
             raise RuntimeError(f"no setpoints at {rate:g} Hz; see {logs}/{tag}_policy.log")
         time.sleep(warmup)
@@ -64,6 +70,21 @@ def node_run(probe: TopicProbe, logs: Path, rate: float, seconds: float,
            "success": probe.success}
     out["positions"] = np.array([s.value for s in stream])
     return out
+
+
+def _activate_once_heard(probe: TopicProbe) -> None:
+    """Configure policy_node, wait until the probe has discovered its setpoint publisher
+    (a reliable stream loses what is published before the reader is matched), activate."""
+    from lifecycle_msgs.msg import Transition
+    from sfp_ros.evaluation.probe import SETTLE_S
+    from sfp_ros.robot import topics
+    if not probe.transition(Transition.TRANSITION_CONFIGURE):
+        raise RuntimeError("policy_node refused to configure")
+    if not probe.wait(lambda: probe.node.count_publishers(topics.SETPOINT) > 0, 30.0):
+        raise RuntimeError("policy_node's setpoint publisher never appeared")
+    time.sleep(SETTLE_S)
+    if not probe.transition(Transition.TRANSITION_ACTIVATE):
+        raise RuntimeError("policy_node refused to activate")
 
 
 def nodes_configuration() -> dict[str, Any]:

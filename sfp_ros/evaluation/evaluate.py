@@ -197,7 +197,9 @@ def observation_kind(meta: CheckpointMeta) -> str:
     seen = [("camera colour + depth" if meta.image_channels == 4 else "camera colour")] \
         if meta.uses_image else []
     seen.append("privileged state" if meta.uses_features else "joint state")
-    trained = " (object pose as a training target)" if meta.aux_features else ""
+    trained = {"task_features": " (object pose as a training target)",
+               "keypoint": " (demonstrated keypoint as a training target)"
+               }.get(meta.aux_target, "")
     return ", ".join(seen) + trained
 
 

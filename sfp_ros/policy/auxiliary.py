@@ -41,7 +41,7 @@ class FeatureAuxiliary(nn.Module):
     def forward(self, batch: Batch) -> tuple[Tensor, dict[str, Tensor]]:
         """(policy loss + weight * auxiliary loss, both parts detached: "policy", "aux")."""
         if batch.aux is None:
-            raise ValueError("the batch has no task features (DatasetConfig.aux_features)")
+            raise ValueError("the batch has no auxiliary target (DatasetConfig.aux_target)")
         cond, predicted = self.frame_predictions(batch)
         loss = self.policy.loss(cond, self.policy.action_normalizer.normalize(batch.trajectory))
         aux = F.mse_loss(predicted, self.normalizer.normalize(batch.aux))

@@ -28,6 +28,9 @@ from sfp_ros.robot.fr3 import (ARM_DOF, ARM_JOINTS, FINGER_JOINTS, FR3, measured
 TARGETS = ("state", "action")
 
 
+AUX_TARGETS = ("", "task_features", "keypoint")
+
+
 @dataclass(frozen=True)
 class DatasetConfig:
     """Attributes:
@@ -43,8 +46,13 @@ class DatasetConfig:
         image_size: (h, w) network input: recorded frames go through the camera pipeline
             policy_node applies to the live stream (sfp_ros.robot.camera.fit_image: centre
             crop to the aspect, area resize); None keeps the recorded size.
-        aux_features: windows also carry the task features at each observation step as
-            training-only targets (Batch.aux), never as an input.
+        aux_target: a training-only target for the image encoder at each observation step
+            (Batch.aux), never an input: "task_features" (the simulator's
+            /sfp/task_features: a robot has none), "keypoint" (where the demonstration
+            went, from its own joint states: the TCP position and yaw by forward kinematics
+            where the gripper first closed, else at the episode's end; any recording has
+            it) or
+            "" (none).
     """
 
     obs_horizon: int = OBS_HORIZON
@@ -55,13 +63,16 @@ class DatasetConfig:
     demo_hz: float | None = None
     image_size: tuple[int, int] | None = None
     depth: bool = False
-    aux_features: bool = False
+    aux_target: str = ""
 
     def __post_init__(self) -> None:
         if self.depth and not self.image:
             raise ValueError("depth is a channel of the image: set image too")
-        if self.aux_features and not self.image:
-            raise ValueError("aux_features are targets for the image encoder: set image too")
+        if self.aux_target not in AUX_TARGETS:
+            raise ValueError(f"aux_target must be one of {AUX_TARGETS}, got "
+                             f"{self.aux_target!r}")
+        if self.aux_target and not self.image:
+            raise ValueError("aux_target is a target for the image encoder: set image too")
         if self.obs_horizon < 1 or self.t_pred < 1:
             raise ValueError("obs_horizon and t_pred must be >= 1")
         if self.image_size is not None:
@@ -70,6 +81,11 @@ class DatasetConfig:
                 raise ValueError(f"image_size must be (h, w) >= 8, got {self.image_size}")
         if self.target not in TARGETS:
             raise ValueError(f"target must be one of {TARGETS}, got {self.target!r}")
+
+    @property
+    def reads_features(self) -> bool:
+        """Whether training reads the simulator's /sfp/task_features (input or target)."""
+        return self.features or self.aux_target == "task_features"
 
 
 @dataclass
@@ -123,13 +139,13 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
     if config.image and not len(arrival):
         raise ValueError(f"{episode.path}: needs colour images")
     at = step_times(episode, demo_hz, arrival if config.image else None,
-                    episode.feature_time if config.features or config.aux_features else None)
+                    episode.feature_time if config.reads_features else None)
     joints = newest_before(episode.joint_time, at, "joint state", episode.path)
     arm = episode.joint_positions[joints][:, [names.index(n) for n in ARM_JOINTS]]
     opening = [FR3.gripper_opening(f)
                for f in episode.joint_positions[joints, names.index(FINGER_JOINTS[0])]]
     features = None
-    if config.features or config.aux_features:
+    if config.reads_features:
         features = episode.features[newest_before(episode.feature_time, at, "task feature",
                                                   episode.path)]
     obs = np.stack([observation_vector(arm[i], opening[i],
@@ -163,7 +179,30 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
     return EpisodeArrays(obs=obs, state=state, actions=actions, images=images,
                          metadata={**episode.metadata, "control_hz": demo_hz,
                                    "path": str(episode.path), **camera},
-                         features=features if config.aux_features else None)
+                         features=_aux(config, features, arm, actions))
+
+
+def _aux(config: DatasetConfig, features: np.ndarray | None, arm: np.ndarray,
+         actions: np.ndarray) -> np.ndarray | None:
+    """The aux_target at each step (None without one)."""
+    if config.aux_target == "task_features":
+        return features
+    if config.aux_target == "keypoint":
+        return np.tile(demo_keypoint(arm, actions[:, ARM_DOF]), (len(arm), 1))
+    return None
+
+
+def demo_keypoint(arm: np.ndarray, gripper: np.ndarray) -> np.ndarray:
+    """Where a demonstration went (5,): the TCP position (m, base frame) and the cos / sin of
+    its yaw about the base z axis, at the first step whose gripper command closes (< 0.5)
+    after an open one, else at its last step: a reach ends at its goal, a pick closes on
+    its object, turned to it."""
+    from sfp_ros.robot.kinematics import FR3Kinematics
+    closing = np.flatnonzero((gripper[1:] < 0.5) & (gripper[:-1] >= 0.5))
+    step = int(closing[0]) + 1 if len(closing) else len(arm) - 1
+    pose = FR3Kinematics().tcp_pose(arm[step])
+    yaw = np.arctan2(pose.rotation[1, 0], pose.rotation[0, 0])
+    return np.concatenate([pose.translation, [np.cos(yaw), np.sin(yaw)]])
 
 
 def _fitted_frames(episode: Episode, frames: np.ndarray, config: DatasetConfig
@@ -243,11 +282,11 @@ class WindowDataset:
                 if episode.images is None or len(episode.images) < steps:
                     raise ValueError(f"episode {episode.metadata} needs one image per step")
                 image_windows.append(episode.images[:steps][obs_idx])
-            if config.aux_features:
+            if config.aux_target:
                 if episode.features is None or len(episode.features) < steps:
-                    raise ValueError(f"episode {episode.metadata.get('path', '')} has no task "
-                                     "features per step: aux_features needs recordings "
-                                     "with them (the simulator's)")
+                    raise ValueError(f"episode {episode.metadata.get('path', '')} has no "
+                                     f"{config.aux_target} per step (aux_target "
+                                     "task_features needs the simulator's recordings)")
                 aux_windows.append(episode.features[:steps][obs_idx])
         self.obs_state = torch.as_tensor(np.concatenate(obs_windows), dtype=torch.float32)
         self.trajectory = torch.as_tensor(np.concatenate(traj_windows), dtype=torch.float32)
@@ -256,7 +295,7 @@ class WindowDataset:
             images = np.concatenate(image_windows)  # (N, H, h, w, C)
             self.image = torch.as_tensor(images).permute(0, 1, 4, 2, 3).contiguous()
         self.aux = torch.as_tensor(np.concatenate(aux_windows), dtype=torch.float32) \
-            if config.aux_features else None
+            if config.aux_target else None
 
     def __len__(self) -> int:
         return self.obs_state.shape[0]

@@ -33,7 +33,8 @@ from sfp_ros.core.horizons import OBS_HORIZON, T_CHUNK, T_PRED
 from sfp_ros.core.normalizer import MinMaxNormalizer
 from sfp_ros.policy.auxiliary import FeatureAuxiliary
 from sfp_ros.policy.base import Policy, PolicyConfig
-from sfp_ros.policy.dataset import DatasetConfig, WindowDataset, fr3_episode_arrays
+from sfp_ros.policy.dataset import (AUX_TARGETS, DatasetConfig, WindowDataset,
+                                    fr3_episode_arrays)
 from sfp_ros.recording.arrays import EpisodeArrays, read_array_folder
 from sfp_ros.policy.encoders import EncoderConfig
 from sfp_ros.policy.io import build_policy, save_policy
@@ -62,8 +63,10 @@ class TrainConfig:
             by the pipeline policy_node applies to the camera (None: the recorded size).
         image_shift: random-shift augmentation of the images, pixels (0: none).
         aux_weight: weight of a training-only target for the image encoder: each frame's
-            embedding regresses the recorded task features (sfp_ros.policy.auxiliary);
-            0: off. Needs image and recordings with task features (the simulator's).
+            embedding regresses aux_target (sfp_ros.policy.auxiliary); 0: off. Needs image.
+        aux_target: "keypoint" (where each demonstration went, by forward kinematics of
+            its own joint states: any recording has it) or "task_features" (the
+            simulator's object pose: a robot has none).
         steps, batch_size, lr, weight_decay, warmup_steps, ema_decay: optimisation.
         hidden_dim, num_blocks: head size (same for every method).
         episodes: train and validate on the first this many episodes only (0: all).
@@ -90,6 +93,7 @@ class TrainConfig:
     image_size: str | None = None
     image_shift: int = 0
     aux_weight: float = 0.0
+    aux_target: str = "keypoint"
     steps: int = 3000
     batch_size: int = 256
     lr: float = 1e-3
@@ -118,6 +122,9 @@ class TrainConfig:
             raise ValueError("steps, batch_size and lr must be positive")
         if not 0.0 <= self.ema_decay < 1.0:
             raise ValueError(f"ema_decay must be in [0, 1), got {self.ema_decay}")
+        if self.aux_target not in AUX_TARGETS[1:]:
+            raise ValueError(f"aux_target must be one of {AUX_TARGETS[1:]}, got "
+                             f"{self.aux_target!r}")
         if self.aux_weight < 0 or (self.aux_weight and not self.image):
             raise ValueError(f"aux_weight must be >= 0 and needs image: true, got "
                              f"{self.aux_weight} with image {self.image}")
@@ -415,7 +422,7 @@ def checkpoint_meta(config: TrainConfig, method: str, dcfg: DatasetConfig,
         obs_dim=data.obs_dim, features_dim=data.obs_dim - data.action_dim,
         image_shape=data.image_shape, obs_horizon=dcfg.obs_horizon, t_pred=dcfg.t_pred,
         target=dcfg.target, uses_image=dcfg.image, uses_features=dcfg.features,
-        aux_features=dcfg.aux_features, depth=dcfg.depth,
+        aux_target=dcfg.aux_target, depth=dcfg.depth,
         arm_joints=ARM_JOINTS if fr3 else None,  # what policy_node checks on the robot
         gripper_joint=FINGER_JOINTS[0] if fr3 else None,
         camera_k=camera_intrinsics(episodes) if config.image else None,
@@ -460,7 +467,7 @@ def dataset_config(config: TrainConfig) -> DatasetConfig:
                          target=variant(config.variant).target, image=config.image,
                          features=features, demo_hz=config.demo_hz,
                          image_size=config.input_size(), depth=config.depth,
-                         aux_features=config.aux_weight > 0)
+                         aux_target=config.aux_target if config.aux_weight > 0 else "")
 
 
 def read_recordings(folder: str, config: DatasetConfig, limit: int | None,

@@ -20,8 +20,9 @@ class EpisodeArrays:
         actions: (N, D) commanded actions per step.
         images: (N, h, w, 3) uint8, or None.
         metadata: task, control_hz, seed, ...
-        features: (N, F) recorded task features (object pose) per step, kept apart from obs
-            as training-only targets (DatasetConfig.aux_features), or None.
+        features: (N, F) the training-only target per step (DatasetConfig.aux_target: the
+            recorded task features, or the demonstration's keypoint), kept apart from obs;
+            or None.
     """
 
     obs: np.ndarray

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from sfp_ros.core.horizons import T_CHUNK
+from sfp_ros.robot import topics
 
 
 def euler_substeps(control_rate: float, demo_hz: float, method: str) -> int:
@@ -35,7 +36,9 @@ class CheckpointMeta:
         obs_dim: observation size = features_dim task features + the action-space state.
         image_shape: (C, h, w) of the network's image input, or None.
         obs_horizon, t_pred, target: the training windows (target "state" or "action").
-        uses_image, uses_features, aux_features, depth: what the observation holds.
+        uses_image, uses_features, depth: what the observation holds.
+        aux_target: the image encoder's training-only target ("": none, "task_features":
+            the simulator's object pose, "keypoint": from the demonstration itself).
         arm_joints, gripper_joint: the robot's joint names (None: not an FR3 checkpoint).
         camera_k: the camera matrix of the network's input; camera_frame: (h, w) recorded;
         camera_timing: the simulated camera's {"rate", "latency"} (None: a real camera's).
@@ -56,7 +59,7 @@ class CheckpointMeta:
     target: str
     uses_image: bool
     uses_features: bool
-    aux_features: bool = False
+    aux_target: str = ""
     depth: bool = False
     arm_joints: tuple[str, ...] | None = None
     gripper_joint: str | None = None
@@ -89,7 +92,8 @@ class CheckpointMeta:
                 obs_horizon=int(dataset["obs_horizon"]), t_pred=int(dataset["t_pred"]),
                 target=str(dataset["target"]), uses_image=bool(dataset["image"]),
                 uses_features=bool(dataset["features"]),
-                aux_features=bool(dataset.get("aux_features", False)),
+                aux_target=str(dataset.get("aux_target")  # older files: a flag
+                               or ("task_features" if dataset.get("aux_features") else "")),
                 depth=bool(dataset.get("depth", False)),
                 arm_joints=tuple(robot["arm_joints"]) if robot.get("arm_joints") else None,
                 gripper_joint=robot.get("gripper_joint"),
@@ -119,6 +123,13 @@ class CheckpointMeta:
         return {"robot": robot, "dataset": dict(self.dataset), "task": self.task,
                 "variant": self.variant,
                 "training": {**self.training, "episode_seeds": list(self.episode_seeds)}}
+
+    @property
+    def simulator_only(self) -> tuple[str, ...]:
+        """Topics training read that only the simulator publishes (as an input or as a
+        target): a robot user cannot train this checkpoint on their own recordings."""
+        seen = self.uses_features or self.aux_target == "task_features"
+        return (topics.FEATURES,) if seen else ()
 
     @property
     def observed_features(self) -> int | None:
