@@ -50,3 +50,17 @@ def test_bad_files_raise_checkpoint_error(tmp_path):
     save_file({"w": torch.zeros(2)}, str(foreign))
     with pytest.raises(CheckpointError, match="is not an"):
         load_checkpoint(foreign)
+
+
+def test_the_shipped_camera_checkpoints_were_trained_on_what_a_robot_records():
+    """A user must be able to train what we ship on their own recordings: no shipped camera
+    checkpoint read a simulator-only topic (as an input or as a training target); only the
+    privileged state checkpoint does, and it says so."""
+    from sfp_ros.checkpoints import (PICK_LIFT_CHECKPOINT, PRIVILEGED_CHECKPOINT,
+                                     SHIPPED_CHECKPOINT)
+    from sfp_ros.policy.io import read_meta
+    for path in (SHIPPED_CHECKPOINT, PICK_LIFT_CHECKPOINT):
+        meta = read_meta(path)
+        assert meta.uses_image and meta.simulator_only == (), (path.name, meta.simulator_only)
+        assert meta.aux_target == "keypoint", path.name  # the recipe README documents
+    assert read_meta(PRIVILEGED_CHECKPOINT).simulator_only == ("/sfp/task_features",)

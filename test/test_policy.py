@@ -165,6 +165,33 @@ def test_sfp_streams_one_forward_per_action_and_starts_at_the_given_state(monkey
     assert torch.all((first - start).abs() < 1.0)
 
 
+def test_a_chunk_method_sub_steps_linearly_and_hands_over_what_it_generated_past_the_chunk():
+    """At 3 ticks a demo action, a chunk method reaches each generated action linearly over
+    three ticks from the previous one (the first from the start), with no forward after
+    the plan; its continuation is the rest of the same chunk, past t_chunk, while the next
+    chunk runs."""
+    policy, data = _policy("regression")
+    policy.eval().reset(0)
+    start = data.trajectory[:1, 0]
+    plan = policy.plan(data.obs_state[:1], None)  # (1, t_pred, D) normalised
+    chunk = torch.cat([start, policy.action_normalizer.unnormalize(plan[0])])
+    policy.set_substeps(3)
+    policy.begin_planned(plan, start)
+    stream = [policy.next_action()[0] for _ in range(12)]
+    assert policy.chunk_done
+    for tick, action in enumerate(stream):
+        i, j = divmod(tick, 3)
+        expected = chunk[i] + (chunk[i + 1] - chunk[i]) * (j + 1) / 3
+        assert torch.allclose(action, expected, atol=1e-5), tick
+    tail = policy.continuation()
+    policy.begin_chunk(data.obs_state[1:2], None, data.trajectory[1:2, 0])  # the next one
+    rest = [tail()[0] for _ in range(12)]  # t_pred 8 - t_chunk 4 actions, 3 ticks each
+    assert torch.allclose(rest[2], chunk[5], atol=1e-5)
+    assert torch.allclose(rest[-1], chunk[8], atol=1e-5)
+    with pytest.raises(StopIteration):
+        tail()
+
+
 def test_ddim_runs_the_ddpm_checkpoint_with_ten_steps(tmp_path):
     policy, data = _policy("dp_ddpm")
     path = save_policy(tmp_path / "dp.safetensors", policy, _meta(data, "dp_ddpm"))

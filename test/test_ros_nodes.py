@@ -344,3 +344,37 @@ def test_dds_evaluation_of_the_shipped_checkpoint(tmp_path):
     assert summary["successes"] >= 4, summary["failures"]
     assert summary["holds"] == 0, summary["hold_reasons"]
     assert summary["would_be_reflexes"] == "0"
+    # the motion as a listener saw it: a 10 Hz stream, the arm measured from /joint_states
+    assert 0.5 < summary["completion_s_mean"] < 5.0 and summary["missed_ticks"] <= 2
+    assert 100.0 <= summary["interval_ms_max"] < 300.0
+    # the arm answers each new 10 Hz setpoint with an acceleration spike (the JTC's velocity
+    # corner, tracked by the effort interface's PD): far above the setpoints' own
+    assert summary["arm_acceleration_p99"] > 0.0 and summary["setpoint_jerk_p99"] > 0.0
+    assert summary["arm_jerk_p99"] > summary["setpoint_jerk_p99"]
+
+
+def test_chunk_methods_run_in_policy_node_at_100_hz_over_dds(tmp_path):
+    """The baselines run in the loop that runs as SFP does: regression and DP-DDPM
+    checkpoints (tiny, a few steps: their success is not the point) through the installed
+    policy_node at 100 Hz, their actions reached linearly over the sub-steps and the chunk
+    generated on the planner thread; the summary has each one's motion figures."""
+    import json
+    from sfp_ros.evaluation.evaluate import main as evaluate
+    from sfp_ros.policy.train import TrainConfig, train
+    from sim_bridge.sim.collect import main as collect
+    collect(["--task", "reach", "--episodes", "4", "--width", "0", "--out", str(tmp_path)])
+    runs = tmp_path / "runs"
+    for name in ("regression", "dp_ddpm"):
+        train(TrainConfig(data=str(tmp_path / "reach"), out=str(runs / name), variant=name,
+                          features=True, steps=20, batch_size=16, hidden_dim=32,
+                          val_episodes=1))
+    out = tmp_path / "dds.json"
+    assert evaluate(["--task", "reach", "--runs", str(runs), "--variants", "regression",
+                     "dp_ddpm", "--transport", "dds", "--episodes", "1", "--seed", "20200",
+                     "--control-rate", "100", "--out", str(out),
+                     "--logs", str(tmp_path / "logs")]) == 0
+    for summary in json.loads(out.read_text()):
+        assert summary["exit_codes"] == {"policy_node": 0, "sim_bridge": 0}, summary
+        assert summary["control_hz"] == 100.0
+        assert summary["setpoint_rate_hz"] > 90.0, summary  # sub-stepped, not 10 Hz
+        assert np.isfinite(summary["arm_jerk_p99"]) and summary["forwards_per_chunk"] in (1, 100)

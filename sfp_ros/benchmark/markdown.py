@@ -94,17 +94,20 @@ def _boundaries(results: dict[str, Any]) -> list[str]:
              "a chunk's first tick against inside a chunk. Kink: the mean |Δ²q| (max over "
              "joints) at the boundary against the same at a demo step inside a chunk (at "
              "100 Hz the flow bends at every demo step: its demonstrations are piecewise "
-             "linear).", "",
+             "linear). Arm: the measured joints of /joint_states (100 Hz, max over joints, "
+             "rad/s², rad/s³): what the hand feels.", "",
              "| rate | chunk_start | step at boundary (median) | in-chunk step | step ratio | "
-             "kink at boundary | at a demo step | kink ratio | reached | holds | missed |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "kink at boundary | at a demo step | kink ratio | arm acceleration p99 | "
+             "arm jerk p99 | reached | holds | missed |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in boundaries["dds"].values():
-        kink = row["kink"]
+        kink, arm = row["kink"], row.get("arm", {})
         lines.append(f"| {row['rate_hz']:g} Hz | {row['chunk_start']} | "
                      f"{row['boundary_median']:.4f} | {row['in_chunk_median']:.4f} | "
                      f"{row['ratio']:.2f} | {kink['boundary']:.5f} | {kink['other']:.5f} | "
-                     f"**{kink['ratio']:.2f}** | {'yes' if row['success'] else 'no'} | "
-                     f"{row['holds']} | {row['missed']} |")
+                     f"**{kink['ratio']:.2f}** | {arm.get('acceleration_p99', float('nan')):.2f}"
+                     f" | {arm.get('jerk_p99', float('nan')):.1f} | "
+                     f"{'yes' if row['success'] else 'no'} | {row['holds']} | {row['missed']} |")
     lines += ["", "Without DDS, on an arm whose readings stay at the start pose while the "
               "command moves on (a lag that grows along the chunk), 10 Hz:", "",
               "| chunk_start | boundary step median | in-chunk median | boundary / in-chunk |",

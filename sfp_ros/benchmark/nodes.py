@@ -51,8 +51,10 @@ def node_run(probe: TopicProbe, logs: Path, rate: float, seconds: float,
             raise RuntimeError(f"no setpoints at {rate:g} Hz; see {logs}/{tag}_policy.log")
         time.sleep(warmup)
         first = len(probe.setpoints) if warmup > 0 else start  # 0: from the first one
+        first_joint = len(probe.joints)
         time.sleep(seconds)
         stream = probe.setpoints[first:]
+        joints = probe.joints[first_joint:]
         probe.wait(lambda: "policy_node" in probe.diagnostics, 3.0)
         time.sleep(1.1)  # a diagnostics message from after the recording
         diag = dict(probe.diagnostics.get("policy_node", {}))
@@ -69,6 +71,8 @@ def node_run(probe: TopicProbe, logs: Path, rate: float, seconds: float,
            "holds": sum(int(v) for k, v in diag.items() if k.startswith("holds.")),
            "success": probe.success}
     out["positions"] = np.array([s.value for s in stream])
+    out["arm"] = np.array([j.value[:ARM_DOF] for j in joints])  # as /joint_states measured
+    out["arm_stamps"] = np.array([j.stamp for j in joints])
     return out
 
 
@@ -114,10 +118,12 @@ def boundary_runs(probe: TopicProbe, logs: Path, seconds: float,
     interface), every chunk_start at each rate: the setpoint steps into a chunk's first
     tick vs inside a chunk, and the kinks (mean |Δ²q| at the boundary against a demo step
     inside a chunk), over the stream from its first setpoint (each chunk's phase known:
-    a run without holds)."""
+    a run without holds); and the arm's measured acceleration / jerk (/joint_states: what
+    the hand feels)."""
     from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
     from sfp_ros.control.streaming import CHUNK_STARTS
-    from sfp_ros.evaluation.stream_metrics import boundary_steps, phase_curvature
+    from sfp_ros.evaluation.stream_metrics import (boundary_steps, measured_smoothness,
+                                                   phase_curvature)
     from sfp_ros.policy.io import read_meta
     meta = read_meta(SHIPPED_CHECKPOINT)
     out = {}
@@ -126,9 +132,11 @@ def boundary_runs(probe: TopicProbe, logs: Path, seconds: float,
         for mode in CHUNK_STARTS:
             run = node_run(probe, logs, rate, seconds, {"chunk_start": mode}, warmup=0.0)
             q = run.pop("positions")[:, :ARM_DOF]
+            arm, stamps = run.pop("arm"), run.pop("arm_stamps")
             out[f"{rate:g} Hz {mode}"] = {
                 **boundary_steps(q, meta.t_chunk * per),
                 "kink": phase_curvature(q, meta.t_chunk * per, per), "rate_hz": rate,
+                "arm": measured_smoothness(arm, stamps),
                 "chunk_start": mode, "success": run["success"], "missed": run["missed"],
                 "holds": run["holds"]}
     return out

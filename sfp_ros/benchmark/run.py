@@ -53,7 +53,8 @@ def run(sections: tuple[str, ...], quick: bool, logs: Path) -> dict[str, Any]:
                 runs = [nodes.node_run(probe, logs, rate, 10000 / rate * scale)
                         for rate in (100.0, 500.0, 1000.0)]
                 for r in runs:
-                    r.pop("positions")
+                    for stream in ("positions", "arm", "arm_stamps"):
+                        r.pop(stream)
                 results["nodes"] = runs
                 results["nodes_config"] = nodes.nodes_configuration()
             if "boundaries" in sections:

@@ -44,7 +44,8 @@ CHUNK_STARTS = ("crossfade", "blend", "measured")
 class ControlConfig:
     """Attributes:
         control_rate: ticks per second (Hz).
-        substeps: Euler sub-steps per demo action (control_rate / demo rate).
+        substeps: ticks per demo action (control_rate / demo rate): SFP Euler steps, chunk
+            methods linear between their actions.
         stale_timeout: an input that arrived longer ago than this (s) holds.
         image_stale_timeout: the same for camera frames, which come at 15-30 Hz, slower than
             joint states (a stricter joint-state timeout must not hold on every frame gap).

@@ -21,7 +21,7 @@ from sfp_ros.evaluation.intervals import wilson_interval
 from sfp_ros.evaluation.probe import TopicProbe
 from sfp_ros.evaluation.trials import EVENT_TIMEOUT, Rollout, SimJudge, run_trials
 from sfp_ros.robot import topics
-from sfp_ros.robot.fr3 import Q_MAX, Q_MIN
+from sfp_ros.robot.fr3 import ARM_DOF, Q_MAX, Q_MIN
 from sfp_ros.ros import launcher
 from sim_bridge.sim.mujoco_tasks import make_task
 
@@ -67,6 +67,35 @@ def run_dds_episodes(task_name: str, checkpoint: Path, episodes: int, seed: int,
     return results, diagnostics, codes, frames
 
 
+def motion(results: list[Rollout]) -> dict[str, float]:
+    """How the episodes moved, as a listener saw it: time to completion (successes), the
+    longest gap between setpoints, ticks missed at the stream's own rate (intervals over
+    1.5 periods), setpoint jerk p99 and the arm's measured acceleration / jerk p99 from
+    /joint_states (max over joints; medians over episodes): what the hand would feel."""
+    from sfp_ros.evaluation.stream_metrics import measured_smoothness, smoothness, timing
+    done = [r.seconds for r in results if r.success]
+    streams = [r for r in results if len(r.times) > 3]
+    out = {"completion_s_mean": float(np.mean(done)) if done else float("nan"),
+           "interval_ms_max": float("nan"), "missed_ticks": 0,
+           "setpoint_jerk_p99": float("nan"), "arm_acceleration_p99": float("nan"),
+           "arm_jerk_p99": float("nan")}
+    if not streams:
+        return out
+    period = float(np.median(np.concatenate([np.diff(r.times) for r in streams])))
+    period = 1.0 / round(1.0 / period)  # the control rate the intervals come at
+    timings = [timing(np.array(r.times), period) for r in streams]
+    out["interval_ms_max"] = max(t["interval_ms_max"] for t in timings)
+    out["missed_ticks"] = int(sum(t["missed"] for t in timings))
+    out["setpoint_jerk_p99"] = float(np.median(
+        [smoothness(np.array(r.positions)[:, :ARM_DOF], period)["jerk_p99"] for r in streams]))
+    arms = [r for r in results if len(r.arm_times) > 3]
+    if arms:
+        figures = [measured_smoothness(np.array(r.arm), np.array(r.arm_times)) for r in arms]
+        out["arm_acceleration_p99"] = float(np.median([f["acceleration_p99"] for f in figures]))
+        out["arm_jerk_p99"] = float(np.median([f["jerk_p99"] for f in figures]))
+    return out
+
+
 def summarize_dds(results: list[Rollout], diagnostics: dict, codes: dict) -> dict:
     """The summary of episodes over DDS (the demo prints it, evaluate adds the checkpoint's
     facts): success, holds by key, setpoint timing, joint-limit margin and the nodes' own
@@ -108,6 +137,7 @@ def summarize_dds(results: list[Rollout], diagnostics: dict, codes: dict) -> dic
         "camera_frames_published / late / dropped":
             f"{bridge.get('frames_published')} / {bridge.get('frames_late')} / "
             f"{bridge.get('frames_dropped')}",
+        **motion(results),
         "would_be_reflexes": bridge.get("reflexes"),
         "rejected_commands": bridge.get("commands_rejected"),
         "exit_codes": codes,

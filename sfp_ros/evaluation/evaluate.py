@@ -100,7 +100,8 @@ class EvalRun:
     """One evaluation's settings (the command line's; defaults: as policy_node runs).
 
     task, episodes, seed: episodes on seeds seed, seed + 1, ... of the task.
-    control_rate: Hz (None: the demo rate; a multiple runs SFP Euler sub-steps).
+    control_rate: Hz (None: the demo rate; a multiple runs sub-steps: SFP Euler steps,
+        chunk methods linear between their actions).
     camera_frame / lens / timing: render another camera unit (h, w; fx, fy, cx, cy) or time
         the camera otherwise (None: as recorded, the D435 model).
     chunk_start: how a chunk joins the stream (ros-free only).
@@ -219,7 +220,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--video", type=int, default=0, help="episodes per variant to film")
     parser.add_argument("--video-size", type=int, default=240)
     parser.add_argument("--control-rate", type=float, default=None,
-                        help="Hz; a multiple of the demo rate runs SFP Euler sub-steps, as "
+                        help="Hz; a multiple of the demo rate runs sub-steps (SFP: Euler; "
+                             "chunk methods: linear between actions), as "
                              "policy_node's control_rate (default: the demo rate)")
     parser.add_argument("--out", type=Path, help="JSON summary (default <runs>/eval.json)")
     parser.add_argument("--threads", type=int, default=1,

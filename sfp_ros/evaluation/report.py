@@ -40,7 +40,32 @@ def markdown(summaries: list[dict], header: str) -> str:
                                      for k in ("left", "right", "through", "none"))]
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
-    return "\n".join(lines)
+    return "\n".join(lines + motion_table(summaries))
+
+
+MOTION = ("method", "control", "success", "95% CI", "completion (s)", "first action p50 (ms)",
+          "longest gap (ms)", "ticks missed", "holds", "setpoint jerk p99", "arm acc. p99",
+          "arm jerk p99")
+
+
+def motion_table(summaries: list[dict]) -> list[str]:
+    """The loop that runs, as the hand feels it: DDS rows with their motion figures
+    (sfp_ros.evaluation.dds.motion; jerk in rad/s^3, acceleration in rad/s^2)."""
+    rows = [s for s in summaries if s.get("transport") == "dds" and "arm_jerk_p99" in s]
+    if not rows:
+        return []
+    lines = ["### The loop that runs: policy_node + sim_bridge over DDS, motion", "",
+             "| task | " + " | ".join(MOTION) + " |", "|" + "---|" * (len(MOTION) + 1)]
+    for s in rows:
+        lo, hi = s["success_ci95"]
+        lines.append("| " + " | ".join([
+            s["task"], s["variant"], f"{s.get('control_hz', float('nan')):g} Hz",
+            f"{s['successes']}/{s['episodes']}", f"{lo:.2f}-{hi:.2f}",
+            f"{s['completion_s_mean']:.2f}", f"{s['first_action_ms_p50']:.1f}",
+            f"{s['interval_ms_max']:.0f}", str(s["missed_ticks"]), str(s["holds"]),
+            f"{s['setpoint_jerk_p99']:.1f}", f"{s['arm_acceleration_p99']:.2f}",
+            f"{s['arm_jerk_p99']:.1f}"]) + " |")
+    return lines + [""]
 
 
 def plot(summaries: list[dict], path: Path) -> None:

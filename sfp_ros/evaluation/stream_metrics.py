@@ -41,6 +41,15 @@ def derivatives(q: np.ndarray, dt: float) -> dict[str, np.ndarray]:
             "jerk": np.abs(j).max(axis=1)}
 
 
+def measured_smoothness(q: np.ndarray, stamps: np.ndarray) -> dict[str, float]:
+    """smoothness of a measured state stream (e.g. /joint_states): consecutive messages
+    are one state period apart (the rate the driver samples at: their median stamp
+    interval), since their stamps carry when they were published, a few ms of jitter that
+    a second difference would turn into noise."""
+    period = float(np.median(np.diff(np.asarray(stamps, dtype=np.float64))))
+    return smoothness(q, period)
+
+
 def smoothness(q: np.ndarray, dt: float) -> dict[str, float]:
     """p50 / p99 / max of |velocity|, |acceleration|, |jerk| (rad/s^n), and the maxima as
     fractions of the FR3's limits."""

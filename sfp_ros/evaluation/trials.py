@@ -39,7 +39,9 @@ NOTHING_CAME = 5.0  # s past the time limit when no setpoint came at all
 @dataclass
 class Rollout:
     """seed (None on the robot), success, seconds (activate -> end), setpoint times and
-    positions, holds (separate holds by Hold.key), how it ended (for people)."""
+    positions, holds (separate holds by Hold.key), how it ended (for people), and the arm's
+    joints as /joint_states measured them while it streamed (header stamps, first
+    ARM_DOF)."""
 
     seed: int | None
     success: bool
@@ -49,6 +51,8 @@ class Rollout:
     first_setpoint_s: float | None
     holds: dict[str, int]
     ended: str = ""
+    arm_times: list[float] = field(default_factory=list, repr=False)
+    arm: list[np.ndarray] = field(default_factory=list, repr=False)
 
     @property
     def hold_count(self) -> int:
@@ -70,7 +74,8 @@ class Rollout:
 
     def record(self) -> dict:
         """What trials.json keeps of it (no streams)."""
-        return {k: v for k, v in asdict(self).items() if k not in ("times", "positions")} | \
+        return {k: v for k, v in asdict(self).items()
+                if k not in ("times", "positions", "arm_times", "arm")} | \
             {"setpoints": len(self.times)}
 
 
@@ -246,7 +251,7 @@ def run_trials(probe: TopicProbe, judge: Judge, count: int, first: int = 0,
         judge.prepare(index)
         if recorder is not None:
             recorder.start()
-        start_rollout = len(probe.setpoints)
+        start_rollout, start_joints = len(probe.setpoints), len(probe.joints)
         start = time.monotonic()
         link.transition(Transition.TRANSITION_ACTIVATE, "active")
 
@@ -262,11 +267,15 @@ def run_trials(probe: TopicProbe, judge: Judge, count: int, first: int = 0,
         if recorder is not None:
             recorder.finish(verdict.success)
         stream = probe.setpoints[start_rollout:]  # close() took joint states: none in flight
+        joints = [j for j in probe.joints[start_joints:]  # while it streamed (no resets)
+                  if stream and stream[0].arrival <= j.arrival <= stream[-1].arrival]
         rollout = Rollout(seed=verdict.seed, success=bool(verdict.success), seconds=elapsed,
                           times=[s.arrival for s in stream],
                           positions=[s.value for s in stream],
                           first_setpoint_s=stream[0].arrival - start if stream else None,
-                          holds=holds_between(before, inactive), ended=verdict.ended)
+                          holds=holds_between(before, inactive), ended=verdict.ended,
+                          arm_times=[j.stamp for j in joints],
+                          arm=[j.value[:ARM_DOF] for j in joints])
         results.append(rollout)
         if on_trial is not None:
             on_trial(index, rollout)

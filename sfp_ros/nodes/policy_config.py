@@ -27,7 +27,8 @@ class PolicyNodeConfig:
             state + task-features one for sim studies).
         autostart: configure and activate on start-up (otherwise wait for lifecycle calls).
         control_rate: timer rate (Hz); an integer multiple of the checkpoint's demo rate, the
-            extra ticks being Euler sub-steps (SFP only).
+            extra ticks being sub-steps (SFP: Euler steps of the flow; chunk methods: linear
+            between their actions).
         output: "joint_trajectory" (JointTrajectoryController) or "forward_command".
         trajectory_stamp: "zero" (the JTC starts each trajectory on receipt: a clock offset
             between this PC and the controller's cannot reject it) or "now" (this node's

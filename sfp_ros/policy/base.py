@@ -126,9 +126,6 @@ class Policy(nn.Module):
     @torch.no_grad()
     def begin_planned(self, plan: Any, start: Tensor) -> None:
         """begin_chunk with plan(obs_state, image) computed beforehand."""
-        self.start(plan, self.action_normalizer.normalize(start))
-
-    def start(self, cond: Tensor, start: Tensor) -> None:
         raise NotImplementedError
 
     @torch.no_grad()
@@ -163,47 +160,68 @@ class Policy(nn.Module):
         raise NotImplementedError
 
     def set_substeps(self, substeps: int) -> None:
-        """Integration sub-steps per demo action (a control loop faster than the demo rate);
-        only SFP integrates, so only 1 is possible here."""
-        if substeps != 1:
-            raise ValueError(f"{self.config.method} cannot sub-step (asked for {substeps})")
+        """Control ticks per demo action, for a control loop faster than the demo rate."""
+        raise NotImplementedError
 
 
 class ChunkPolicy(Policy):
-    """Methods that generate all T_pred actions at once and execute the first t_chunk."""
+    """Methods that generate all T_pred actions at once and execute the first t_chunk.
+
+    Generating the chunk is the plan (so a control loop can run it ahead of the chunk
+    boundary, on another thread); a loop faster than the demo rate reaches each action
+    linearly over its sub-steps, the usual way to run a chunked policy on a fast servo."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self._chunk: Tensor | None = None
+        self._chunk: Tensor | None = None  # (B, T_pred + 1, D) normalised, knot 0: start
         self._index = 0
+        self.substeps = 1
+
+    def set_substeps(self, substeps: int) -> None:
+        if substeps < 1:
+            raise ValueError(f"substeps must be >= 1, got {substeps}")
+        self.substeps = substeps
 
     def clear_chunk(self) -> None:
         self._chunk, self._index = None, 0
 
-    def start(self, cond: Tensor, start: Tensor) -> None:
-        self._chunk = self.generate(cond)  # (B, T_pred, D) normalised
+    @torch.no_grad()
+    def plan(self, obs_state: Tensor, image: Tensor | None) -> Tensor:
+        """The whole chunk (B, T_pred, D), normalised: every forward the method needs."""
+        return self.generate(self.encode(obs_state, image))
+
+    @torch.no_grad()
+    def begin_planned(self, plan: Tensor, start: Tensor) -> None:
+        start = self.action_normalizer.normalize(start)
+        self._chunk = torch.cat([start.unsqueeze(1), plan], dim=1)
         self._index = 0
 
     def generate(self, cond: Tensor) -> Tensor:
         raise NotImplementedError
 
+    def _at(self, chunk: Tensor, tick: int) -> Tensor:
+        """Sub-step ``tick`` of a chunk: linear from the previous action to the next."""
+        i, j = divmod(tick, self.substeps)
+        before, after = chunk[:, i], chunk[:, i + 1]
+        return before + (after - before) * ((j + 1) / self.substeps)
+
     def step(self) -> Tensor:
         if self._chunk is None or self.chunk_done:
             raise RuntimeError("begin_chunk() must be called before next_action()")
-        action = self._chunk[:, self._index]
+        action = self._at(self._chunk, self._index)
         self._index += 1
         return action
 
     @property
     def chunk_done(self) -> bool:
-        return self._chunk is None or self._index >= self.config.t_chunk
+        return self._chunk is None or self._index >= self.config.t_chunk * self.substeps
 
     def tail(self) -> Callable[[], Tensor] | None:
         """The generated actions past the executed ones (free: they exist already)."""
         if self._chunk is None or not self.chunk_done:
             return None
-        rest = iter(self._chunk[:, self.config.t_chunk:].unbind(1))
-        return lambda: next(rest)
+        chunk, ticks = self._chunk, iter(range(self._index, self.config.t_pred * self.substeps))
+        return lambda: self._at(chunk, next(ticks))
 
     def flat(self, trajectory: Tensor) -> Tensor:
         """Future knots (B, T_pred + 1, D) -> (B, T_pred * D), the chunk being modelled."""

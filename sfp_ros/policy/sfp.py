@@ -54,9 +54,6 @@ class StreamingFlowPolicy(Policy):
     def clear_chunk(self) -> None:
         self.integrator.reset()
 
-    def start(self, cond: Tensor, start: Tensor) -> None:
-        self.integrator.start_chunk(start, cond, self.generator)
-
     @torch.no_grad()
     def plan(self, obs_state: Tensor, image: Tensor | None) -> tuple[Tensor, Any]:
         """The encoding and the chunk's prepared step (FiLM of the conditioning)."""

@@ -14,16 +14,15 @@ from sfp_ros.core.horizons import T_CHUNK
 from sfp_ros.robot import topics
 
 
-def euler_substeps(control_rate: float, demo_hz: float, method: str) -> int:
-    """Euler sub-steps per demo action at control_rate; ValueError unless control_rate is an
-    integer multiple of the demo rate (and only SFP can run faster than it)."""
+def substeps_per_action(control_rate: float, demo_hz: float) -> int:
+    """Control ticks per demo action at control_rate (SFP: Euler steps of the flow; chunk
+    methods: linear between their actions); ValueError unless control_rate is an integer
+    multiple of the demo rate."""
     ratio = control_rate / demo_hz
     substeps = int(round(ratio))
     if substeps < 1 or abs(ratio - substeps) > 1e-6:
         raise ValueError(f"control_rate {control_rate:g} Hz must be an integer multiple "
                          f"of the demo rate {demo_hz:g} Hz")
-    if substeps > 1 and method != "sfp":
-        raise ValueError("only SFP can run faster than the demo rate (as Euler sub-steps)")
     return substeps
 
 
@@ -147,5 +146,5 @@ class CheckpointMeta:
         return self.image_shape[0] if self.image_shape else 3
 
     def substeps(self, control_rate: float) -> int:
-        """Euler sub-steps per demo action at control_rate (see euler_substeps)."""
-        return euler_substeps(control_rate, self.demo_hz, self.method)
+        """Control ticks per demo action at control_rate (see substeps_per_action)."""
+        return substeps_per_action(control_rate, self.demo_hz)
