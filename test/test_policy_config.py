@@ -40,11 +40,16 @@ def test_the_typed_contract_reads_what_train_writes_and_refuses_an_incomplete_on
      "trained for joints"),
     (PolicyNodeConfig(gripper_joint="panda_finger_joint1"), "sfp", "gripper joint"),
     (PolicyNodeConfig(control_rate=15.0), "sfp", "integer multiple"),
-    (PolicyNodeConfig(control_rate=20.0), "diffusion", "only SFP"),
+    (PolicyNodeConfig(control_rate=25.0), "diffusion", "integer multiple"),
 ])
 def test_mismatches_are_refused_with_the_reason(config, method, message):
     with pytest.raises(ValueError, match=message):
         check_checkpoint_matches(meta(method), config)
+
+
+def test_every_method_runs_faster_than_its_demo_rate_as_sub_steps():
+    for method in ("sfp", "diffusion", "regression"):
+        assert check_checkpoint_matches(meta(method), PolicyNodeConfig(control_rate=100.0)) == 10
 
 
 @pytest.mark.parametrize("kwargs, message", [
@@ -53,6 +58,7 @@ def test_mismatches_are_refused_with_the_reason(config, method, message):
     ({"num_threads": 0}, "num_threads"), ({"jerk_scale": 1.5}, "jerk_scale"),
     ({"max_tracking_error": 0.0}, "max_tracking_error"), ({"rearm_ticks": 0}, "rearm_ticks"),
     ({"position_margin": -0.1}, "position_margin"),
+    ({"chunk_start": "splice"}, "chunk_start"), ({"crossfade_actions": 0}, "crossfade"),
 ])
 def test_bad_parameters_are_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
