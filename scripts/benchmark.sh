@@ -31,8 +31,9 @@ done
 # to publication (sfp_ros/robot/camera_timing.py), fitted to the network's 96x96 as policy_node
 # fits the live stream; joint states, no task features. Without a training-only target the
 # policies misjudged where the object is (pick_lift / bimodal went to its mean position, reach
-# stopped ~3 cm short), so the encoders also regress the recorded object pose while training
-# (--aux-weight; the policy's inputs stay camera + joints).
+# stopped ~3 cm short), so the encoders also regress each demonstration's keypoint while
+# training (--aux-weight, --aux-target keypoint: where the gripper closed or the episode
+# ended, by forward kinematics of the recorded joints; the policy's inputs stay camera + joints).
 for task in $IMAGE_TASKS; do
   steps=8000 aux=1.0
   [ "$task" = reach ] && steps=5000  # the shipped recipes
@@ -41,7 +42,7 @@ for task in $IMAGE_TASKS; do
   for v in $IMAGE_TRAIN; do
     [ -f "$OUT/${task}_camera/$v/policy.safetensors" ] || exe train --data "data/camera/$task" \
       --variant "$v" --image true --depth true --features false --image-size 96x96 \
-      --image-shift 4 --aux-weight "$aux" --batch-size 64 --steps "$steps" \
+      --image-shift 4 --aux-weight "$aux" --aux-target keypoint --batch-size 64 --steps "$steps" \
       --out "$OUT/${task}_camera/$v"
   done
   [ -f "$OUT/${task}_camera/eval.json" ] || exe evaluate --task "$task" \

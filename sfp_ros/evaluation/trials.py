@@ -34,6 +34,7 @@ from sfp_ros.robot.fr3 import ARM_DOF, FR3, START_POSE
 
 EVENT_TIMEOUT = 30.0  # s for a node to report a transition or a reset (a busy machine)
 NOTHING_CAME = 5.0  # s past the time limit when no setpoint came at all
+OUTCOME_MARGIN = 0.1  # s of joint states dropped before an outcome arrived
 
 
 @dataclass
@@ -260,15 +261,19 @@ def run_trials(probe: TopicProbe, judge: Judge, count: int, first: int = 0,
             return judge.outcome() is not None or (
                 bool(stream) and time.monotonic() - stream[0].arrival >= judge.time_limit)
         probe.wait(done, judge.time_limit + NOTHING_CAME)
-        elapsed = time.monotonic() - start
+        finished = time.monotonic()
+        elapsed = finished - start
         before, inactive = inactive, link.transition(Transition.TRANSITION_DEACTIVATE,
                                                      "inactive")
         verdict = judge.close(index)
         if recorder is not None:
             recorder.finish(verdict.success)
         stream = probe.setpoints[start_rollout:]  # close() took joint states: none in flight
-        joints = [j for j in probe.joints[start_joints:]  # while it streamed (no resets)
-                  if stream and stream[0].arrival <= j.arrival <= stream[-1].arrival]
+        # the arm while it streamed, before the outcome came (a simulator resets the scene
+        # then: joint states around that moment may be the next scene's)
+        end = min(stream[-1].arrival, finished - OUTCOME_MARGIN) if stream else 0.0
+        joints = [j for j in probe.joints[start_joints:]
+                  if stream and stream[0].arrival <= j.arrival <= end]
         rollout = Rollout(seed=verdict.seed, success=bool(verdict.success), seconds=elapsed,
                           times=[s.arrival for s in stream],
                           positions=[s.value for s in stream],

@@ -1,10 +1,11 @@
-"""Training-only auxiliary target: each frame's image embedding regresses the task features.
+"""Training-only auxiliary target: each frame's image embedding regresses where the task is.
 
 Camera policies on pick_lift and bimodal learned to ignore the image: the joint states explain
 most of the flow loss (the arm's own motion tells where it is heading), so the gradient that
 would teach the encoder to find a 4 px cube is tiny, and the policies went to the mean cube
-position every time. Where the recordings carry the simulator's object pose (/sfp/task_features),
-a linear head on the frame embedding regressing it gives the encoder that gradient directly.
+position every time. A linear head on the frame embedding regressing where the task is gives
+the encoder that gradient directly: the demonstration's keypoint, which any recording holds
+(DatasetConfig.aux_target "keypoint"), or the simulator's object pose ("task_features").
 The head is dropped at save time: the policy's inputs stay the camera and the joints.
 """
 from __future__ import annotations
