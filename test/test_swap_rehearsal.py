@@ -212,9 +212,10 @@ def test_a_reflex_holds_the_policy_until_error_recovery_then_it_rearms(franka_ms
                             log=tmp_path / "bridge.log")
     policy = launcher.start("policy_node", config, log=tmp_path / "policy.log")
     try:
-        assert watch.spin(90.0, until=lambda: len(watch.setpoints) >= 3), \
+        # streaming, and this subscription matched too (it may be the last to match)
+        assert watch.spin(90.0, until=lambda: len(watch.setpoints) >= 3 and bool(modes)), \
             (tmp_path / "policy.log").read_text()
-        assert modes and modes[-1] == FrankaRobotState.ROBOT_MODE_MOVE
+        assert modes[-1] == FrankaRobotState.ROBOT_MODE_MOVE
         assert inject.wait_for_service(10.0)
         future = inject.call_async(Trigger.Request())
         assert watch.spin(10.0, until=future.done)
