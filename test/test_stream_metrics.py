@@ -54,14 +54,12 @@ def test_phase_curvature_finds_a_kink_at_chunk_boundaries_not_at_demo_steps(subs
     ticks = 10 * chunk + 2
     bends = np.zeros(ticks)
     bends[::substeps] = 0.004  # the velocity changes into every demo step's first tick
-    velocity = 0.01 + np.cumsum(np.where(np.arange(ticks) % (2 * substeps) == 0, 1, -1)
-                                * bends)
     kinked = bends.copy()
     kinked[chunk::chunk] = 0.012
-    kinked_velocity = 0.01 + np.cumsum(np.where(np.arange(ticks) % (2 * substeps) == 0, 1,
-                                                -1) * kinked)
+    signs = np.where(np.arange(ticks) % (2 * substeps) == 0, 1, -1)  # alternate, stay small
     streams = {}
-    for name, v in (("even", velocity), ("kinked", kinked_velocity)):
+    for name, b in (("even", bends), ("kinked", kinked)):
+        v = 0.01 + np.cumsum(signs * b)
         q = np.tile(START_POSE, (ticks, 1))
         q[1:, 2] += np.cumsum(v[:-1])
         streams[name] = phase_curvature(q, chunk, substeps)

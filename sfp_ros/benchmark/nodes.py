@@ -12,6 +12,7 @@ import numpy as np
 
 from sfp_ros.benchmark.common import SEEDS
 from sfp_ros.evaluation.probe import TopicProbe
+from sfp_ros.evaluation.trials import holds_between
 from sfp_ros.robot.fr3 import ARM_DOF
 from sfp_ros.ros import launcher
 
@@ -68,7 +69,7 @@ def node_run(probe: TopicProbe, logs: Path, rate: float, seconds: float,
                                              "missed_ticks", "tick_late_ms_p99",
                                              "tick_late_ms_max", "timing", "streamed")},
            "bridge_reflexes": bridge.get("reflexes"), "exit_codes": codes,
-           "holds": sum(int(v) for k, v in diag.items() if k.startswith("holds.")),
+           "holds": sum(holds_between({}, diag).values()),  # a fresh node: all it had
            "success": probe.success}
     out["positions"] = np.array([s.value for s in stream])
     out["arm"] = np.array([j.value[:ARM_DOF] for j in joints])  # as /joint_states measured

@@ -152,6 +152,11 @@ class ControlStats:
     rejected: dict[str, int] = field(default_factory=dict)  # unusable readings by input
 
 
+def _fade_out(tick: int, span: int) -> float:
+    """Half cosine from 1 (tick 0) to 0 (tick span): no slope at either end."""
+    return 0.5 * (1.0 + math.cos(math.pi * tick / span))
+
+
 def _scheduling() -> tuple[int, int]:
     """This thread's (scheduling policy, priority)."""
     return os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
@@ -385,12 +390,10 @@ class StreamingController:
         action = policy.next_action()[0].double().cpu().numpy()
         self._chunk_tick += 1
         if self._offset is not None:
-            fade = 0.5 * (1.0 + math.cos(math.pi * self._chunk_tick / self._steps_per_chunk))
-            action = action + fade * self._offset
+            action = action + _fade_out(self._chunk_tick, self._steps_per_chunk) * self._offset
         if self._tail is not None:
             old = self._tail()[0].double().cpu().numpy()
-            fade = 0.5 * (1.0 + math.cos(math.pi * self._chunk_tick
-                                         / (self._crossfade_ticks + 1)))
+            fade = _fade_out(self._chunk_tick, self._crossfade_ticks + 1)
             action = fade * old + (1.0 - fade) * action
             if self._chunk_tick == self._crossfade_ticks:
                 self._tail = None

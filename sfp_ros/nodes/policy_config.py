@@ -35,8 +35,8 @@ class PolicyNodeConfig:
             clock is the start time; the JTC rejects a trajectory that ends in its past).
         stale_timeout, image_stale_timeout, max_stamp_offset, max_tracking_error,
             rearm_ticks, chunk_start, crossfade_actions, plan_ahead: the streaming
-            controller's (ControlConfig's
-            fields, defaults and documentation; control() passes them on by name).
+            controller's (ControlConfig's fields, defaults and documentation; control()
+            passes them on by name).
         timing: "deadline" (ticks at absolute steady-clock deadlines, messages handled in
             between in the same thread) or "timer" (an rclpy timer; always on sim time,
             where /clock drives the ticks).

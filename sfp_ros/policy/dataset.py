@@ -51,8 +51,7 @@ class DatasetConfig:
             /sfp/task_features: a robot has none), "keypoint" (where the demonstration
             went, from its own joint states: the TCP position and yaw by forward kinematics
             where the gripper first closed, else at the episode's end; any recording has
-            it) or
-            "" (none).
+            it) or "" (none).
     """
 
     obs_horizon: int = OBS_HORIZON
