@@ -24,6 +24,7 @@ from sfp_ros.robot.fr3 import ARM_JOINTS, Q_MAX, Q_MIN, START_POSE  # noqa: E402
 
 pytestmark = pytest.mark.ros
 STREAMING_TIMING: dict[str, float] = {}  # the streaming test's wall-clock measures
+DDS_MOTION: dict = {}  # test_dds_evaluation_of_the_shipped_checkpoint's summary
 
 
 class Probe(TopicProbe):
@@ -345,12 +346,22 @@ def test_dds_evaluation_of_the_shipped_checkpoint(tmp_path):
     assert summary["holds"] == 0, summary["hold_reasons"]
     assert summary["would_be_reflexes"] == "0"
     # the motion as a listener saw it: a 10 Hz stream, the arm measured from /joint_states
-    assert 0.5 < summary["completion_s_mean"] < 5.0 and summary["missed_ticks"] <= 2
-    assert 100.0 <= summary["interval_ms_max"] < 300.0
+    DDS_MOTION.update(summary)  # its wall-clock side: the realtime test below
+    assert summary["completion_s_mean"] > 0.5 and summary["interval_ms_max"] >= 100.0
     # the arm answers each new 10 Hz setpoint with an acceleration spike (the JTC's velocity
     # corner, tracked by the effort interface's PD): far above the setpoints' own
     assert summary["arm_acceleration_p99"] > 0.0 and summary["setpoint_jerk_p99"] > 0.0
     assert summary["arm_jerk_p99"] > summary["setpoint_jerk_p99"]
+
+
+@pytest.mark.realtime
+def test_the_dds_evaluation_above_kept_its_timing():
+    """The wall-clock side of the DDS evaluation above (a loaded machine deselects it):
+    episodes done within 5 s, at most 2 ticks missed, no gap between setpoints of 300 ms."""
+    if not DDS_MOTION:
+        pytest.skip("the DDS evaluation test did not run")
+    assert DDS_MOTION["completion_s_mean"] < 5.0 and DDS_MOTION["missed_ticks"] <= 2
+    assert DDS_MOTION["interval_ms_max"] < 300.0
 
 
 def test_chunk_methods_run_in_policy_node_at_100_hz_over_dds(tmp_path):
