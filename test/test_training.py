@@ -194,7 +194,8 @@ def test_a_resumed_run_ends_with_the_weights_of_one_that_never_stopped(
     from sfp_ros.policy.dataset import WindowDataset
     from sfp_ros.policy.train import TrainConfig, train
     common = dict(data=str(demos), variant="sfp_state", features=True, steps=20,
-                  batch_size=16, hidden_dim=32, val_episodes=1, warmup_steps=2, save_every=10)
+                  batch_size=16, hidden_dim=32, val_episodes=1, warmup_steps=2, save_every=10,
+                  val_every=5)
     whole = load_file(train(TrainConfig(out=str(tmp_path / "whole"), **common)))
     batch, calls = WindowDataset.batch, []
 
@@ -214,6 +215,14 @@ def test_a_resumed_run_ends_with_the_weights_of_one_that_never_stopped(
     logs = [json.loads((tmp_path / run / "train_log.json").read_text())["losses"]
             for run in ("whole", "crashed")]
     assert logs[0] == logs[1] and len(logs[0]) == 20
+    # the validations and TensorBoard points of both runs: each step once, the same values
+    runs = [_scalars(tmp_path / run / "tensorboard") for run in ("whole", "crashed")]
+    assert [s for s, _ in runs[1]["loss/validation"]] == [5, 10, 15, 20]
+    assert runs[0]["loss/validation"] == runs[1]["loss/validation"]
+    assert [s for s, _ in runs[1]["loss/policy"]] == [10, 20]
+    bests = [load_checkpoint(tmp_path / run / "best.safetensors").config["training"]["step"]
+             for run in ("whole", "crashed")]
+    assert bests[0] == bests[1]
 
 
 def test_each_torchrun_process_takes_the_gpu_of_its_local_rank():
@@ -223,3 +232,65 @@ def test_each_torchrun_process_takes_the_gpu_of_its_local_rank():
     assert device_name("cuda:2", 0, 4) == "cuda:2" and device_name("cpu", 3, 4) == "cpu"
     with pytest.raises(ValueError, match="no CUDA"):
         device_name("cuda", 0, 0)
+
+
+def _scalars(folder):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    events = EventAccumulator(str(folder))
+    events.Reload()
+    return {tag: [(e.step, e.value) for e in events.Scalars(tag)]
+            for tag in events.Tags()["scalars"]}
+
+
+def test_validation_keeps_the_best_snapshot_and_tensorboard_shows_the_run(demos, tmp_path):
+    """Every 10 steps the EMA policy is validated on the held-out episodes: the lowest loss
+    is kept as best.safetensors, TensorBoard holds every scalar, and validating does not
+    change what the run trains (its own random stream)."""
+    from safetensors.torch import load_file
+    from sfp_ros.policy.monitor import validation_loss
+    from sfp_ros.policy.dataset import WindowDataset
+    from sfp_ros.policy.train import TrainConfig, dataset_config, load_episodes, train
+    common = dict(data=str(demos), variant="sfp_state", features=True, steps=60,
+                  batch_size=32, hidden_dim=32, val_episodes=2, warmup_steps=5, lr=3e-3)
+    watched = train(TrainConfig(out=str(tmp_path / "watched"), val_every=10, **common))
+    plain = train(TrainConfig(out=str(tmp_path / "plain"), val_every=0, tensorboard=False,
+                              **common))
+    a, b = load_file(watched), load_file(plain)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert not (tmp_path / "plain" / "best.safetensors").exists()
+    scalars = _scalars(tmp_path / "watched" / "tensorboard")
+    assert {"loss/policy", "lr", "throughput/steps_per_s", "throughput/samples_per_s",
+            "loss/validation"} <= set(scalars)
+    assert [s for s, _ in scalars["loss/policy"]] == list(range(10, 61, 10))
+    assert scalars["lr"][0][1] > scalars["lr"][-1][1]  # the cosine schedule, as it ran
+    validation = scalars["loss/validation"]
+    assert [s for s, _ in validation] == list(range(10, 61, 10))
+    step, loss = min(validation, key=lambda point: point[1])
+    best = load_checkpoint(tmp_path / "watched" / "best.safetensors")
+    assert best.config["training"]["step"] == step
+    assert best.config["training"]["val_loss"] == pytest.approx(loss, rel=1e-5)
+    log = json.loads((tmp_path / "watched" / "train_log.json").read_text())
+    assert log["best_step"] == step and log["val_loss"] == pytest.approx(validation[-1][1],
+                                                                         rel=1e-5)
+    # the kept weights are the ones that scored that loss (re-scored from the file)
+    dcfg = dataset_config(TrainConfig(out=str(tmp_path), **common))
+    val = WindowDataset(load_episodes(str(demos), dcfg)[0][:2], dcfg)
+    kept = load_policy(tmp_path / "watched" / "best.safetensors").policy
+    assert validation_loss(kept, val, torch.device("cpu")) == pytest.approx(loss, rel=1e-4)
+
+
+def test_mixed_precision_trains_in_bf16_and_refuses_fp16_without_a_gpu(demos, tmp_path):
+    from sfp_ros.policy.train import TrainConfig, train
+    common = dict(data=str(demos), variant="sfp_state", features=True, steps=150,
+                  batch_size=64, hidden_dim=64, val_episodes=2, warmup_steps=10,
+                  tensorboard=False)
+    train(TrainConfig(out=str(tmp_path / "bf16"), precision="bf16", **common))
+    log = json.loads((tmp_path / "bf16" / "train_log.json").read_text())
+    assert log["precision"] == "bf16"
+    assert sum(log["losses"][-20:]) < 0.5 * sum(log["losses"][:20])  # it learns
+    train(TrainConfig(out=str(tmp_path / "auto"), **common))  # a CPU: full precision
+    assert json.loads((tmp_path / "auto" / "train_log.json").read_text())["precision"] == "fp32"
+    with pytest.raises(ValueError, match="fp16 needs a CUDA device"):
+        train(TrainConfig(out=str(tmp_path / "fp16"), precision="fp16", **common))
+    with pytest.raises(ValueError, match="precision must be one of"):
+        TrainConfig(out=str(tmp_path), data=str(demos), precision="half")

@@ -38,6 +38,8 @@ from sfp_ros.policy.dataset import (AUX_TARGETS, DatasetConfig, WindowDataset,
 from sfp_ros.recording.arrays import EpisodeArrays, read_array_folder
 from sfp_ros.policy.encoders import EncoderConfig
 from sfp_ros.policy.io import build_policy, save_policy
+from sfp_ros.policy.monitor import BEST, Best, TrainMonitor
+from sfp_ros.policy.precision import PRECISIONS, Precision
 from sfp_ros.policy.variants import variant
 from sfp_ros.recording.episode import Episode, describe, read_folder
 from sfp_ros.recording.pusht_zarr import is_zarr, read_pusht_zarr
@@ -71,6 +73,13 @@ class TrainConfig:
         hidden_dim, num_blocks: head size (same for every method).
         episodes: train and validate on the first this many episodes only (0: all).
         val_episodes: episodes held out (the normaliser never sees them).
+        val_every: every this many steps the EMA policy's loss on the held-out episodes
+            (TensorBoard loss/validation); the lowest is kept as <out>/best.safetensors
+            (0: validate once, at the end).
+        tensorboard: write loss, validation, learning rate and throughput scalars to
+            <out>/tensorboard/ (`tensorboard --logdir <out>`).
+        precision: "auto" (bf16 autocast on a GPU that has it, fp16 with loss scaling on
+            one that does not, fp32 on a CPU), or "fp32", "bf16", "fp16".
         save_every: also write the EMA weights every this many steps to
             <out>/snapshots/step_NNNNNN.safetensors, and the whole training state to
             <out>/resume/ (0: only the final policy).
@@ -107,6 +116,9 @@ class TrainConfig:
     obs_horizon: int = OBS_HORIZON
     episodes: int = 0
     val_episodes: int = 5
+    val_every: int = 500
+    tensorboard: bool = True
+    precision: str = "auto"
     save_every: int = 0
     seed: int = 0
     device: str = "auto"
@@ -122,6 +134,10 @@ class TrainConfig:
             raise ValueError("steps, batch_size and lr must be positive")
         if not 0.0 <= self.ema_decay < 1.0:
             raise ValueError(f"ema_decay must be in [0, 1), got {self.ema_decay}")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {PRECISIONS}, got {self.precision!r}")
+        if self.val_every < 0 or self.save_every < 0:
+            raise ValueError("val_every and save_every must be >= 0")
         if self.aux_target not in AUX_TARGETS[1:]:
             raise ValueError(f"aux_target must be one of {AUX_TARGETS[1:]}, got "
                              f"{self.aux_target!r}")
@@ -199,6 +215,8 @@ class TrainRun:
     schedule: Any
     sampler: torch.Generator
     described: dict[str, Any]  # the checkpoint's contract (CheckpointMeta.to_dict)
+    precision: Precision
+    monitor: TrainMonitor  # rank 0 validates and logs; the others' monitor is idle
 
     def metadata(self, **training: Any) -> dict[str, Any]:
         """The checkpoint's metadata: its contract and this run's record."""
@@ -284,8 +302,19 @@ def build_run(config: TrainConfig) -> TrainRun:
     torch.manual_seed(config.seed + 1000 * rank)  # per-rank batch and noise streams
     sampler = torch.Generator().manual_seed(config.seed + 1000 * rank)
     described = checkpoint_meta(config, spec.method, dcfg, data, episodes, fr3).to_dict()
+    lead = rank == 0
+    monitor = TrainMonitor(Path(config.out), val if lead else None, config.val_every,
+                           config.tensorboard and lead)
     return TrainRun(config, rank, world, device, data, val, len(train_eps), policy, ema,
-                    trainable, model, optimizer, schedule, sampler, described)
+                    trainable, model, optimizer, schedule, sampler, described,
+                    Precision.of(config.precision, device), monitor)
+
+
+def _save_best(run: TrainRun) -> None:
+    """<out>/best.safetensors: the EMA policy of the lowest validation loss so far."""
+    best = run.monitor.best
+    save_policy(Path(run.config.out) / BEST, run.ema.module,
+                run.metadata(step=best.step, val_loss=best.loss))
 
 
 def train_loop(run: TrainRun) -> TrainLog:
@@ -297,6 +326,7 @@ def train_loop(run: TrainRun) -> TrainLog:
                mininterval=1.0)
     first = resume_state(run, log) if config.resume else 0
     bar.update(first)
+    run.monitor.start(first)
     for step in range(first, config.steps):
         if config.save_every and step and step % config.save_every == 0 and step != first:
             if run.rank == 0:
@@ -305,10 +335,9 @@ def train_loop(run: TrainRun) -> TrainLog:
                             run.metadata(step=step, seconds=time.perf_counter() - start))
             save_state(run, log, step)
         index = torch.randint(len(run.data), (per_rank,), generator=run.sampler)
-        loss, parts = run.model(run.data.batch(index).to(run.device))
-        run.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        run.optimizer.step()
+        with run.precision.autocast():
+            loss, parts = run.model(run.data.batch(index).to(run.device))
+        run.precision.step(loss, run.optimizer)
         run.schedule.step()
         run.ema.update_parameters(run.policy)
         names = sorted(parts)
@@ -321,6 +350,10 @@ def train_loop(run: TrainRun) -> TrainLog:
         policy_loss = log.parts["policy"][-1]
         if not math.isfinite(policy_loss):
             raise FloatingPointError(f"loss became {policy_loss} at step {step + 1}")
+        if run.monitor.after_step(step + 1, {n: log.parts[n][-1] for n in names},
+                                  run.schedule.get_last_lr()[0], config.batch_size,
+                                  run.ema.module, run.device):
+            _save_best(run)
         bar.update(1)
         bar.set_postfix(loss=f"{policy_loss:.4f}", refresh=False)
     bar.close()
@@ -341,6 +374,7 @@ def save_state(run: TrainRun, log: TrainLog, step: int) -> None:
              "optimizer": run.optimizer.state_dict(), "schedule": run.schedule.state_dict(),
              "torch_rng": torch.get_rng_state(), "sampler": run.sampler.get_state(),
              "cuda_rng": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
+             "scaler": run.precision.scaler.state_dict(), "best": asdict(run.monitor.best),
              "losses": log.parts}
     tmp = path.with_suffix(".tmp")
     torch.save(state, tmp)
@@ -362,6 +396,9 @@ def resume_state(run: TrainRun, log: TrainLog) -> int:
     run.sampler.set_state(state["sampler"].cpu())
     if state["cuda_rng"]:
         torch.cuda.set_rng_state_all(state["cuda_rng"])
+    if state["scaler"]:
+        run.precision.scaler.load_state_dict(state["scaler"])
+    run.monitor.best = Best(**state["best"])
     log.parts = {k: list(v) for k, v in state["losses"].items()}
     print(f"[train] resumed at step {state['step']} from {path}")
     return int(state["step"])
@@ -391,10 +428,16 @@ def save_run(run: TrainRun, log: TrainLog, rank_spread: float) -> Path:
         return path
     losses = log.parts["policy"]
     ema_policy = run.ema.module.eval()
-    val_loss = _validation_loss(ema_policy, run.val, run.device) if run.val else None
+    if run.monitor.final(config.steps, ema_policy, run.device) and config.val_every:
+        _save_best(run)
+    run.monitor.close()
+    val_loss = run.monitor.last[1] if run.monitor.last else None
+    best = run.monitor.best
     metadata = run.metadata(world_size=run.world, seconds=log.seconds,
-                            rank_weight_spread=rank_spread,
+                            rank_weight_spread=rank_spread, precision=run.precision.name,
                             final_loss=float(np.mean(losses[-50:])), val_loss=val_loss,
+                            best_step=best.step if run.val else None,
+                            best_val_loss=best.loss if run.val else None,
                             train_windows=len(run.data), train_episodes=run.train_episodes)
     if "aux" in log.parts:
         metadata["training"].update(aux_final_loss=float(np.mean(log.parts["aux"][-50:])),
@@ -495,14 +538,6 @@ def load_episodes(folder: str, config: DatasetConfig, limit: int | None = None,
         print(f"[train] {len(episodes)} recordings; the first has: {streams}")
         return [fr3_episode_arrays(e, config) for e in episodes], True
     return read_array_folder(folder, load_images=config.image)[:limit], False
-
-
-@torch.no_grad()
-def _validation_loss(policy, val: WindowDataset, device: torch.device) -> float:
-    torch.manual_seed(0)
-    index = torch.arange(len(val))
-    return float(np.mean([float(policy(val.batch(chunk).to(device))[0])
-                          for chunk in index.split(512)]))
 
 
 @torch.no_grad()
