@@ -33,7 +33,8 @@ policy_node:
   ros__parameters:
     checkpoint: /path/to/your/policy.safetensors
     autostart: false          # configure + activate by hand once the robot is ready
-    control_rate: 10.0
+    control_rate: 100.0       # on the JTC's effort interface (fr3_controllers.yaml): the
+                              # smooth rate (docs/performance.md "Which command interface")
     output: joint_trajectory
     trajectory_stamp: zero    # stamp 0: the JTC starts on receipt (a clock offset cannot reject)
     joint_states_topic: /joint_states            # merged by franka_bringup (30 Hz default)

@@ -42,7 +42,10 @@ policy_node:
   ros__parameters:
     checkpoint: ""            # "" = the shipped camera reach checkpoint
     autostart: true
-    control_rate: 10.0        # Hz; a multiple of the demo rate runs Euler sub-steps
+    control_rate: 100.0       # Hz; a multiple of the demo rate runs sub-steps (SFP: Euler
+                              # steps). 100 Hz on the JTC's effort interface is the smooth
+                              # one: the arm's acceleration p99 5.6 rad/s^2 against 53 at
+                              # 10 Hz (docs/performance.md "Which command interface")
     output: joint_trajectory  # joint_trajectory | forward_command
     trajectory_stamp: zero    # zero: the JTC starts on receipt (immune to clock offsets) | now
     joint_states_topic: /joint_states

@@ -182,7 +182,9 @@ class SimBridge(Node):
         except ValueError as error:
             self._reject(Rejection.MALFORMED, f"malformed trajectory: {error}")
             return
-        self._pending.append(("trajectory", trajectory))
+        # judged on receipt, as the JTC's callback does (the loop applies it up to a
+        # joint-state period later)
+        self._pending.append(("trajectory", (trajectory, self.get_clock().now())))
 
     def _on_forward(self, msg: Float64MultiArray) -> None:
         values = np.asarray(msg.data, dtype=np.float64)
@@ -337,7 +339,11 @@ class SimBridge(Node):
                 self.get_logger().info("error recovery: the robot is idle again")
                 command.set_result(True)
             else:
-                reason = self.core.command(kind, command, t, self._ros_offset)
+                received = None
+                if kind == "trajectory":
+                    command, stamp = command  # on /clock the bridge's time is the ROS clock
+                    received = None if self.pub_clock is not None else stamp.nanoseconds * 1e-9
+                reason = self.core.command(kind, command, t, self._ros_offset, received)
                 if reason:
                     self._log_rejection(reason)
 

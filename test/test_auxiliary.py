@@ -117,3 +117,39 @@ def test_a_pick_demonstration_s_keypoint_is_where_the_gripper_closed_on_the_cube
 def test_aux_weight_needs_an_image_policy():
     with pytest.raises(ValueError, match="needs image"):
         TrainConfig(data="d", out="o", aux_weight=1.0)
+
+
+def test_the_pixels_only_recipe_trains_a_camera_policy_that_looks(tmp_path):
+    """The shipped recipe, tiny: camera + joints, the demonstration's keypoint as the
+    encoder's target, nothing the simulator alone publishes. Every reach episode starts at
+    the same joint state, so where its first chunk heads can only come from the pixels: on
+    unseen scenes the predicted TCP moves with the goal (lateral correlation and slope)."""
+    from sfp_ros.evaluation.rollout import run_policy_episode
+    from sfp_ros.policy.io import load_policy
+    from sfp_ros.robot.kinematics import FR3Kinematics
+    from sfp_ros.tasks import CameraSetup, make_task_env
+    collect(["--task", "reach", "--episodes", "60", "--width", "32", "--height", "24",
+             "--out", str(tmp_path)])
+    path = train(TrainConfig(
+        data=str(tmp_path / "reach"), out=str(tmp_path / "run"), variant="sfp_state",
+        image=True, features=False, aux_weight=1.0, aux_target="keypoint", steps=1500,
+        batch_size=64, hidden_dim=128, lr=1e-3, val_episodes=2, tensorboard=False,
+        val_every=0, image_shift=1))
+    loaded = load_policy(path)
+    assert loaded.meta.simulator_only == () and loaded.meta.aux_target == "keypoint"
+    env = make_task_env("reach", 10.0, camera=CameraSetup.of(loaded.meta))
+    kinematics = FR3Kinematics()
+    heading, goals = [], []
+    for seed in range(52_000, 52_016):  # collect's seeds are 0-59
+        result = run_policy_episode(env, loaded.policy, loaded.meta, seed,
+                                    max_steps=loaded.meta.t_chunk, stop_on_success=False)
+        goal = env.env.task.features(env.env.model, env.env.data)
+        start = kinematics.tcp_pose(result.setpoints[0][:7]).translation
+        end = kinematics.tcp_pose(result.setpoints[-1][:7]).translation
+        heading.append(end - start)
+        goals.append(goal - start)
+    env.close()
+    heading, goals = np.array(heading), np.array(goals)
+    lateral = np.corrcoef(heading[:, 1], goals[:, 1])[0, 1]
+    slope = np.polyfit(goals[:, 1], heading[:, 1], 1)[0]
+    assert lateral > 0.8 and slope > 0.2, (lateral, slope, heading, goals)

@@ -34,6 +34,19 @@ def test_stamps_are_start_times_and_a_trajectory_ending_in_the_past_is_rejected(
     assert np.allclose(arm.at(6.1), START_POSE + 0.1)
 
 
+def test_a_trajectory_is_judged_at_receipt_as_the_jtc_callback_judges_it():
+    """ros2_controllers validates a trajectory in its topic callback (on receipt) and the
+    1 kHz update samples it later: a 10 ms point stamped now that arrived in time is taken
+    even when the bridge applies it after its end (it then holds the point); one that had
+    ended before it arrived is refused."""
+    arm = ArmReference(START_POSE)
+    arm.follow(_trajectory(stamp=5.0, times=(0.01,)), START_POSE, now=5.012, received=5.002)
+    assert np.allclose(arm.at(5.012), START_POSE + 0.1)
+    with pytest.raises(ValueError, match="ends in the past"):
+        arm.follow(_trajectory(stamp=5.0, times=(0.01,)), START_POSE, now=5.02,
+                   received=5.011)
+
+
 @pytest.mark.parametrize("names, times, message", [
     (ARM_JOINTS[:6], (0.1,), "exactly"), (ARM_JOINTS + ("fr3_joint8",), (0.1,), "exactly"),
     (ARM_JOINTS, (0.2, 0.1), "strictly increasing"),

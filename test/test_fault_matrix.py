@@ -582,13 +582,16 @@ def test_process_faults_reset_clock_stop_and_time_going_back(tmp_path, reliabili
         streamed = listen.streamed()
         listen.wait(lambda: listen.streamed() > streamed + 30, 15.0)  # re-armed, streaming
         bridge_diag = listen.fresh(topics.BRIDGE_STATUS)
-        after = [q for t, _, q in listen.setpoints if t > t_reset + 0.6]
+        # the first setpoint the bridge executes (after its settle time, 0.3 s) against
+        # where the arm was then: at 100 Hz the re-armed policy has moved on from the pose
+        after = [(t, q) for t, _, q in listen.setpoints if t > t_reset + 0.6]
         assert after, "no setpoints after the reset"
-        offset = np.abs(after[0] - START_POSE).max()
+        arm = [q for t, _, q in listen.joints if t <= after[0][0]][-1][:len(START_POSE)]
+        offset = np.abs(after[0][1] - arm).max()
         stamps = np.array(listen.joint_stamps)
         row = {"group": "processes", "case": "/sim/reset mid-stream",
                "expected": "no jump from the new pose, no would-be reflex, clock monotonic",
-               "observed": f"first setpoint after reset {offset:.3f} rad from the new pose, "
+               "observed": f"first setpoint after reset {offset:.3f} rad from the arm, "
                            f"reflexes {bridge_diag['reflexes']}, ignored in-flight commands "
                            f"{bridge_diag['ignored_after_reset']}, stamps monotonic "
                            f"{bool(np.all(np.diff(stamps) > 0))}",

@@ -23,3 +23,29 @@ def test_the_benchmark_writes_markdown_and_json_and_substepping_is_smoother(tmp_
         at_servo["interpolated"]["servo_acceleration_max"]
     assert at_servo["substepped"]["jerk_max"] <= 0.8 * 5000 + 1e-6  # the filter's jerk cap
     assert at_servo["substepped"]["episodes_reaching_goal"] == 3
+
+
+def test_a_merged_run_replaces_its_sections_and_says_which_run_made_the_others(tmp_path):
+    from sfp_ros.benchmark.markdown import markdown
+    from sfp_ros.benchmark.run import merged
+    earlier = {"machine": {"cpu": "c", "cores": 2, "python": "3", "torch": "t",
+                           "torch_threads": 1, "numpy": "n", "mujoco": "m"},
+               "command": "performance", "date": "2026-01-01",
+               "startup": {"exec_to_active_s": [1.0], "exec_to_first_setpoint_s": [2.0],
+                           "exec_to_active_s_median": 1.0},
+               "bridge": [{"size": "96x96", "real_time_factor": 1.0, "frames_per_s": 15.0,
+                           "frames_rendered": 10, "frames_dropped": 0, "render_ms_p50": 1.0,
+                           "frame_stamps_matching_a_physics_step": 1.0}]}
+    now = {**earlier, "command": "performance --sections startup", "date": "2026-02-02",
+           "startup": {**earlier["startup"], "exec_to_active_s_median": 0.5},
+           "made": {"startup": {"command": "performance --sections startup",
+                                "date": "2026-02-02"}}}
+    now.pop("bridge")
+    out = merged(earlier, now)
+    assert out["startup"]["exec_to_active_s_median"] == 0.5 and out["bridge"] == \
+        earlier["bridge"]
+    assert out["made"]["bridge"] == {"command": "performance", "date": "2026-01-01"}
+    text = markdown(out)
+    assert "(This section: `performance` on 2026-01-01.)" in text
+    assert text.count("(This section:") == 1  # the startup section is the latest run's
+    assert "Median exec -> active 0.50 s" in text

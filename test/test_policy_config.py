@@ -20,7 +20,9 @@ def meta(method: str = "sfp") -> CheckpointMeta:
 
 def test_defaults_match_the_shipped_checkpoint_and_faster_rates_become_substeps():
     shipped = read_meta(SHIPPED_CHECKPOINT)
-    assert check_checkpoint_matches(shipped, PolicyNodeConfig()) == 1
+    # the default 100 Hz: ten sub-steps of the 10 Hz demonstrations
+    assert check_checkpoint_matches(shipped, PolicyNodeConfig()) == 10
+    assert check_checkpoint_matches(shipped, PolicyNodeConfig(control_rate=10.0)) == 1
     assert check_checkpoint_matches(shipped, PolicyNodeConfig(control_rate=50.0)) == 5
     assert check_checkpoint_matches(meta(), PolicyNodeConfig(control_rate=1000.0)) == 100
 

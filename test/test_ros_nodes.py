@@ -21,9 +21,11 @@ from sfp_ros.ros import launcher  # noqa: E402
 from sfp_ros.ros.conversions import trajectory_message  # noqa: E402
 from sfp_ros.checkpoints import PRIVILEGED_CHECKPOINT, SHIPPED_CHECKPOINT  # noqa: E402
 from sfp_ros.robot.fr3 import ARM_JOINTS, Q_MAX, Q_MIN, START_POSE  # noqa: E402
+from sfp_ros.nodes.policy_config import PolicyNodeConfig  # noqa: E402
 
 pytestmark = pytest.mark.ros
 STREAMING_TIMING: dict[str, float] = {}  # the streaming test's wall-clock measures
+DEFAULT_RATE = PolicyNodeConfig.control_rate  # what config/sim.yaml runs (test_package)
 DDS_MOTION: dict = {}  # test_dds_evaluation_of_the_shipped_checkpoint's summary
 
 
@@ -106,7 +108,7 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
         STREAMING_TIMING.update(
             first_ms=float(probe.diagnostics["policy_node"]["first_setpoint_ms"]),
             discovery_s=times[0] - first_observation, rate=1.0 / np.median(np.diff(times)),
-            coverage=len(times) / (10.0 * (times[-1] - times[0])))
+            coverage=len(times) / (DEFAULT_RATE * (times[-1] - times[0])))
         assert np.all(positions >= Q_MIN + 0.05 - 1e-9)
         assert np.all(positions <= Q_MAX - 0.05 + 1e-9)
         bridge_diag = probe.diagnostics["sim_bridge"]
@@ -145,14 +147,14 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
 def test_the_streaming_run_above_kept_its_timing():
     """The wall-clock side of the run above (a loaded machine deselects it: -m 'not
     realtime'): policy_node's own first-setpoint latency (first complete observation ->
-    first setpoint) within a tick + 20 ms, DDS discovery of the new bridge within 3 s, and
-    10 Hz setpoints with at most 10% of the ticks missing."""
+    first setpoint) within a demo step + 20 ms, DDS discovery of the new bridge within 3 s,
+    and setpoints at the default rate (100 Hz) with at most 10% of the ticks missing."""
     if not STREAMING_TIMING:
         pytest.skip("the streaming test did not run")
     t = STREAMING_TIMING
     assert 0.0 <= t["first_ms"] <= 100.0 + 20.0, f"first setpoint {t['first_ms']:.0f} ms late"
     assert t["discovery_s"] < 3.0
-    assert 9.0 < t["rate"] < 11.0, f"setpoint rate {t['rate']:.2f} Hz"
+    assert 0.9 * DEFAULT_RATE < t["rate"] < 1.1 * DEFAULT_RATE, f"setpoint rate {t['rate']:.2f} Hz"
     assert t["coverage"] >= 0.9
 
 
@@ -269,7 +271,8 @@ def test_policy_node_refuses_a_checkpoint_that_does_not_fit(tmp_path, kind):
 
 @pytest.mark.realtime
 def test_faster_than_real_time_on_sim_clock(probe, tmp_path):
-    """real_time_factor 3 with /clock: the policy's timer runs on sim time, 10 Hz of it."""
+    """real_time_factor 3 with /clock: the policy's timer runs on sim time, at its rate of
+    simulated time (100 Hz by default)."""
     config = launcher.config_file("sim.yaml")
     policy = launcher.start("policy_node", config, {"use_sim_time": True,
                                                     "trajectory_stamp": "now",
@@ -290,8 +293,8 @@ def test_faster_than_real_time_on_sim_clock(probe, tmp_path):
         assert float(diag["real_time_factor"]) > 1.5, diag  # 3 requested, 2 shared cores
         sim_period = np.median(np.diff(probe.stamps))
         wall_period = np.median(np.diff([s.arrival for s in probe.setpoints]))
-        assert sim_period == pytest.approx(0.1, abs=0.01)  # 10 Hz of simulated time
-        assert wall_period < 0.07  # ... which is faster than 10 Hz of wall time
+        assert sim_period == pytest.approx(1 / DEFAULT_RATE, rel=0.1)  # of simulated time
+        assert wall_period < 0.7 / DEFAULT_RATE  # ... which is faster than that of wall time
         assert diag["reflexes"] == "0"
     finally:
         codes = (launcher.stop(bridge) if bridge else 0), launcher.stop(policy)

@@ -14,10 +14,14 @@ Sections (each measured side by side within this run, so ratios are comparable):
   smoothness  sub-stepped SFP at 100 Hz / 1 kHz against the same policy's 10 Hz actions
               linearly interpolated to that rate (ROS-free closed loop): derivative
               percentiles and the would-be reflexes of each stream at the 1 kHz servo
+  interfaces  policy_node -> the JTC on its effort or position interface at 10 / 100 Hz, or
+              the forward position controller at 1 kHz (DDS, scored reach episodes): the
+              arm's measured acceleration / jerk and the would-be reflexes at the servo
   bridge      sim_bridge's real-time factor and delivered frames with 640x480 colour +
               aligned depth at 15 Hz
   startup     policy_node's exec -> active and exec -> first setpoint with the shipped
               checkpoint beside a running bridge (DDS)
 """
 
-SECTIONS = ("latency", "ticks", "nodes", "boundaries", "smoothness", "bridge", "startup")
+SECTIONS = ("latency", "ticks", "nodes", "boundaries", "smoothness", "interfaces", "bridge",
+            "startup")

@@ -105,8 +105,8 @@ def _boundaries(results: dict[str, Any]) -> list[str]:
         lines.append(f"| {row['rate_hz']:g} Hz | {row['chunk_start']} | "
                      f"{row['boundary_median']:.4f} | {row['in_chunk_median']:.4f} | "
                      f"{row['ratio']:.2f} | {kink['boundary']:.5f} | {kink['other']:.5f} | "
-                     f"**{kink['ratio']:.2f}** | {arm.get('acceleration_p99', float('nan')):.2f}"
-                     f" | {arm.get('jerk_p99', float('nan')):.1f} | "
+                     f"**{kink['ratio']:.2f}** | {_f(arm.get('acceleration_p99'), 2)}"
+                     f" | {_f(arm.get('jerk_p99'), 1)} | "
                      f"{'yes' if row['success'] else 'no'} | {row['holds']} | {row['missed']} |")
     lines += ["", "Without DDS, on an arm whose readings stay at the start pose while the "
               "command moves on (a lag that grows along the chunk), 10 Hz:", "",
@@ -158,6 +158,38 @@ def _smoothness(results: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _interfaces(results: dict[str, Any]) -> list[str]:
+    rows = results["interfaces"]
+    lines = ["## Which command interface at which rate (DDS, scored reach episodes)", "",
+             f"policy_node (the shipped camera checkpoint) against sim_bridge, "
+             f"{rows[0]['episodes']} reach episodes a row on seeds from 97000. Arm: "
+             "/joint_states (100 Hz; max over joints, median over episodes of the p99, "
+             "rad/s² and rad/s³): what the hand feels. Would-be reflexes: the bridge's "
+             "libfranka checks at the 1 kHz servo on what the hardware executes (the position "
+             "interface: the reference's velocity, acceleration and jerk; the effort "
+             "interface: positions and measured velocities).", "",
+             "| output | interface | rate | success | 95% CI | completion (s) | longest gap "
+             "(ms) | ticks missed | setpoint jerk p99 | arm acc. p99 | arm jerk p99 | "
+             "would-be reflexes | holds |", "|" + "---|" * 13]
+    for r in rows:
+        low, high = r["success_ci95"]
+        kinds = ", ".join(f"{k.split('_')[0]} {v}"
+                          for k, v in sorted(r["reflex_kinds"].items()))
+        lines.append(
+            f"| {r['output']} | {r['interface']} | {r['rate_hz']:g} Hz | "
+            f"{r['successes']}/{r['episodes']} | {low:.2f}-{high:.2f} | "
+            f"{_f(r['completion_s_mean'], 2)} | {_f(r['interval_ms_max'], 0)} | "
+            f"{r['missed_ticks']} | {_f(r['setpoint_jerk_p99'], 1)} | "
+            f"{_f(r['arm_acceleration_p99'], 2)} | {_f(r['arm_jerk_p99'], 0)} | "
+            f"{r['would_be_reflexes']}{f' ({kinds})' if kinds else ''} | {r['holds']} |")
+    lines += ["", "The bridge's arm is one PD-tracked model on both interfaces (the JTC starts "
+              "each trajectory from the measured state, as with interpolate_from_desired_state "
+              "false): it emulates the position interface's checks, not the FR3's tighter "
+              "position tracking, so those rows overstate the velocity count, not the "
+              "acceleration and jerk corners of a linearly interpolated reference.", ""]
+    return lines
+
+
 def _bridge(results: dict[str, Any]) -> list[str]:
     lines: list[str] = []
     lines += ["## sim_bridge with colour + aligned depth at 15 Hz", "",
@@ -186,19 +218,29 @@ def _startup(results: dict[str, Any]) -> list[str]:
 
 
 SECTIONS = {"latency": _latency, "ticks": _ticks, "nodes": _nodes, "boundaries": _boundaries,
-            "smoothness": _smoothness, "bridge": _bridge, "startup": _startup}
+            "smoothness": _smoothness, "interfaces": _interfaces, "bridge": _bridge,
+            "startup": _startup}
 
 
 def markdown(results: dict[str, Any]) -> str:
     """The page: a header naming the run and the machine, then each section it ran."""
     m = results["machine"]
+    made = results.get("made", {})
+    runs = {(m["command"], m["date"]) for m in made.values()}
     lines = ["# Streaming performance", "",
-             f"Made by `{results['command']}` on {results['date']} in one run; ratios are "
-             "side by side within it. Machine: "
+             (f"Made by `{results['command']}` on {results['date']} in one run; ratios are "
+              "side by side within it." if len(runs) <= 1 else
+              f"Latest run `{results['command']}` on {results['date']}; a section another "
+              "run made says which; ratios are side by side within a run.") + " Machine: "
              f"{m['cpu']}, {m['cores']} cores, Python {m['python']}, torch {m['torch']} "
              f"({m['torch_threads']} thread), numpy {m['numpy']}, MuJoCo {m['mujoco']}; "
              "no GPU. Every figure in ms unless named otherwise.", ""]
     for key, section in SECTIONS.items():
         if key in results:
-            lines += section(results)
+            part = section(results)
+            if len(runs) > 1 and key in made and (made[key]["command"], made[key]["date"]) \
+                    != (results["command"], results["date"]):
+                part[1:1] = ["", f"(This section: `{made[key]['command']}` on "
+                             f"{made[key]['date']}.)"]
+            lines += part
     return "\n".join(lines) + "\n"

@@ -34,6 +34,9 @@ def run(sections: tuple[str, ...], quick: bool, logs: Path) -> dict[str, Any]:
         from sfp_ros.benchmark.ticks import controller_ticks
         results["ticks"] = [controller_ticks(rate, seconds * max(scale, 0.2)) for rate, seconds
                             in ((10.0, 20.0), (100.0, 20.0), (500.0, 10.0), (1000.0, 10.0))]
+    if "interfaces" in sections:
+        from sfp_ros.benchmark.interfaces import interface_runs
+        results["interfaces"] = interface_runs(logs / "interfaces", 3 if quick else 20)
     if "smoothness" in sections:
         from sfp_ros.benchmark.smoothness import smoothness_run
         results["smoothness"] = [smoothness_run(rate, 2.0 if quick else 5.0)
@@ -71,6 +74,22 @@ def run(sections: tuple[str, ...], quick: bool, logs: Path) -> dict[str, Any]:
     return results
 
 
+def merged(earlier: dict[str, Any], now: dict[str, Any]) -> dict[str, Any]:
+    """The earlier results with this run's sections in their place; what each section was
+    made by is kept (sections of runs before this record: the earlier header's run)."""
+    made = {s: {"command": earlier.get("command", "performance"), "date": earlier.get("date")}
+            for s in SECTIONS if s in earlier}
+    made.update(earlier.get("made", {}))
+    made.update(now["made"])
+    extra = {"nodes": ("nodes_config",)}
+    out = {**earlier, **{k: v for k, v in now.items() if k not in SECTIONS}}
+    for section in now["made"]:
+        out[section] = now[section]
+        out.update({k: now[k] for k in extra.get(section, ()) if k in now})
+    out["made"] = made
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -80,6 +99,9 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"comma-separated subset of {','.join(SECTIONS)}")
     parser.add_argument("--quick", action="store_true", help="a tenth of the samples")
     parser.add_argument("--logs", type=Path, default=Path("out/performance_logs"))
+    parser.add_argument("--merge", action="store_true",
+                        help="keep the other sections of <out>.json (each says which run "
+                             "made it) and replace only those run now")
     args = parser.parse_args(argv)
     sections = tuple(s.strip() for s in args.sections.split(",") if s.strip())
     unknown = set(sections) - set(SECTIONS)
@@ -93,6 +115,10 @@ def main(argv: list[str] | None = None) -> int:
     results["command"] = " ".join(["performance", *given])
     results["date"] = time.strftime("%Y-%m-%d")
     results["wall_s"] = time.monotonic() - start
+    results["made"] = {s: {"command": results["command"], "date": results["date"]}
+                       for s in sections}
+    if args.merge and args.out.with_suffix(".json").exists():
+        results = merged(json.loads(args.out.with_suffix(".json").read_text()), results)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.with_suffix(".json").write_text(json.dumps(jsonable(results), indent=1))
     args.out.with_suffix(".md").write_text(markdown(results))

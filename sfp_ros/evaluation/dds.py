@@ -27,20 +27,22 @@ from sim_bridge.sim.mujoco_tasks import make_task
 
 
 def run_dds_episodes(task_name: str, checkpoint: Path, episodes: int, seed: int, logs: Path,
-                     control_rate: float = 10.0, bridge_params: dict | None = None,
+                     control_rate: float | None = None, bridge_params: dict | None = None,
                      policy_params: dict | None = None, video: bool = False,
                      on_episode=None) -> tuple[list[Rollout], dict, dict, list]:
     """Start both nodes (config/sim.yaml + overrides), run the episodes on seeds seed,
-    seed + 1, ...; returns (episodes, last diagnostics by node, exit codes, video frames)."""
+    seed + 1, ...; control_rate None: config/sim.yaml's (policy_node's default); returns
+    (episodes, last diagnostics by node, exit codes, video frames)."""
     task = make_task(task_name)
     config = launcher.config_file("sim.yaml")
     logs.mkdir(parents=True, exist_ok=True)
     bridge = launcher.start("sim_bridge", config,
                             {"seed": seed, "task": task_name, **(bridge_params or {})},
                             log=logs / "sim_bridge.log")
+    rate = {} if control_rate is None else {"control_rate": control_rate}
     policy = launcher.start("policy_node", config,
-                            {"autostart": False, "checkpoint": str(checkpoint),
-                             "control_rate": control_rate, **(policy_params or {})},
+                            {"autostart": False, "checkpoint": str(checkpoint), **rate,
+                             **(policy_params or {})},
                             log=logs / "policy_node.log")
     rclpy.init()
     probe = TopicProbe("sfp_dds_probe", keep_frames=video)

@@ -23,7 +23,7 @@ from lifecycle_msgs.srv import ChangeState
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Image, JointState
-from std_msgs.msg import Bool
+from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
@@ -46,7 +46,9 @@ class TopicProbe:
 
     def __init__(self, name: str = "sfp_probe", keep_frames: bool = False) -> None:
         self.node = rclpy.create_node(name)
-        self.setpoints: list[Sample] = []  # value: positions of the first point
+        # value: positions of the first point (a JTC trajectory) or of a forward command
+        # (stamp NaN: Float64MultiArray has no header)
+        self.setpoints: list[Sample] = []
         self.joints: list[Sample] = []  # value: positions
         self.frames: list[Sample] = []  # value: the HxWx3 frame when keep_frames, else None
         self.diagnostics: dict[str, dict[str, str]] = {}  # by status name, + "message"
@@ -56,6 +58,8 @@ class TopicProbe:
         self.keep_frames = keep_frames
         n = self.node
         n.create_subscription(JointTrajectory, topics.SETPOINT, self._on_setpoint,
+                              QoSProfile(depth=2000))
+        n.create_subscription(Float64MultiArray, topics.FORWARD, self._on_forward,
                               QoSProfile(depth=2000))
         n.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, 100)
         n.create_subscription(Image, topics.COLOR, self._on_frame, 10)
@@ -77,6 +81,9 @@ class TopicProbe:
     def _on_setpoint(self, msg: JointTrajectory) -> None:
         self.setpoints.append(Sample(time.monotonic(), stamp_seconds(msg.header.stamp),
                                      np.array(msg.points[0].positions)))
+
+    def _on_forward(self, msg: Float64MultiArray) -> None:
+        self.setpoints.append(Sample(time.monotonic(), float("nan"), np.array(msg.data)))
 
     def _on_joints(self, msg: JointState) -> None:
         self.joints.append(Sample(time.monotonic(), stamp_seconds(msg.header.stamp),

@@ -28,7 +28,10 @@ class PolicyNodeConfig:
         autostart: configure and activate on start-up (otherwise wait for lifecycle calls).
         control_rate: timer rate (Hz); an integer multiple of the checkpoint's demo rate, the
             extra ticks being sub-steps (SFP: Euler steps of the flow; chunk methods: linear
-            between their actions).
+            between their actions). 100 Hz into the JTC on its effort interface is the
+            smooth default (the arm's acceleration p99 ~10x lower than at 10 Hz, no
+            would-be reflexes); the position interface trips libfranka's acceleration and
+            jerk checks at any rate the JTC interpolates (docs/performance.md).
         output: "joint_trajectory" (JointTrajectoryController) or "forward_command".
         trajectory_stamp: "zero" (the JTC starts each trajectory on receipt: a clock offset
             between this PC and the controller's cannot reject it) or "now" (this node's
@@ -64,7 +67,7 @@ class PolicyNodeConfig:
 
     checkpoint: str = ""
     autostart: bool = True
-    control_rate: float = 10.0
+    control_rate: float = 100.0
     output: str = "joint_trajectory"
     trajectory_stamp: str = "zero"
     joint_states_topic: str = FR3.joint_states_topic

@@ -128,10 +128,13 @@ class BridgeCore:
         self.rejected[kind.value] += 1
         return reason
 
-    def command(self, kind: str, command: Any, t: float, ros_offset: float = 0.0) -> str:
+    def command(self, kind: str, command: Any, t: float, ros_offset: float = 0.0,
+                received: float | None = None) -> str:
         """Apply an arm command ("trajectory": a validated Trajectory stamped on the ROS
         clock; "forward": ARM_DOF positions) or a gripper opening ("gripper", in [0, 1]) at
-        bridge time t; returns '' or why it was refused (counted in rejected)."""
+        bridge time t; ``received``: when its message arrived, on the ROS clock (a
+        trajectory is judged then, as the JTC's callback judges it; None: at t). Returns ''
+        or why it was refused (counted in rejected)."""
         if kind == "gripper":
             self.gripper.retarget(t, float(command), self.config.gripper_segment_time)
             return ""
@@ -149,7 +152,8 @@ class BridgeCore:
             stamp = command.stamp - ros_offset if command.stamp else 0.0
             try:
                 self.arm.follow(replace(command, stamp=stamp),
-                                self.observation.joint_positions[:ARM_DOF], t)
+                                self.observation.joint_positions[:ARM_DOF], t,
+                                None if received is None else received - ros_offset)
             except ValueError as error:
                 return self.reject(Rejection.EXPIRED, f"rejected trajectory: {error}")
         else:

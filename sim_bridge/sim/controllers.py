@@ -72,18 +72,27 @@ class ArmReference:
         self._q = np.asarray(q, dtype=np.float64)[None].copy()
         self.controller = "none"
 
-    def follow(self, trajectory: Trajectory, measured: np.ndarray, now: float) -> None:
+    def follow(self, trajectory: Trajectory, measured: np.ndarray, now: float,
+               received: float | None = None) -> None:
         """JTC: from the measured state at the start time through the points. Raises
-        ValueError for a trajectory that ends in the past (JTC rejects it)."""
-        start = now if trajectory.stamp == 0 else trajectory.stamp
-        if start + trajectory.duration < now:
+        ValueError for a trajectory that had ended when it was ``received`` (default now):
+        the JTC judges it in its topic callback, then samples it in its update, holding the
+        last point of one that has ended since."""
+        received = now if received is None else received
+        start = received if trajectory.stamp == 0 else trajectory.stamp
+        if start + trajectory.duration < received:
             raise ValueError(f"trajectory ends in the past: stamp {trajectory.stamp:.3f} + "
-                             f"{trajectory.duration:.3f} s < now {now:.3f}")
+                             f"{trajectory.duration:.3f} s < now {received:.3f}")
+        if trajectory.stamp == 0:
+            start = now  # stamp 0: the update starts it when it takes it
         first = max(start, now)  # a start in the future holds the measured pose until then
         times = start + trajectory.times
         keep = times > first
-        self._t = np.concatenate([[first], times[keep]])
-        self._q = np.vstack([measured[None], trajectory.positions[keep]])
+        if not keep.any():  # ended between the callback and the update
+            self._t, self._q = np.array([first]), trajectory.positions[-1:].copy()
+        else:
+            self._t = np.concatenate([[first], times[keep]])
+            self._q = np.vstack([measured[None], trajectory.positions[keep]])
         self.controller = "joint_trajectory"
 
     def write(self, q: np.ndarray) -> None:
