@@ -65,6 +65,8 @@ policy_node:
     velocity_scale: 0.5
     acceleration_scale: 0.5
     jerk_scale: 0.5
+    sampler: ""               # diffusion checkpoints: ddpm | ddim ("": as trained)
+    inference_steps: 0        # diffusion checkpoints: denoising steps (0: the sampler's default)
     device: cpu
     seed: 0
     num_threads: 1            # torch CPU threads (1 is fastest for this network)

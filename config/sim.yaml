@@ -77,6 +77,8 @@ policy_node:
     velocity_scale: 0.8       # fraction of the FR3 velocity limits
     acceleration_scale: 0.8   # fraction of the FR3 acceleration limits
     jerk_scale: 0.8           # fraction of the FR3 jerk limit (binds above ~300 Hz)
+    sampler: ""               # diffusion checkpoints: ddpm | ddim ("": as trained)
+    inference_steps: 0        # diffusion checkpoints: denoising steps (0: the sampler's default)
     device: cpu
     seed: 0
     num_threads: 1            # torch CPU threads (1 is fastest for this network)

@@ -497,11 +497,13 @@ def _modified_checkpoint(path: Path, kind: str) -> tuple[Path, str]:
 
 
 @pytest.mark.parametrize("kind", ["truncated", "nan_weights", "wrong_joints",
-                                  "wrong_observation", "bad_parameter"])
+                                  "wrong_observation", "bad_parameter", "sampler_of_sfp"])
 def test_bad_checkpoints_and_parameters_are_refused_at_configure(tmp_path, reliability, kind):
     log = tmp_path / "policy.log"
     if kind == "bad_parameter":
         params, expected = {"control_rate": -5.0}, "control_rate must be > 0"
+    elif kind == "sampler_of_sfp":  # a diffusion sampler asked of the shipped SFP policy
+        params, expected = {"sampler": "ddim"}, "apply to diffusion checkpoints"
     else:
         path, expected = _modified_checkpoint(tmp_path / f"{kind}.safetensors", kind)
         params = {"checkpoint": str(path)}
@@ -511,7 +513,8 @@ def test_bad_checkpoints_and_parameters_are_refused_at_configure(tmp_path, relia
     finally:
         launcher.stop(process)
     text = log.read_text()
-    reliability.append({"group": "checkpoints" if kind != "bad_parameter" else "parameters",
+    group = "parameters" if kind in ("bad_parameter", "sampler_of_sfp") else "checkpoints"
+    reliability.append({"group": group,
                         "case": kind, "expected": "refused at configure, exit 1, reason",
                         "observed": f"exit {process.returncode}, log names '{expected}': "
                                     f"{expected in text}",

@@ -61,6 +61,7 @@ def test_every_method_runs_faster_than_its_demo_rate_as_sub_steps():
     ({"max_tracking_error": 0.0}, "max_tracking_error"), ({"rearm_ticks": 0}, "rearm_ticks"),
     ({"position_margin": -0.1}, "position_margin"),
     ({"chunk_start": "splice"}, "chunk_start"), ({"crossfade_actions": 0}, "crossfade"),
+    ({"sampler": "euler"}, "sampler"), ({"inference_steps": -1}, "inference_steps"),
 ])
 def test_bad_parameters_are_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):

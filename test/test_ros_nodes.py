@@ -368,10 +368,11 @@ def test_the_dds_evaluation_above_kept_its_timing():
 
 
 def test_chunk_methods_run_in_policy_node_at_100_hz_over_dds(tmp_path):
-    """The baselines run in the loop that runs as SFP does: regression and DP-DDPM
-    checkpoints (tiny, a few steps: their success is not the point) through the installed
-    policy_node at 100 Hz, their actions reached linearly over the sub-steps and the chunk
-    generated on the planner thread; the summary has each one's motion figures."""
+    """The baselines run in the loop that runs as SFP does: regression, DP-DDPM and DP-DDIM
+    (the DDPM weights, sampled by policy_node with `sampler: ddim`) checkpoints (tiny, a few
+    steps: their success is not the point) through the installed policy_node at 100 Hz,
+    their actions reached linearly over the sub-steps and the chunk generated on the
+    planner thread; the summary has each one's motion figures."""
     import json
     from sfp_ros.evaluation.evaluate import main as evaluate
     from sfp_ros.policy.train import TrainConfig, train
@@ -384,11 +385,14 @@ def test_chunk_methods_run_in_policy_node_at_100_hz_over_dds(tmp_path):
                           val_episodes=1))
     out = tmp_path / "dds.json"
     assert evaluate(["--task", "reach", "--runs", str(runs), "--variants", "regression",
-                     "dp_ddpm", "--transport", "dds", "--episodes", "1", "--seed", "20200",
-                     "--control-rate", "100", "--out", str(out),
+                     "dp_ddpm", "dp_ddim", "--transport", "dds", "--episodes", "1",
+                     "--seed", "20200", "--control-rate", "100", "--out", str(out),
                      "--logs", str(tmp_path / "logs")]) == 0
-    for summary in json.loads(out.read_text()):
+    summaries = json.loads(out.read_text())
+    for summary in summaries:
         assert summary["exit_codes"] == {"policy_node": 0, "sim_bridge": 0}, summary
         assert summary["control_hz"] == 100.0
         assert summary["setpoint_rate_hz"] > 90.0, summary  # sub-stepped, not 10 Hz
-        assert np.isfinite(summary["arm_jerk_p99"]) and summary["forwards_per_chunk"] in (1, 100)
+        assert np.isfinite(summary["arm_jerk_p99"])
+    # the node's own report: DDPM's 100 denoising forwards, DDIM's 10 on the same weights
+    assert [s["forwards_per_chunk"] for s in summaries] == [1, 100, 10]

@@ -168,11 +168,14 @@ def evaluate_checkpoint(path: Path, name: str, run: EvalRun,
     return summary
 
 
-def evaluate_over_dds(path: Path, name: str, run: EvalRun, logs: Path) -> dict:
+def evaluate_over_dds(path: Path, name: str, run: EvalRun, logs: Path,
+                      exec_params: dict | None = None) -> dict:
     """The same episodes through the real nodes: sim_bridge (its camera timed as the run
-    asks) and policy_node with this checkpoint, over DDS on this machine."""
+    asks) and policy_node with this checkpoint (exec_params as its sampler / inference_steps
+    parameters: dp_ddim), over DDS on this machine."""
     from sfp_ros.evaluation.dds import run_dds_episodes, summarize_dds
-    loaded = load_policy(path)
+    from sfp_ros.robot import topics
+    loaded = load_policy(path, params=exec_params)
     meta = loaded.meta
     task, episodes, seed = run.task, run.episodes, run.seed
     check_evaluable(meta, task, path, run.seeds, run.allow_seed_overlap)
@@ -181,10 +184,12 @@ def evaluate_over_dds(path: Path, name: str, run: EvalRun, logs: Path) -> dict:
     results, diagnostics, codes, _ = run_dds_episodes(
         task, path, episodes, seed, logs, control_rate=hz,
         bridge_params={"camera_rate": timing.rate, "camera_latency": timing.latency},
-        on_episode=lambda i, r: tqdm.write(r.line(i)))
+        policy_params=exec_params, on_episode=lambda i, r: tqdm.write(r.line(i)))
     summary = summarize_dds(results, diagnostics, codes)
+    node = diagnostics.get(topics.POLICY_STATUS, {})  # what the node ran, as it says
     summary.update({
-        "forwards_per_chunk": loaded.policy.forwards_per_chunk(),
+        "forwards_per_chunk": int(node.get("forwards_per_chunk",
+                                           loaded.policy.forwards_per_chunk())),
         "camera": {"rate": timing.rate, "latency": timing.latency},
         "task": task, "variant": f"{name} over DDS", "transport": "dds",
         "checkpoint": str(path), "control_hz": hz, "observation": observation_kind(meta),
@@ -268,11 +273,8 @@ def main(argv: list[str] | None = None) -> int:
     for name, path, params in jobs:
         start = time.perf_counter()
         if args.transport == "dds":
-            if params:
-                raise SystemExit(f"{name} changes the sampler ({params}); policy_node runs "
-                                 "a checkpoint as trained")
             logs = args.logs or Path(tempfile.mkdtemp(prefix="sfp_eval_dds_"))
-            summary = evaluate_over_dds(path, name, run, logs)
+            summary = evaluate_over_dds(path, name, run, logs / name, params)
         else:
             summary = evaluate_checkpoint(path, name, run, params)
             summary["transport"] = "ros-free"

@@ -17,6 +17,7 @@ from sfp_ros.robot.spec import RobotSpec
 
 OUTPUTS = ("joint_trajectory", "forward_command")
 TRAJECTORY_STAMPS = ("zero", "now")
+SAMPLERS = ("", "ddpm", "ddim")  # "": as trained (sfp_ros.policy.diffusion's samplers)
 
 
 @dataclass(frozen=True)
@@ -60,6 +61,9 @@ class PolicyNodeConfig:
             reflex, a user stop, hand guiding, error recovery) holds until the robot is
             recovered (franka_hardware's action_server/error_recovery); "" ignores it.
         arm_joints, gripper_joint: names matched in /joint_states (never positions).
+        sampler, inference_steps: how a diffusion checkpoint samples its chunk ("" / 0: as
+            trained; "ddpm" or "ddim", and the denoising steps): one trained Diffusion Policy
+            serves both samplers, as in Diffusion Policy. Refused for other methods.
         device: torch device for the network ("cpu", "cuda", ...). seed: execution noise.
         num_threads: torch CPU threads; 1 is fastest for these small networks and never
             spin-waits against the controller or camera driver for a core.
@@ -96,6 +100,8 @@ class PolicyNodeConfig:
     velocity_scale: float = 0.8
     acceleration_scale: float = 0.8
     jerk_scale: float = 0.8
+    sampler: str = ""
+    inference_steps: int = 0
     device: str = "cpu"
     seed: int = 0
     num_threads: int = 1
@@ -118,6 +124,10 @@ class PolicyNodeConfig:
                              f"{self.realtime_priority}")
         if self.timing not in ("deadline", "timer"):
             raise ValueError(f"timing must be 'deadline' or 'timer', got {self.timing!r}")
+        if self.sampler not in SAMPLERS:
+            raise ValueError(f"sampler must be one of {SAMPLERS}, got {self.sampler!r}")
+        if self.inference_steps < 0:
+            raise ValueError(f"inference_steps must be >= 0, got {self.inference_steps}")
         if self.num_threads < 1:
             raise ValueError(f"num_threads must be >= 1, got {self.num_threads}")
         self.limits()  # the filter and controller configs validate their own fields
@@ -133,6 +143,11 @@ class PolicyNodeConfig:
         shared = {f.name: getattr(self, f.name) for f in fields(ControlConfig)
                   if f.name != "substeps"}
         return ControlConfig(substeps=substeps, **shared)
+
+    def exec_params(self) -> dict[str, Any]:
+        """The checkpoint's execution parameters this node overrides (load_policy)."""
+        return {k: v for k, v in (("sampler", self.sampler),
+                                  ("inference_steps", self.inference_steps)) if v}
 
     @property
     def checkpoint_path(self) -> Path:

@@ -47,7 +47,7 @@ from sfp_ros.core.checkpoint import CheckpointError
 from sfp_ros.ros.conversions import (depth_to_array, image_to_array, positions_by_name,
                                      stamp_seconds, trajectory_message)
 from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
-from sfp_ros.policy.io import LoadedPolicy, load_policy
+from sfp_ros.policy.io import LoadedPolicy, load_policy, read_meta
 from sfp_ros.robot import topics
 from sfp_ros.robot.camera import CameraInput
 from sfp_ros.robot.fr3 import ARM_DOF, FR3ObservationRule
@@ -103,7 +103,12 @@ class PolicyNode(LifecycleNode):
                 for name in PolicyNodeConfig.parameter_defaults()})
             c = self.config
             torch.set_num_threads(c.num_threads)
-            self.loaded = load_policy(c.checkpoint_path, c.device)
+            params = c.exec_params()
+            if params and read_meta(c.checkpoint_path).method != "diffusion":
+                raise ValueError(f"{sorted(params)} apply to diffusion checkpoints; "
+                                 f"{c.checkpoint_path.name} is "
+                                 f"{read_meta(c.checkpoint_path).method}")
+            self.loaded = load_policy(c.checkpoint_path, c.device, params)
             meta = self.loaded.meta
             substeps = check_checkpoint_matches(meta, c)
             rule = FR3ObservationRule(meta.observed_features, meta.image_size,
@@ -442,6 +447,7 @@ class PolicyNode(LifecycleNode):
             values.update({f"holds.{k}": str(v) for k, v in s.started.items()})
             values.update({f"rejected.{k}": str(v) for k, v in s.rejected.items()})
             values["streamed"] = str(s.streamed)
+            values["forwards_per_chunk"] = str(self.loaded.policy.forwards_per_chunk())
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
