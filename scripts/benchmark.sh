@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Reproduces docs/results.md: record demonstrations, train every method variant on every task,
 # evaluate each closed loop in the simulator, and write the table + plot.
-#   bash scripts/benchmark.sh            (about 4.5 h on 2 CPU cores, 3 h of it camera policies)
+#   bash scripts/benchmark.sh            (roughly 7-8 h on 2 CPU cores: 4 h camera policies,
+#                                         1.5 h the DDS table of every camera method)
 # Finished steps are skipped on a re-run (delete out/bench to start over).
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/env.sh"
@@ -13,8 +14,9 @@ IMAGE_DEMOS=${IMAGE_DEMOS:-400}              # camera demonstrations per task
 IMAGE_TASKS=${IMAGE_TASKS:-reach pick_lift bimodal}
 TRAIN_VARIANTS="sfp_state sfp_action sfp_k0 sfp_latent dp_ddpm flow_chunk regression"
 EVAL_VARIANTS="sfp_state sfp_action sfp_k0 sfp_latent dp_ddpm dp_ddim flow_chunk regression"
-IMAGE_TRAIN="sfp_state sfp_action dp_ddpm regression"
-IMAGE_EVAL="sfp_state sfp_action dp_ddpm dp_ddim regression"
+IMAGE_TRAIN="sfp_state sfp_action dp_ddpm flow_chunk regression"
+IMAGE_EVAL="sfp_state sfp_action dp_ddpm dp_ddim flow_chunk regression"
+DDS_RATES=${DDS_RATES:-10 100}             # policy_node's control rates of the DDS table
 exe() { "$ROOT/install/sfp_ros/lib/sfp_ros/$1" "${@:2}"; }
 
 for task in reach pick_lift bimodal; do
@@ -58,6 +60,17 @@ for task in reach pick_lift; do
     --transport dds --episodes "$EPISODES" --out "$OUT/shipped/${task}_dds.json"
 done
 
+# every camera method in the loop that runs: the installed policy_node (dp_ddim: the DDPM
+# weights with its `sampler: ddim` parameter) against sim_bridge, at each control rate
+for task in reach pick_lift; do
+  for rate in $DDS_RATES; do
+    [ -f "$OUT/${task}_camera/dds_${rate}hz.json" ] || exe evaluate --task "$task" \
+      --runs "$OUT/${task}_camera" --variants $IMAGE_EVAL --episodes "$EPISODES" \
+      --transport dds --control-rate "$rate" --out "$OUT/${task}_camera/dds_${rate}hz.json"
+  done
+done
+
 exe report "$OUT"/shipped/{reach,pick_lift}_{rosfree,dds}.json \
   "$OUT"/{reach,pick_lift,bimodal}_{state,camera}/eval.json \
+  "$OUT"/{reach,pick_lift}_camera/dds_*hz.json \
   --out docs/results --header "## Results (bash scripts/benchmark.sh, $EPISODES episodes per cell)"
