@@ -71,7 +71,8 @@ policy_node:
     crossfade_actions: 4      # demo actions the old chunk's flow fades into the new one
     plan_ahead: 0.005         # s; sub-stepping encodes the next chunk's observation early
     timing: deadline          # deadline: absolute steady-clock deadlines | timer (rclpy)
-    spin_wait: 0.0005         # s busy-waited before each deadline (sleeps wake late)
+    spin_wait: 0.0005         # s busy-waited before each deadline (sleeps wake late); not
+                              # under SCHED_FIFO (on time; the kernel throttles a spinner)
     realtime_priority: 20     # SCHED_FIFO while active (refused without rtprio: a warning)
     position_margin: 0.05     # rad kept from every joint limit
     velocity_scale: 0.8       # fraction of the FR3 velocity limits

@@ -261,3 +261,40 @@ def test_depth_keypoints_report_the_depth_at_their_position():
     assert not torch.allclose(encoder(image), encoder(farther))  # depth reaches the output
     with pytest.raises(ValueError, match="colour"):
         EncoderConfig(obs_dim=8, image_shape=(5, 16, 16))
+
+
+def test_sfp_faster_than_ten_euler_steps_an_action_interpolates_between_them(monkeypatch):
+    """At 100 ticks a demo action (1 kHz) SFP integrates 10 Euler steps an action, as at
+    100 Hz, one forward each; the ticks between follow a C2 spline over them, which goes on
+    through the chunk's end into the continuation a crossfade fades from."""
+    from sfp_ros.core.state_path import NumpyStatePath
+    policy, data = _policy("sfp_state")
+    policy.eval()
+    obs, start = data.obs_state[:1], data.trajectory[:1, 0]
+
+    def run(substeps):
+        policy.set_substeps(substeps)
+        policy.reset(0)
+        policy.begin_chunk(obs, None, start)
+        chunk = [policy.next_action()[0].numpy() for _ in range(4 * substeps)]
+        assert policy.chunk_done
+        tail = policy.continuation()
+        return np.array(chunk), np.array([tail()[0].numpy() for _ in range(4 * substeps)])
+    calls = []
+    step = NumpyStatePath._step
+    monkeypatch.setattr(NumpyStatePath, "_step",
+                        lambda self, *args: calls.append(1) or step(self, *args))
+    euler, euler_tail = run(10)
+    assert len(calls) == 40 + 40  # 10 Euler steps an action: chunk, then continuation
+    calls.clear()
+    fast, fast_tail = run(100)
+    assert policy.forwards_per_chunk() == 40 and len(calls) == 40 + 40  # none per tick
+    stream = np.concatenate([fast, fast_tail])
+    # everywhere within the spline's h^2 |a''| / 6 of the Euler steps
+    nodes = np.concatenate([euler, euler_tail])
+    curvature = np.abs(np.diff(nodes, 2, axis=0)).max()
+    assert np.abs(stream[9::10] - nodes).max() <= curvature / 6 + 1e-6
+    # no corner at the chunk's end: its continuation goes on as the chunk went (the
+    # velocity across the end changes as little as between any two ticks inside)
+    bend = np.abs(np.diff(stream.astype(np.float64), 2, axis=0)).max(axis=1)
+    assert bend[395:405].max() <= 1.5 * bend[100:395].max() + 1e-6

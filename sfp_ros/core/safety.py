@@ -221,6 +221,13 @@ class SafetyFilter:
         box_lo, box_hi = np.maximum(a - J * dt, -A), np.minimum(a + J * dt, A)
         a_max = np.minimum(box_hi, _peak_velocity_inverse(V - v, dt, J))
         a_min = np.maximum(box_lo, -_peak_velocity_inverse(V + v, dt, J))
+        exact = ((target - q) / dt - v) / dt
+        # most ticks: the target itself meets every certificate (the bounds below would
+        # only be searched for what this checks directly)
+        if np.all((exact >= a_min) & (exact <= a_max)) and \
+                np.all(high(exact) <= self._wall_hi) and np.all(low(exact) >= self._wall_lo):
+            self._q, self._v, self._a = target.copy(), v + exact * dt, exact
+            return False
         a_max = _largest_below(high, self._wall_hi, box_lo, a_max)
         a_min = -_largest_below(lambda x: -low(-x), -self._wall_lo, -box_hi, -a_min)
         conflict = a_min > a_max  # cannot happen from a certified state; brake if it does
@@ -228,7 +235,6 @@ class SafetyFilter:
             braking = np.where(v >= 0, box_lo, box_hi)
             a_min, a_max = np.where(conflict, braking, a_min), np.where(conflict, braking, a_max)
 
-        exact = ((target - q) / dt - v) / dt
         feasible = (exact >= a_min) & (exact <= a_max)
         a1 = exact
         if not feasible.all():

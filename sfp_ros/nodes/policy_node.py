@@ -218,11 +218,14 @@ class PolicyNode(LifecycleNode):
         self._gripper_countdown = 0
         gc.collect()
         gc.freeze()  # the loaded policy and node stay out of every later collection
-        self._set_priority(self.config.realtime_priority)
+        realtime = self._set_priority(self.config.realtime_priority)
         period = 1.0 / self.config.control_rate
         sim_time = self.get_parameter("use_sim_time").value
         if self.config.timing == "deadline" and not sim_time:
-            self.loop = DeadlineLoop(period, self._tick, spin=self.config.spin_wait)
+            # a SCHED_FIFO thread wakes on time, and one that spins is throttled by the
+            # kernel (sched_rt_runtime_us: 50 ms of every second at 1 kHz): it sleeps
+            spin = 0.0 if realtime else self.config.spin_wait
+            self.loop = DeadlineLoop(period, self._tick, spin=spin)
         else:  # on sim time /clock drives the ticks
             self.timer = self.create_timer(period, self._tick)
         self.get_logger().info(
@@ -230,16 +233,19 @@ class PolicyNode(LifecycleNode):
         self._publish_diagnostics()
         return super().on_activate(state)
 
-    def _set_priority(self, priority: int) -> None:
-        """SCHED_FIFO at ``priority`` for this thread (0: back to normal scheduling)."""
+    def _set_priority(self, priority: int) -> bool:
+        """SCHED_FIFO at ``priority`` for this thread (0: back to normal scheduling);
+        whether it runs SCHED_FIFO now."""
         if priority == 0 and os.sched_getscheduler(0) == os.SCHED_OTHER:
-            return
+            return False
         policy = os.SCHED_FIFO if priority else os.SCHED_OTHER
         try:
             os.sched_setscheduler(0, policy, os.sched_param(priority))
         except OSError as error:  # PermissionError without rtprio rights
             self.get_logger().warn(f"realtime_priority {priority} refused ({error}); "
                                    "normal scheduling (grant rtprio, e.g. the realtime group)")
+            return False
+        return bool(priority)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._set_priority(0)

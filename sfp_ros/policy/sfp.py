@@ -1,16 +1,19 @@
 """Streaming Flow Policy head: v_theta(a, t | h) trained with Alg. 1, executed with Alg. 2.
 
 params: sigma0 (0.4), k (10), latent (False), sigma1 (0.1, latent only), substeps (1).
-One next_action() = one Euler step = one network forward.
+One next_action() = one Euler step = one network forward, up to 10 Euler steps per demo
+action (100 Hz at a 10 Hz demo rate); a faster loop's ticks between Euler steps follow a
+cubic B-spline over them (sfp_ros.core.spline).
 """
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import torch
 from torch import Tensor
 
 from sfp_ros.core.conditional_flow import StabilizingConditionalFlow, StabilizingFlowConfig
+from sfp_ros.core.spline import SplineStream, euler_substeps
 from sfp_ros.core.integrator import IntegratorConfig, StreamingIntegrator
 from sfp_ros.core.latent_flow import LatentConditionalFlow, LatentFlowConfig
 from sfp_ros.core.loss import cfm_loss
@@ -39,20 +42,38 @@ class StreamingFlowPolicy(Policy):
         self.set_substeps(p["substeps"])
 
     def set_substeps(self, substeps: int) -> None:
-        """Euler sub-steps per demo action, for a control loop faster than the demo rate
-        (the flow is prepared for the whole horizon, so a chunk can be continued)."""
+        """Control ticks per demo action, for a loop faster than the demo rate: Euler
+        sub-steps, up to MAX_EULER_SUBSTEPS, the ticks between them interpolated (the flow
+        is prepared for the whole horizon, so a chunk can be continued)."""
         c = self.config
+        euler = euler_substeps(substeps)
+        self.ticks_per_step = substeps // euler
         self.integrator = StreamingIntegrator(
             self.flow, self.net,
             IntegratorConfig(t_pred=c.t_pred, t_chunk=c.t_chunk,
-                             substeps=substeps, overlap=c.t_pred - c.t_chunk),
+                             substeps=euler, overlap=c.t_pred - c.t_chunk),
             prepare=self.net.prepare_chunk)
+        self._stream: SplineStream | None = None
+        self._ticks_left = 0
+        self._chunks = 0
+
+    def _horizon(self) -> Iterator[Tensor]:
+        """The chunk's Euler steps, then its continuation's: one spline over the horizon,
+        so the stream a crossfade fades from goes on through the chunk's end unbroken."""
+        integrator = self.integrator
+        for _ in range(integrator.config.steps_per_chunk):
+            yield integrator.step()
+        tail = integrator.continuation()
+        if tail is not None:
+            while not tail.chunk_done:
+                yield tail.step()
 
     def loss(self, cond: Tensor, trajectory: Tensor) -> Tensor:
         return cfm_loss(self.net, self.flow, PiecewiseLinearTrajectory(trajectory), cond)
 
     def clear_chunk(self) -> None:
         self.integrator.reset()
+        self._stream, self._ticks_left = None, 0
 
     @torch.no_grad()
     def plan(self, obs_state: Tensor, image: Tensor | None) -> tuple[Tensor, Any]:
@@ -65,18 +86,37 @@ class StreamingFlowPolicy(Policy):
         cond, step = plan
         self.integrator.start_chunk(self.action_normalizer.normalize(start), cond,
                                     self.generator, planned=step)
+        if self.ticks_per_step > 1:
+            c, euler, ticks = self.config, self.integrator.config.substeps, self.ticks_per_step
+            steps = self._horizon()
+            self._chunks += 1
+            self._stream = SplineStream(
+                lambda: next(steps), self.flow.action(self.integrator.state()), ticks,
+                (c.t_chunk + self.integrator.config.overlap) * euler,
+                phase=0 if self._chunks % 2 else ticks // 2)  # apart from the faded one
+            self._ticks_left = c.t_chunk * euler * ticks
 
     def step(self) -> Tensor:
-        return self.integrator.step()
+        if self._stream is None:
+            return self.integrator.step()
+        if self._ticks_left <= 0:
+            raise RuntimeError("chunk finished; call begin_chunk() with a new observation")
+        self._ticks_left -= 1
+        return self._stream()
 
     @property
     def chunk_done(self) -> bool:
-        return self.integrator.chunk_done
+        if self._stream is None:
+            return self.integrator.chunk_done
+        return self._ticks_left <= 0
 
     def tail(self) -> Callable[[], Tensor] | None:
-        """The finished chunk's flow integrated on (one Euler sub-step, one forward, a call)."""
-        tail = self.integrator.continuation()
-        return None if tail is None else tail.step
+        """The finished chunk's flow integrated on (an Euler step, one forward, every
+        ticks_per_step calls; the calls between interpolated)."""
+        if self.ticks_per_step == 1:
+            tail = self.integrator.continuation()
+            return None if tail is None else tail.step
+        return self._stream if self._stream is not None and self.chunk_done else None
 
     def forwards_per_chunk(self) -> int:
         return self.integrator.config.steps_per_chunk

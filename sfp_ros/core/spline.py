@@ -1,0 +1,84 @@
+"""Control ticks between Euler steps of a flow: a uniform cubic B-spline over the steps.
+
+Above ~100 Hz an Euler step per tick buys nothing the arm can feel (the demonstrations are
+10 Hz) but costs a forward every tick, and the learned field's small ripples in t become
+jerk at 1 kHz. Here the flow is integrated every ``ticks`` ticks and the ticks between
+follow the cubic B-spline whose control points are the Euler steps: position, velocity and
+acceleration are continuous, its jerk is the steps' third difference (what the flow itself
+bends), and it passes within h^2 |a''| / 6 of each step (h: an Euler step's duration; ~3e-5
+rad at 100 Hz steps). A stream begins exactly at its start and ends exactly at its last
+Euler step, with the flow's velocity there (its ends are extended linearly); SFP runs one
+over a chunk's whole horizon, so the chunk's end is inside it and has no corner. The
+spline needs the step after a segment: the stream computes one Euler step ahead, on the
+tick ``phase`` of each segment (two streams at once, a chunk and the one it fades from,
+take different phases so that no tick runs two forwards).
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+from torch import Tensor
+
+MAX_EULER_SUBSTEPS = 10  # Euler steps per demo action at most (100 Hz at a 10 Hz demo rate)
+
+
+def euler_substeps(substeps: int) -> int:
+    """The largest divisor of ``substeps`` (control ticks per demo action) that is at most
+    MAX_EULER_SUBSTEPS: Euler steps per demo action; the ticks between are interpolated."""
+    return max(d for d in range(1, min(substeps, MAX_EULER_SUBSTEPS) + 1) if substeps % d == 0)
+
+
+class SplineStream:
+    """Each call: the action (B, D) of the next tick, ``ticks`` calls per Euler step.
+    ``step()`` gives the next Euler step's action (one forward), ``steps`` of them after
+    ``start``; the stream ends at the last one."""
+
+    def __init__(self, step: Callable[[], Tensor], start: Tensor, ticks: int,
+                 steps: int, phase: int = 0) -> None:
+        if ticks < 1 or steps < 1 or not 0 <= phase < ticks:
+            raise ValueError(f"need ticks, steps >= 1 and phase in [0, ticks), got {ticks}, "
+                             f"{steps}, {phase}")
+        self._step, self._ticks, self._left, self._phase = step, ticks, steps, phase
+        self._ahead: Tensor | None = None  # the next segment's new step, computed early
+        self._points: list[Tensor] = [start]  # p_n-1 (once known), p_n, p_n+1, p_n+2
+        self._segments = steps  # segments not yet begun
+        self._tick = ticks  # ticks done in the current segment (none begun yet)
+        self._coefficients: tuple[Tensor, Tensor, Tensor, Tensor] | None = None
+
+    def _segment(self) -> None:
+        """The next segment's cubic c0 + c1 s + c2 s^2 + c3 s^3, s in [0, 1]."""
+        if self._segments == 0:
+            raise RuntimeError("the stream's Euler steps are used up")
+        points = self._points
+        if self._coefficients is None:  # the first: extend the start linearly backwards
+            points.append(self._next())
+            points.insert(0, 2 * points[0] - points[1])
+        else:
+            points.pop(0)
+        if len(points) < 4:
+            if self._ahead is not None:
+                points.append(self._ahead)
+                self._ahead = None
+            else:
+                points.append(self._next() if self._left else 2 * points[2] - points[1])
+        p0, p1, p2, p3 = points
+        self._coefficients = ((p0 + 4 * p1 + p2) / 6, (p2 - p0) / 2, (p0 + p2) / 2 - p1,
+                              (p3 - p0) / 6 + (p1 - p2) / 2)
+        self._segments -= 1
+        self._tick = 0
+
+    def _next(self) -> Tensor:
+        self._left -= 1
+        return self._step()
+
+    def __call__(self) -> Tensor:
+        if self._tick == self._ticks:
+            self._segment()
+        self._tick += 1
+        if self._tick == self._phase and self._left and self._ahead is None:
+            self._ahead = self._next()
+        c0, c1, c2, c3 = self._coefficients
+        if self._tick == self._ticks and self._segments == 0:
+            return self._points[2]  # the last Euler step, exactly
+        s = self._tick / self._ticks
+        return c0 + s * (c1 + s * (c2 + s * c3))
