@@ -44,7 +44,7 @@ policy_node:
     autostart: true
     control_rate: 100.0       # Hz; a multiple of the demo rate runs sub-steps (SFP: Euler
                               # steps). 100 Hz on the JTC's effort interface is the smooth
-                              # one: the arm's acceleration p99 5.6 rad/s^2 against 53 at
+                              # one: the arm's acceleration p99 5-22 rad/s^2 against 53 at
                               # 10 Hz (docs/performance.md "Which command interface")
     output: joint_trajectory  # joint_trajectory | forward_command
     trajectory_stamp: zero    # zero: the JTC starts on receipt (immune to clock offsets) | now
@@ -71,8 +71,8 @@ policy_node:
     crossfade_actions: 4      # demo actions the old chunk's flow fades into the new one
     plan_ahead: 0.005         # s; sub-stepping encodes the next chunk's observation early
     timing: deadline          # deadline: absolute steady-clock deadlines | timer (rclpy)
-    spin_wait: 0.0005         # s busy-waited before each deadline (sleeps wake late); not
-                              # under SCHED_FIFO (on time; the kernel throttles a spinner)
+    spin_wait: 0.0005         # s busy-waited before each deadline (sleeps wake late); under
+                              # SCHED_FIFO only up to 10% of a core (the kernel throttles more)
     realtime_priority: 20     # SCHED_FIFO while active (refused without rtprio: a warning)
     position_margin: 0.05     # rad kept from every joint limit
     velocity_scale: 0.8       # fraction of the FR3 velocity limits

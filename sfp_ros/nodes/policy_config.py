@@ -46,8 +46,9 @@ class PolicyNodeConfig:
             where /clock drives the ticks).
         spin_wait: s before each deadline the loop busy-waits instead of waiting for
             messages (timing: deadline): a wait can wake up to ~1 ms late; 0 never spins.
-            Not under realtime_priority: a SCHED_FIFO thread wakes on time, and the kernel
-            throttles one that spins (50 ms of every second at 1 kHz).
+            Under realtime_priority only while that stays within 10% of a core (100 Hz:
+            5%): the kernel throttles a SCHED_FIFO thread that spins more (50 ms of every
+            second at 1 kHz), and such a thread wakes on time when it sleeps.
         realtime_priority: SCHED_FIFO priority (1-98) for the node's thread once active, so
             waking a subscriber or another process cannot preempt a tick (needs rtprio
             rights, e.g. the realtime group franka's set-up creates; refused -> a warning,

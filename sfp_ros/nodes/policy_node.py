@@ -54,6 +54,7 @@ from sfp_ros.robot.fr3 import ARM_DOF, FR3ObservationRule
 
 ERROR_PERIOD = 1.0  # s between repeats of the same error
 EVENT_PERIOD = 0.05  # s at least between diagnostics sent for hold changes (a flapping input)
+MAX_FIFO_SPIN_SHARE = 0.1  # of a core a SCHED_FIFO tick loop may busy-wait (100 Hz: 5%)
 
 
 class PolicyNode(LifecycleNode):
@@ -222,9 +223,12 @@ class PolicyNode(LifecycleNode):
         period = 1.0 / self.config.control_rate
         sim_time = self.get_parameter("use_sim_time").value
         if self.config.timing == "deadline" and not sim_time:
-            # a SCHED_FIFO thread wakes on time, and one that spins is throttled by the
-            # kernel (sched_rt_runtime_us: 50 ms of every second at 1 kHz): it sleeps
-            spin = 0.0 if realtime else self.config.spin_wait
+            # spinning keeps the core and its caches warm for the tick, but the kernel
+            # throttles a SCHED_FIFO thread that spins much of the time (sched_rt_runtime_us:
+            # 50 ms of every second at 1 kHz); such a thread wakes on time when it sleeps
+            spin = self.config.spin_wait
+            if realtime and spin * self.config.control_rate > MAX_FIFO_SPIN_SHARE:
+                spin = 0.0
             self.loop = DeadlineLoop(period, self._tick, spin=spin)
         else:  # on sim time /clock drives the ticks
             self.timer = self.create_timer(period, self._tick)
