@@ -172,7 +172,7 @@ class SimBridge(Node):
     def _log_rejection(self, reason: str) -> None:
         self.get_logger().error(f"rejected command: {reason}", throttle_duration_sec=1.0)
 
-    def _on_trajectory(self, msg: JointTrajectory) -> None:
+    def _on_trajectory(self, msg: JointTrajectory, info: dict) -> None:
         try:
             trajectory = validate_trajectory(
                 list(msg.joint_names),
@@ -182,9 +182,9 @@ class SimBridge(Node):
         except ValueError as error:
             self._reject(Rejection.MALFORMED, f"malformed trajectory: {error}")
             return
-        # judged on receipt, as the JTC's callback does (the loop applies it up to a
-        # joint-state period later)
-        self._pending.append(("trajectory", (trajectory, self.get_clock().now())))
+        # judged when DDS received it (the middleware's stamp, system clock), as the JTC's
+        # callback does; this loop takes it up to a joint-state period later
+        self._pending.append(("trajectory", (trajectory, info["received_timestamp"] * 1e-9)))
 
     def _on_forward(self, msg: Float64MultiArray) -> None:
         values = np.asarray(msg.data, dtype=np.float64)
@@ -341,8 +341,8 @@ class SimBridge(Node):
             else:
                 received = None
                 if kind == "trajectory":
-                    command, stamp = command  # on /clock the bridge's time is the ROS clock
-                    received = None if self.pub_clock is not None else stamp.nanoseconds * 1e-9
+                    command, arrival = command  # on /clock the bridge's time is the ROS clock
+                    received = None if self.pub_clock is not None else arrival
                 reason = self.core.command(kind, command, t, self._ros_offset, received)
                 if reason:
                     self._log_rejection(reason)

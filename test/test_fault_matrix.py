@@ -216,10 +216,12 @@ def _check_setpoints(setpoints, rate=RATE):
 
 def _start_policy(params, log: Path):
     """Trajectories stamped with the node's clock, so tests can read its tick times; the
-    fake robot publishes task features, so the state policy unless a test names another."""
+    fake robot publishes task features, so the state policy unless a test names another.
+    The matrix counts ticks at RATE (10 Hz: a tick per demo action), not at the default
+    100 Hz, which test_ros_nodes and the 100 Hz case below run."""
     return launcher.start("policy_node", launcher.config_file("sim.yaml"),
                           {"trajectory_stamp": "now", "checkpoint": str(PRIVILEGED_CHECKPOINT),
-                           **params}, log=log)
+                           "control_rate": RATE, **params}, log=log)
 
 
 def _wait_streaming(robot: FakeFR3, timeout: float = 60.0) -> None:

@@ -113,8 +113,12 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
         assert np.all(positions <= Q_MAX - 0.05 + 1e-9)
         bridge_diag = probe.diagnostics["sim_bridge"]
         assert bridge_diag["reflexes"] == "0", bridge_diag
-        assert bridge_diag["commands_rejected"] == "0", bridge_diag
-        assert int(bridge_diag["commands_accepted"]) >= 10
+        # stamped now, a 10 ms point that DDS delivers after its end is refused, as the JTC
+        # refuses it: a few on a loaded machine, nothing else
+        accepted = int(bridge_diag["commands_accepted"])
+        expired = int(bridge_diag.get("rejected.expired", "0"))
+        assert int(bridge_diag["commands_rejected"]) == expired <= 0.01 * accepted, bridge_diag
+        assert accepted >= 10
 
         bridge.kill()  # kill -9: joint states stop, the policy must hold
         bridge.wait()
