@@ -275,10 +275,11 @@ def test_policy_node_refuses_a_checkpoint_that_does_not_fit(tmp_path, kind):
 
 @pytest.mark.realtime
 def test_faster_than_real_time_on_sim_clock(probe, tmp_path):
-    """real_time_factor 3 with /clock: the policy's timer runs on sim time, at its rate of
-    simulated time (100 Hz by default)."""
+    """real_time_factor 3 with /clock: the policy's timer runs on sim time, 10 Hz of it
+    (stamped now, a 100 Hz point lasts 3.3 ms of wall time at this factor: less than DDS
+    takes on a loaded machine, and the JTC refuses what arrives after its end)."""
     config = launcher.config_file("sim.yaml")
-    policy = launcher.start("policy_node", config, {"use_sim_time": True,
+    policy = launcher.start("policy_node", config, {"use_sim_time": True, "control_rate": 10.0,
                                                     "trajectory_stamp": "now",
                                                     "checkpoint": str(PRIVILEGED_CHECKPOINT)},
                             log=tmp_path / "policy.log")
@@ -297,8 +298,8 @@ def test_faster_than_real_time_on_sim_clock(probe, tmp_path):
         assert float(diag["real_time_factor"]) > 1.5, diag  # 3 requested, 2 shared cores
         sim_period = np.median(np.diff(probe.stamps))
         wall_period = np.median(np.diff([s.arrival for s in probe.setpoints]))
-        assert sim_period == pytest.approx(1 / DEFAULT_RATE, rel=0.1)  # of simulated time
-        assert wall_period < 0.7 / DEFAULT_RATE  # ... which is faster than that of wall time
+        assert sim_period == pytest.approx(0.1, abs=0.01)  # 10 Hz of simulated time
+        assert wall_period < 0.07  # ... which is faster than 10 Hz of wall time
         assert diag["reflexes"] == "0"
     finally:
         codes = (launcher.stop(bridge) if bridge else 0), launcher.stop(policy)

@@ -212,10 +212,12 @@ def test_a_reflex_holds_the_policy_until_error_recovery_then_it_rearms(franka_ms
                             log=tmp_path / "bridge.log")
     policy = launcher.start("policy_node", config, log=tmp_path / "policy.log")
     try:
-        # streaming, and this subscription matched too (it may be the last to match)
-        assert watch.spin(90.0, until=lambda: len(watch.setpoints) >= 3 and bool(modes)), \
-            (tmp_path / "policy.log").read_text()
-        assert modes[-1] == FrankaRobotState.ROBOT_MODE_MOVE
+        # streaming, and this subscription matched too (it may be the last to match); at
+        # 100 Hz three setpoints come before the robot state says the arm moves: wait for it
+        moving = FrankaRobotState.ROBOT_MODE_MOVE
+        assert watch.spin(90.0, until=lambda: len(watch.setpoints) >= 3 and bool(modes)
+                          and modes[-1] == moving), (tmp_path / "policy.log").read_text()
+        assert modes[-1] == moving
         assert inject.wait_for_service(10.0)
         future = inject.call_async(Trigger.Request())
         assert watch.spin(10.0, until=future.done)
@@ -234,10 +236,11 @@ def test_a_reflex_holds_the_policy_until_error_recovery_then_it_rearms(franka_ms
         result = goal.result().get_result_async()
         rclpy.spin_until_future_complete(client_node, result, timeout_sec=10.0)
         assert result.done()
-        assert watch.spin(10.0, until=lambda: len(watch.setpoints) > stopped_at + 3)
+        assert watch.spin(10.0, until=lambda: len(watch.setpoints) > stopped_at + 3
+                          and modes[-1] == moving)
         resumed = watch.setpoints[stopped_at].value
         assert np.abs(resumed - arm).max() < 0.05  # from the measured pose
-        assert modes[-1] == FrankaRobotState.ROBOT_MODE_MOVE
+        assert modes[-1] == moving
         watch.spin(1.5)
         bridge_diag = watch.diag["sim_bridge"]
         text = (tmp_path / "policy.log").read_text()
