@@ -22,6 +22,7 @@ from sfp_ros.ros import launcher  # noqa: E402
 from sfp_ros.checkpoints import SHIPPED_CHECKPOINT  # noqa: E402
 from sfp_ros.evaluation.probe import TopicProbe  # noqa: E402
 from sfp_ros.robot.fr3 import FINGER_MAX, Q_MAX, Q_MIN  # noqa: E402
+from sfp_ros.nodes.policy_config import PolicyNodeConfig  # noqa: E402
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parent.parent
@@ -257,7 +258,9 @@ def test_a_reflex_holds_the_policy_until_error_recovery_then_it_rearms(franka_ms
                        "rejected": int(bridge_diag["commands_rejected"])}})
         assert 1 <= errors <= 3, text  # one error a second while it lasts (~2 s here)
         assert int(bridge_diag["reflex_aborts"]) == 1
-        assert int(bridge_diag["commands_rejected"]) <= 3  # in flight when it happened
+        # in flight when it happened: what the node sends in 0.1 s before it sees the mode
+        in_flight = 0.1 * PolicyNodeConfig.control_rate + 1
+        assert int(bridge_diag["commands_rejected"]) <= in_flight
     finally:
         client_node.destroy_node()
         codes = (launcher.stop(policy), launcher.stop(bridge))
