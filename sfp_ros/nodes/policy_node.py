@@ -105,10 +105,10 @@ class PolicyNode(LifecycleNode):
             c = self.config
             torch.set_num_threads(c.num_threads)
             params = c.exec_params()
-            if params and read_meta(c.checkpoint_path).method != "diffusion":
+            method = read_meta(c.checkpoint_path).method if params else "diffusion"
+            if method != "diffusion":
                 raise ValueError(f"{sorted(params)} apply to diffusion checkpoints; "
-                                 f"{c.checkpoint_path.name} is "
-                                 f"{read_meta(c.checkpoint_path).method}")
+                                 f"{c.checkpoint_path.name} is {method}")
             self.loaded = load_policy(c.checkpoint_path, c.device, params)
             meta = self.loaded.meta
             substeps = check_checkpoint_matches(meta, c)
