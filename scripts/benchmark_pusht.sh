@@ -1,21 +1,25 @@
 #!/usr/bin/env bash
 # Reproduces docs/pusht.md: every method of the paper's Push-T table trained on Diffusion
 # Policy's 206 human demonstrations (read where they lie, ../shared/data/pusht, or $PUSHT_DATA)
-# and scored on the paper's protocol (test seeds 100000-100049, <= 300 steps, best
+# and scored on Diffusion Policy's protocol (test seeds 100000-100049, <= 300 steps, best
 # clip(coverage / 0.95)); two trainings at a time, one thread each, on 2 cores.
 #   bash scripts/benchmark_pusht.sh      (state rows ~1 h, image rows ~1 h on 2 CPU cores)
-# Finished trainings and evaluations are skipped on a re-run (delete out/pusht to start over).
+# The SFP authors' protocol (PD gain 500, the 5-D state, the next position as the action,
+# seeds 500-549, <= 200 steps), its column merged into the same table:
+#   PROTOCOL=sfp_authors IMAGE_ROWS= bash scripts/benchmark_pusht.sh
+# Finished trainings and evaluations are skipped on a re-run (delete $OUT to start over).
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/env.sh"
 cd "$ROOT"
 DATA=${PUSHT_DATA:-$ROOT/../shared/data/pusht/pusht_cchi_v7_replay.zarr}
-OUT=${OUT:-out/pusht}
+PROTOCOL=${PROTOCOL:-diffusion_policy}
+if [ "$PROTOCOL" = diffusion_policy ]; then OUT=${OUT:-out/pusht}; else OUT=${OUT:-out/pusht_sfp}; fi
 STATE_STEPS=${STATE_STEPS:-40000}
 IMAGE_STEPS=${IMAGE_STEPS:-6000}
 STATE_ROWS=${STATE_ROWS:-"sfp_state dp_ddpm sfp_action sfp_k0 flow_chunk regression"}
 # image rows: SFP by action imitation, the better of the two on state input here (the
 # pusher lags its PD target, so imitating measured positions commands it too late)
-IMAGE_ROWS=${IMAGE_ROWS:-"sfp_action dp_ddpm"}
+IMAGE_ROWS=${IMAGE_ROWS-"sfp_action dp_ddpm"}
 exe() { "$ROOT/install/sfp_ros/lib/sfp_ros/$1" "${@:2}"; }
 
 train_row() {  # kind variant steps [train args]
@@ -23,7 +27,8 @@ train_row() {  # kind variant steps [train args]
   [ -f "$OUT/$kind/$v/policy.safetensors" ] && return
   mkdir -p "$OUT/$kind"
   OMP_NUM_THREADS=1 exe train --data "$DATA" --variant "$v" --steps "$steps" \
-    --save-every $((steps / 10)) --out "$OUT/$kind/$v" "${@:4}" > "$OUT/$kind/$v.log" 2>&1
+    --pusht-protocol "$PROTOCOL" --save-every $((steps / 10)) --out "$OUT/$kind/$v" "${@:4}" \
+    > "$OUT/$kind/$v.log" 2>&1
 }
 
 pairs() {  # kind steps rows... : two trainings at a time
@@ -41,4 +46,6 @@ pairs state "$STATE_STEPS" $STATE_ROWS
 pairs image "$IMAGE_STEPS" $IMAGE_ROWS
 variants=$(echo "$STATE_ROWS $IMAGE_ROWS" | tr ' ' '\n' | sort -u | tr '\n' ' ')
 [[ " $variants " == *" dp_ddpm "* ]] && variants="$variants dp_ddim"
-exe pusht_table --runs "$OUT" --observations state image --variants $variants --out docs/pusht
+kinds=state; [ -n "$IMAGE_ROWS" ] && kinds="state image"
+exe pusht_table --runs "$OUT" --protocol "$PROTOCOL" --observations $kinds --variants $variants \
+  --merge --out docs/pusht

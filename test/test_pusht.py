@@ -104,3 +104,64 @@ def test_a_short_training_on_a_few_real_demos_beats_a_random_policy(tmp_path):
     assert summary["score_mean"] > chance + 0.1, (summary["score_mean"], chance)
     low, high = summary["score_ci95"]
     assert low <= summary["score_mean"] <= high and summary["forwards_per_chunk"] == 8
+
+
+@needs_data
+def test_the_sfp_authors_data_is_the_5d_state_and_the_next_position():
+    """Their dataset: the state (block pose, angle in [0, 2 pi), pusher xy) observed, the
+    pusher's next position as the action (the last step repeats its own)."""
+    import zarr
+    state = zarr.open(str(STORE), "r")["data/state"][:].astype(np.float64)
+    authors = read_pusht_zarr(STORE, episodes=2, protocol=pusher.PROTOCOLS["sfp_authors"])
+    dp = read_pusht_zarr(STORE, episodes=2)
+    first, steps = authors[0], len(authors[0].obs)
+    recorded = state[:steps]
+    assert first.obs.shape == (steps, 5) and first.metadata["task"] == "pusht_sfp"
+    np.testing.assert_allclose(first.obs[:, :2], recorded[:, 2:4])
+    np.testing.assert_allclose(first.obs[:, 2], recorded[:, 4] % (2 * np.pi))
+    np.testing.assert_allclose(first.obs[:, 3:], recorded[:, :2])
+    np.testing.assert_allclose(first.actions[:-1], recorded[1:, :2])
+    np.testing.assert_allclose(first.actions[-1], recorded[-1, :2])
+    # the recorded command leads the next position (the PD-tracked pusher lags it)
+    lead = np.linalg.norm(dp[0].actions[:-1] - first.actions[:-1], axis=1)
+    assert np.median(lead) > 3.0 and dp[0].metadata["task"] == "pusht", np.median(lead)
+    np.testing.assert_allclose(first.state, dp[0].state)
+
+
+def test_the_sfp_authors_env_is_stiffer_shorter_and_starts_at_seed_500():
+    authors, dp = (make_task_env(task, 10.0, features_dim=dim)
+                   for task, dim in (("pusht_sfp", 3), ("pusht", 18)))
+    assert (authors.max_steps, dp.max_steps) == (200, 300)
+    assert pusher.PROTOCOLS["sfp_authors"].first_seed == 500
+    left = []
+    for env in (authors, dp):
+        result = env.reset(500)
+        rs = np.random.RandomState(500)
+        expected = [rs.randint(50, 450), rs.randint(50, 450), rs.randint(100, 400),
+                    rs.randint(100, 400), rs.randn() * 2 * np.pi - np.pi]
+        np.testing.assert_allclose(env.state, expected, atol=1e-6)
+        target = env.state[:2] + [30.0, 0.0]
+        env.step(target)
+        left.append(np.linalg.norm(env.state[:2] - target))
+        env.close()
+    np.testing.assert_allclose(result.inputs["obs"][18:], expected[:2])
+    # one 0.1 s step towards a target 30 px away: PD gain 500 gets within 2 px, 100 does not
+    assert left[0] < 2.0 < 15.0 < left[1], left
+    assert authors.layout == "pose" and pusher.layout_of(3) == "pose"
+    with pytest.raises(ValueError, match="features before"):
+        pusher.layout_of(7)
+
+
+@needs_data
+def test_a_checkpoint_of_one_protocol_is_evaluated_on_its_own(tmp_path):
+    out = tmp_path / "sfp_state"
+    train(TrainConfig(data=str(STORE), out=str(out), variant="sfp_state", episodes=8,
+                      val_episodes=2, steps=20, batch_size=32, hidden_dim=32,
+                      pusht_protocol="sfp_authors", tensorboard=False))
+    path = out / "policy.safetensors"
+    with pytest.raises(ValueError, match="trained on 'pusht_sfp', not 'pusht'"):
+        evaluate_checkpoint(path, "sfp_state", EvalRun("pusht", 1, TEST_SEED))
+    summary = evaluate_checkpoint(path, "sfp_state", EvalRun("pusht_sfp", 1, 500))
+    assert summary["steps_mean"] <= 200 and 0.0 <= summary["score_mean"] <= 1.0
+    with pytest.raises(ValueError, match="protocol must be one of"):
+        TrainConfig(data=str(STORE), out=str(out), pusht_protocol="lerobot")

@@ -1,14 +1,19 @@
-"""`pusht_table`: the paper's Push-T table from trained runs, on Diffusion Policy's protocol.
+"""`pusht_table`: the paper's Push-T table from trained runs, on either protocol.
 
     pusht_table --runs out/pusht --observations state image --out docs/pusht
+    pusht_table --runs out/pusht_sfp --protocol sfp_authors --observations state --merge
 
 Per observation kind and method variant, <runs>/<kind>/<variant>/ holds the final policy and
-its training snapshots (train --save-every). The last --snapshots checkpoints of each are
-evaluated on the test seeds 100000-100049 (sfp_ros.tasks.pusht); a row reports the mean of
-their scores and the best of them (the paper reports the mean of the 5 best and the best of
-all checkpoints: the mean of the last ones is the stricter of the two), then latency measured
-for every row in one pass at the end, one after another in this process (side by side).
-Each checkpoint's evaluation is cached beside it (eval_<name>.json): a re-run only adds.
+its training snapshots (train --save-every), trained on the protocol's data. The last
+--snapshots checkpoints of each are evaluated on the protocol's test episodes
+(sfp_ros.robot.pusher.PROTOCOLS: Diffusion Policy's seeds 100000-100049 at PD gain 100, or
+the SFP authors' seeds 500-549 at gain 500); a row reports the mean of their scores and the
+best of them (the paper reports the mean of the 5 best and the best of all checkpoints: the
+mean of the last ones is the stricter of the two), then latency measured for every row in
+one pass at the end, one after another in this process (side by side). --merge keeps the
+other protocol's rows of --out's json, so each protocol's rows sit in one table, the SFP
+authors' score as a column beside Diffusion Policy's. Each checkpoint's evaluation is cached
+beside it (eval_<name>_....json): a re-run only adds.
 """
 from __future__ import annotations
 
@@ -26,7 +31,7 @@ from sfp_ros.evaluation.evaluate import EvalRun, evaluate_checkpoint
 from sfp_ros.policy.io import load_policy
 from sfp_ros.policy.train import TrainConfig
 from sfp_ros.policy.variants import variant
-from sfp_ros.tasks.pusht import TEST_SEED
+from sfp_ros.robot import pusher
 
 VARIANTS = ("sfp_state", "sfp_action", "sfp_k0", "dp_ddpm", "dp_ddim", "flow_chunk",
             "regression")
@@ -49,13 +54,17 @@ def checkpoints(folder: Path, last: int) -> list[Path]:
     return (snapshots + [final])[-last:]
 
 
-def evaluated(path: Path, name: str, episodes: int, exec_params: dict) -> dict:
-    """The checkpoint's evaluation on the test seeds, cached beside it."""
-    cache = path.parent / f"eval_{name}_{path.stem}_{episodes}.json"
+def test_run(protocol: pusher.Protocol, episodes: int) -> EvalRun:
+    return EvalRun(protocol.task, episodes, protocol.first_seed)
+
+
+def evaluated(path: Path, name: str, protocol: pusher.Protocol, episodes: int,
+              exec_params: dict) -> dict:
+    """The checkpoint's evaluation on the protocol's test seeds, cached beside it."""
+    cache = path.parent / f"eval_{name}_{protocol.task}_{path.stem}_{episodes}.json"
     if cache.exists():
         return json.loads(cache.read_text())
-    summary = evaluate_checkpoint(path, name, EvalRun("pusht", episodes, TEST_SEED),
-                                  exec_params)
+    summary = evaluate_checkpoint(path, name, test_run(protocol, episodes), exec_params)
     cache.write_text(json.dumps(summary, indent=1))
     return summary
 
@@ -84,17 +93,19 @@ def train_command(training: dict) -> str:
     return " ".join(parts)
 
 
-def row(runs: Path, kind: str, name: str, snapshots: int, episodes: int) -> dict:
+def row(runs: Path, kind: str, name: str, protocol: str, snapshots: int, episodes: int
+        ) -> dict:
     spec = variant(name)
     folder = runs / kind / (spec.checkpoint_of or name)
     summaries, steps = [], []
     for path in checkpoints(folder, snapshots):  # the final policy last
-        summaries.append(evaluated(path, name, episodes, spec.exec_params))
+        summaries.append(evaluated(path, name, pusher.PROTOCOLS[protocol], episodes,
+                                   spec.exec_params))
         meta = load_policy(path).meta
         steps.append(int(meta.training.get("step", meta.training["steps"])))
     scores = [s["score_mean"] for s in summaries]
     best, final = int(np.argmax(scores)), summaries[-1]
-    return {"observation": kind, "variant": name, "target": spec.target,
+    return {"protocol": protocol, "observation": kind, "variant": name, "target": spec.target,
             "score_mean_of_last": float(np.mean(scores)), "score_best": scores[best],
             "best_step": steps[best], "steps": steps, "scores": scores,
             "success_rates": [s["success_rate"] for s in summaries],
@@ -108,41 +119,74 @@ def row(runs: Path, kind: str, name: str, snapshots: int, episodes: int) -> dict
 def latency(row: dict, episodes: int) -> dict:
     """Observation -> first action and per-action compute of the final policy (ms)."""
     spec = variant(row["variant"])
+    protocol = pusher.PROTOCOLS[row["protocol"]]
     summary = evaluate_checkpoint(Path(row["folder"]) / "policy.safetensors", row["variant"],
-                                  EvalRun("pusht", episodes, TEST_SEED), spec.exec_params)
+                                  test_run(protocol, episodes), spec.exec_params)
     return {"first_action_ms_p50": summary["first_action_ms_p50"],
             "action_ms_p50": summary["action_ms_p50"],
             "action_ms_mean": summary["action_ms_mean"],
             "forwards_per_chunk": summary["forwards_per_chunk"]}
 
 
-def markdown(rows: list[dict], snapshots: int, episodes: int) -> str:
+def _protocol(r: dict) -> str:
+    return r.get("protocol", "diffusion_policy")  # rows made before the second protocol
+
+
+def _score(r: dict | None) -> str:
+    if r is None:
+        return "-"
+    return f"{100 * r['score_mean_of_last']:.1f} / {100 * r['score_best']:.1f}"
+
+
+def _table(rows: list[dict], others: dict[tuple[str, str], dict], other_name: str) -> list[str]:
     ddpm = {r["observation"]: r["first_action_ms_p50"] for r in rows
             if r["variant"] == "dp_ddpm"}
-    lines = [f"Score: mean over {episodes} test episodes (seeds {TEST_SEED}-"
-             f"{TEST_SEED + episodes - 1}) of the best clip(coverage / 0.95, 0, 1); per row the "
-             f"mean over the last {snapshots} checkpoints / the best of them (x100, as the "
-             "paper). The paper's column is its mean of the 5 best / max.", "",
-             "| observation | method | imitation | score mean / best | paper | final: "
-             "score 95% CI, coverage > 0.95 | first action p50 (ms) | vs DP-DDPM100 | "
-             "per action mean (ms) | forwards / chunk | train (s) |",
-             "|" + "---|" * 11]
+    beside = [f" {other_name}: score mean / best |"] if others else [""]
+    lines = ["| observation | method | imitation | score mean / best | paper |" + beside[0]
+             + " final: score 95% CI, coverage > 0.95 | first action p50 (ms) | "
+             "vs DP-DDPM100 | per action mean (ms) | forwards / chunk | train (s) |",
+             "|" + "---|" * (11 + bool(others))]
     for r in rows:
         paper = PAPER.get(r["variant"], ("", "", ""))
         column = 2 if r["observation"] == "image" else (0 if r["target"] == "state" else 1)
         lo, hi = r["final_score_ci95"]
         ratio = r["first_action_ms_p50"] / ddpm[r["observation"]] \
             if r["observation"] in ddpm else float("nan")
+        other = f" {_score(others.get((r['observation'], r['variant'])))} |" if others else ""
         lines.append(
-            f"| {r['observation']} | {r['variant']} | {r['target']} | "
-            f"{100 * r['score_mean_of_last']:.1f} / {100 * r['score_best']:.1f} | "
-            f"{paper[column] or '-'} | {100 * lo:.1f}-{100 * hi:.1f}, "
+            f"| {r['observation']} | {r['variant']} | {r['target']} | {_score(r)} | "
+            f"{paper[column] or '-'} |{other} {100 * lo:.1f}-{100 * hi:.1f}, "
             f"{r['final_success_rate']:.0%} | {r['first_action_ms_p50']:.2f} | "
             f"{ratio:.3f} | {r['action_ms_mean']:.2f} | {r['forwards_per_chunk']} | "
             f"{r['train_seconds']:.0f} |")
+    return lines
+
+
+def _protocol_line(name: str, episodes: int, snapshots: int) -> str:
+    p = pusher.PROTOCOLS[name]
+    return (f"{episodes} test episodes (seeds {p.first_seed}-{p.first_seed + episodes - 1}), "
+            f"at most {p.max_steps} steps, PD gains k_p {p.k_p:g} / k_v {p.k_v:g}, "
+            f"observation: {p.observation} + the pusher's xy, action: {p.action.replace('_', ' ')}"
+            f"; per row the mean over the last {snapshots} checkpoints / the best of them")
+
+
+def markdown(rows: list[dict], snapshots: int, episodes: int) -> str:
+    dp = [r for r in rows if _protocol(r) == "diffusion_policy"]
+    authors = [r for r in rows if _protocol(r) == "sfp_authors"]
+    by_kind = {(r["observation"], r["variant"]): r for r in authors}
+    lines = ["Score: the mean over the test episodes of the best clip(coverage / 0.95, 0, 1) "
+             "(x100, as the paper). The paper's column is its mean of the 5 best / max.", "",
+             "Diffusion Policy's protocol (task pusht): "
+             f"{_protocol_line('diffusion_policy', episodes, snapshots)}.", ""]
+    lines += _table(dp, by_kind, "SFP authors' protocol")
+    if authors:
+        lines += ["", f"The SFP authors' protocol (task pusht_sfp, streaming-flow-policy's "
+                  f"pusht/evaluate.py): {_protocol_line('sfp_authors', episodes, snapshots)}.",
+                  ""]
+        lines += _table(authors, {}, "")
     lines += ["", "Commands (training; dp_ddim runs dp_ddpm's weights with 10 DDIM steps):", ""]
-    lines += [f"- {r['observation']} {r['variant']}: `{r['command']}`" for r in rows
-              if r["variant"] != "dp_ddim"]
+    lines += [f"- {_protocol(r)} {r['observation']} {r['variant']}: `{r['command']}`"
+              for r in rows if r["variant"] != "dp_ddim"]
     return "\n".join(lines) + "\n"
 
 
@@ -150,6 +194,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", type=Path, default=Path("out/pusht"))
+    parser.add_argument("--protocol", choices=sorted(pusher.PROTOCOLS),
+                        default="diffusion_policy", help="what <runs> was trained on")
     parser.add_argument("--observations", nargs="+", default=["state", "image"])
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS))
     parser.add_argument("--snapshots", type=int, default=3,
@@ -157,6 +203,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--latency-episodes", type=int, default=3)
     parser.add_argument("--out", type=Path, default=Path("docs/pusht"))
+    parser.add_argument("--merge", action="store_true",
+                        help="keep the other protocol's rows of --out's json")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     rows = []
@@ -167,13 +215,17 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"[pusht_table] {kind}/{name}: not trained, left out")
                 continue
             start = time.perf_counter()
-            rows.append(row(args.runs, kind, name, args.snapshots, args.episodes))
+            rows.append(row(args.runs, kind, name, args.protocol, args.snapshots,
+                            args.episodes))
             print(f"[pusht_table] {kind}/{name}: score {rows[-1]['score_mean_of_last']:.3f} "
                   f"/ {rows[-1]['score_best']:.3f} ({time.perf_counter() - start:.0f} s)")
     for r in rows:  # one pass, one process: latencies side by side
         r.update(latency(r, args.latency_episodes))
+    made = args.out.with_suffix(".json")
+    if args.merge and made.exists():
+        rows = [r for r in json.loads(made.read_text()) if _protocol(r) != args.protocol] + rows
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.with_suffix(".json").write_text(json.dumps(rows, indent=1))
+    made.write_text(json.dumps(rows, indent=1))
     args.out.with_suffix(".md").write_text(markdown(rows, args.snapshots, args.episodes))
     print(args.out.with_suffix(".md").read_text())
     return 0

@@ -43,6 +43,7 @@ from sfp_ros.policy.precision import PRECISIONS, Precision
 from sfp_ros.policy.variants import variant
 from sfp_ros.recording.episode import Episode, describe, read_folder
 from sfp_ros.recording.pusht_zarr import is_zarr, read_pusht_zarr
+from sfp_ros.robot import pusher
 from sfp_ros.robot.camera import parse_size
 from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS
@@ -86,6 +87,9 @@ class TrainConfig:
         resume: go on from <out>/resume/ (after a crash): the same weights as a run that
             never stopped.
         keep_failed: also train on episodes labelled unsuccessful (skipped by default).
+        pusht_protocol: for Push-T's store, whose conventions the data takes (observation
+            layout, action; sfp_ros.robot.pusher.PROTOCOLS): "diffusion_policy" (task
+            "pusht") or "sfp_authors" (task "pusht_sfp").
         dry_run: describe the data (per episode: duration, stream rates, dropped frames,
             action range; <out>/dataset.png) and stop before training.
         seed, device ("auto": cuda when available; under torchrun each process takes the
@@ -123,6 +127,7 @@ class TrainConfig:
     seed: int = 0
     device: str = "auto"
     keep_failed: bool = False
+    pusht_protocol: str = "diffusion_policy"
     dry_run: bool = False
     resume: bool = False
     params: dict[str, Any] = field(default_factory=dict)
@@ -130,6 +135,7 @@ class TrainConfig:
     def __post_init__(self) -> None:
         variant(self.variant)
         self.input_size()  # validates
+        pusher.protocol_named(self.pusht_protocol)
         if self.steps < 1 or self.batch_size < 1 or not self.lr > 0:
             raise ValueError("steps, batch_size and lr must be positive")
         if not 0.0 <= self.ema_decay < 1.0:
@@ -255,7 +261,8 @@ def describe_data(config: TrainConfig) -> Path:
         dataset_info.print_table([dataset_info.describe_episode(e, a)
                                   for e, a in zip(episodes, arrays)])
     else:
-        arrays, _ = load_episodes(config.data, dcfg, config.episodes or None)
+        arrays, _ = load_episodes(config.data, dcfg, config.episodes or None,
+                                  pusht_protocol=config.pusht_protocol)
     steps = sum(len(a.actions) for a in arrays)
     path = Path(config.out) / "dataset.png"
     dataset_info.plot(arrays, path)
@@ -273,7 +280,7 @@ def build_run(config: TrainConfig) -> TrainRun:
     spec = variant(config.variant)
     dcfg = dataset_config(config)
     episodes, fr3 = load_episodes(config.data, dcfg, config.episodes or None,
-                                  config.keep_failed)
+                                  config.keep_failed, config.pusht_protocol)
     if len(episodes) <= config.val_episodes:
         raise ValueError(f"{config.data}: {len(episodes)} episodes, need > val_episodes")
     train_eps = episodes[config.val_episodes:]
@@ -523,14 +530,16 @@ def read_recordings(folder: str, config: DatasetConfig, limit: int | None,
 
 
 def load_episodes(folder: str, config: DatasetConfig, limit: int | None = None,
-                  keep_failed: bool = False) -> tuple[list[EpisodeArrays], bool]:
+                  keep_failed: bool = False, pusht_protocol: str = "diffusion_policy"
+                  ) -> tuple[list[EpisodeArrays], bool]:
     """Episodes of a folder: MCAP FR3 recordings, Push-T's zarr store, or .npz arrays of any
     other task. Recordings are read for the network input (frames fitted as they are read),
     bad files and unsuccessful episodes skipped with a line each (read_folder).
 
     Returns the (first ``limit``) episodes and whether they are FR3 episodes."""
     if is_zarr(folder):
-        return read_pusht_zarr(folder, config.image, config.features, limit), False
+        return read_pusht_zarr(folder, config.image, config.features, limit,
+                               pusher.protocol_named(pusht_protocol)), False
     if is_recording_folder(folder):
         episodes = read_recordings(folder, config, limit, keep_failed)
         streams = ", ".join(f"{topic} {s['messages']} msgs at {s['rate_hz']:g} Hz"

@@ -5,25 +5,30 @@ observation rule and limits, and success. Adding a benchmark = one adapter + its
 """
 from __future__ import annotations
 
+from sfp_ros.robot import pusher
 from sfp_ros.tasks.task_env import CameraSetup, StepResult, TaskEnv
 
 FR3_TASKS = ("reach", "pick_lift", "bimodal")
+PUSHT_TASKS = tuple(pusher.TASKS)  # "pusht", "pusht_sfp": one per protocol
 
 
 def make_task_env(name: str, control_hz: float, features_dim: int | None = None,
                   camera: CameraSetup | None = None) -> TaskEnv:
-    """The env for ``name``: an FR3 task of sim_bridge, or "pusht" (needs gym-pusht).
+    """The env for ``name``: an FR3 task of sim_bridge, or "pusht" / "pusht_sfp" (Push-T on
+    Diffusion Policy's protocol or the SFP authors'; needs gym-pusht).
     control_hz above the policy's demo rate runs Euler sub-steps; camera: what the policy's
     camera input is and how the env films it (default: no camera)."""
     camera = camera or CameraSetup()
     if name in FR3_TASKS:
         from sfp_ros.tasks.fr3_sim import FR3TaskEnv
         return FR3TaskEnv(name, control_hz, features_dim, camera)
-    if name == "pusht":
+    if name in PUSHT_TASKS:
         from sfp_ros.tasks.pusht import PushTTaskEnv
-        return PushTTaskEnv(image=camera.image is not None, keypoints=bool(features_dim),
-                            video=camera.video_size > 0)
-    raise ValueError(f"unknown task {name!r}; choose one of {FR3_TASKS + ('pusht',)}")
+        protocol = pusher.TASKS[name]
+        layout = pusher.layout_of(features_dim) if features_dim else "agent"
+        return PushTTaskEnv(image=camera.image is not None, layout=layout,
+                            video=camera.video_size > 0, protocol=protocol)
+    raise ValueError(f"unknown task {name!r}; choose one of {FR3_TASKS + PUSHT_TASKS}")
 
 
 __all__ = ["CameraSetup", "StepResult", "TaskEnv", "make_task_env"]

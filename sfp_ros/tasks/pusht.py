@@ -1,11 +1,13 @@
-"""Push-T (`gym-pusht`, the paper's 2-D benchmark) as a TaskEnv, on Diffusion Policy's protocol.
+"""Push-T (`gym-pusht`, the paper's 2-D benchmark) as a TaskEnv, on either protocol.
 
 Test starts are drawn as Diffusion Policy's Push-T env draws them (numpy's legacy RandomState
-per seed; the paper's test seeds are 100000-100049), the block's pose set angle first (as that
-env does, and as the recorded demonstrations replay exactly), at most 300 steps at 10 Hz. The
-score of an episode is its best per-step reward clip(coverage / 0.95, 0, 1); an episode ends
-early once coverage exceeds 0.95 (reward 1). Training data: Diffusion Policy's human
-demonstrations (sfp_ros.recording.pusht_zarr).
+per seed), the block's pose set angle first (as that env does, and as the recorded
+demonstrations replay exactly), at 10 Hz. The score of an episode is its best per-step
+reward clip(coverage / 0.95, 0, 1); an episode ends early once coverage exceeds 0.95
+(reward 1). Task "pusht" is Diffusion Policy's protocol (PD gains 100 / 20, test seeds
+100000-100049, at most 300 steps); "pusht_sfp" the SFP authors' own (gains 500 / 20, seeds
+from 500, at most 200 steps): sfp_ros.robot.pusher.PROTOCOLS. Training data: Diffusion
+Policy's human demonstrations (sfp_ros.recording.pusht_zarr).
 """
 from __future__ import annotations
 
@@ -14,8 +16,7 @@ import numpy as np
 from sfp_ros.robot import pusher
 from sfp_ros.tasks.task_env import StepResult
 
-TEST_SEED = 100_000  # Diffusion Policy's first Push-T test seed
-MAX_STEPS = 300
+TEST_SEED = pusher.PROTOCOLS["diffusion_policy"].first_seed  # Diffusion Policy's first
 
 
 def _env_class():
@@ -28,7 +29,7 @@ def _env_class():
 
 
 class PushTObservationRule:
-    """Inputs "obs" (keypoints + agent xy, or agent xy; sfp_ros.robot.pusher.observation),
+    """Inputs "obs" (block features + agent xy, or agent xy; sfp_ros.robot.pusher.observation),
     "agent" (its xy, the action-space state) and optionally "image"."""
 
     tracked_dims = 0
@@ -48,15 +49,19 @@ class PushTObservationRule:
 
 class PushTTaskEnv:
     """Action: the pusher's PD target (2,) in board px. Observation "obs": the block's
-    keypoints (keypoints) and the agent's xy; image: the 96x96 frame too."""
+    features in ``layout`` (sfp_ros.robot.pusher.observation) and the agent's xy; image:
+    the 96x96 frame too."""
 
     control_hz = pusher.DEMO_HZ
 
-    def __init__(self, image: bool = False, keypoints: bool = True, video: bool = False,
-                 max_steps: int = MAX_STEPS) -> None:
+    def __init__(self, image: bool = False, layout: str = "keypoints", video: bool = False,
+                 protocol: pusher.Protocol = pusher.PROTOCOLS["diffusion_policy"]) -> None:
+        if layout not in pusher.OBSERVATIONS:
+            raise ValueError(f"layout must be one of {pusher.OBSERVATIONS}, got {layout!r}")
         self.env = _env_class()(obs_type="state", render_mode="rgb_array")
-        self.image, self.keypoints = image, keypoints
-        self.video, self.max_steps = video, max_steps
+        self.env.k_p, self.env.k_v = protocol.k_p, protocol.k_v  # read by every step
+        self.image, self.layout, self.protocol = image, layout, protocol
+        self.video, self.max_steps = video, protocol.max_steps
         self.best_coverage = 0.0
         self._steps = 0
         self.observation_rule = PushTObservationRule(image)
@@ -74,7 +79,7 @@ class PushTTaskEnv:
     def _result(self, coverage: float) -> StepResult:
         self.best_coverage = max(self.best_coverage, coverage)
         state = self.state
-        inputs = {"obs": pusher.observation(state, self.keypoints),
+        inputs = {"obs": pusher.observation(state, self.layout),
                   "agent": state[:2].copy()}
         if self.image:
             inputs["image"] = self.env._render()  # the 96x96 frame the data was recorded as
