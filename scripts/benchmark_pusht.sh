@@ -46,6 +46,7 @@ pairs state "$STATE_STEPS" $STATE_ROWS
 pairs image "$IMAGE_STEPS" $IMAGE_ROWS
 variants=$(echo "$STATE_ROWS $IMAGE_ROWS" | tr ' ' '\n' | sort -u | tr '\n' ' ')
 [[ " $variants " == *" dp_ddpm "* ]] && variants="$variants dp_ddim"
+[[ " $variants " == *" sfp_state "* ]] && variants="$variants sfp_state_lead1"
 kinds=state; [ -n "$IMAGE_ROWS" ] && kinds="state image"
 exe pusht_table --runs "$OUT" --protocol "$PROTOCOL" --observations $kinds --variants $variants \
   --merge --out docs/pusht

@@ -64,7 +64,8 @@ def test_misuse_raises_clear_errors():
 
 @pytest.mark.parametrize("kwargs", [{"t_chunk": 17}, {"t_chunk": 0}, {"substeps": 0},
                                     {"t_pred": 0}, {"sigma0": -1.0}, {"overlap": 9},
-                                    {"overlap": -1}])
+                                    {"overlap": -1}, {"lead": -1}, {"lead": 9},
+                                    {"lead": 2, "overlap": 7}])
 def test_bad_config_is_rejected(kwargs):
     with pytest.raises(ValueError):
         IntegratorConfig(**kwargs)
@@ -114,6 +115,35 @@ def test_a_continued_chunk_is_the_longer_chunk_it_would_have_been(prepared):
     assert torch.allclose(torch.stack(first + rest), whole, atol=1e-6, rtol=0)
     with pytest.raises(RuntimeError, match="chunk finished"):
         tail.step()  # a continuation ends with the prediction horizon it was given
+
+
+@pytest.mark.parametrize("prepared", [False, True])
+def test_a_lead_streams_the_flow_one_action_ahead_from_the_same_start(prepared):
+    """lead 1: the chunk starts where it would (the measured state), integrates one action
+    silently, then emits the actions lead 0 would emit one action later; its continuation
+    still ends at the prediction horizon."""
+    from sfp_ros.core.networks import VelocityMLP, VelocityNetConfig
+    torch.manual_seed(2)
+    net = VelocityMLP(VelocityNetConfig(state_dim=2, cond_dim=4, hidden_dim=32,
+                                        num_blocks=2)).eval()
+    prepare = net.prepare_chunk if prepared else None
+    plain = StreamingIntegrator(FLOW, net, IntegratorConfig(t_pred=16, t_chunk=9, substeps=2),
+                                prepare=prepare)
+    ahead = StreamingIntegrator(FLOW, net, IntegratorConfig(t_pred=16, t_chunk=8, substeps=2,
+                                                            lead=1, overlap=7),
+                                prepare=prepare)
+    start, cond = torch.randn(1, 2), torch.randn(1, 4)
+    later = torch.stack(list(plain.stream(start, cond)))[1:]
+    ahead.start_chunk(start, cond)
+    assert ahead.t == pytest.approx(1 / 16)  # the lead ran at the chunk's start
+    led = torch.stack(list(ahead.remaining_actions()))
+    assert led.shape == (8, 1, 2) and torch.allclose(led, later, atol=1e-6, rtol=0)
+    tail = ahead.continuation()
+    steps = 0
+    while not tail.chunk_done:
+        tail.step()
+        steps += 1
+    assert steps == 14 and tail.t == pytest.approx(1.0)
 
 
 def test_the_numpy_state_path_equals_the_shipped_network_and_follows_weight_updates():

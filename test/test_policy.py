@@ -200,6 +200,30 @@ def test_ddim_runs_the_ddpm_checkpoint_with_ten_steps(tmp_path):
     assert trained_variants(["dp_ddim", "dp_ddpm", "sfp_state"]) == ["dp_ddpm", "sfp_state"]
 
 
+@pytest.mark.parametrize("substeps", [1, 30])
+def test_sfp_state_lead1_runs_sfp_state_s_weights_one_action_ahead(tmp_path, substeps):
+    """The lead variant streams the flow one action later than sfp_state from the same
+    measured start (one more forward a chunk, at its start), at the demo rate and with the
+    spline between Euler steps."""
+    policy, data = _policy("sfp_state")
+    path = save_policy(tmp_path / "sfp.safetensors", policy, _meta(data, "sfp_state"))
+    runs = {}
+    for name in ("sfp_state", "sfp_state_lead1"):
+        loaded = load_policy(path, params=VARIANTS[name].exec_params).policy.eval()
+        loaded.set_substeps(substeps)
+        loaded.reset(0)
+        loaded.begin_chunk(data.obs_state[:1], None, data.trajectory[:1, 0])
+        runs[name] = (torch.cat([loaded.next_action() for _ in range(4 * substeps)]),
+                      loaded.forwards_per_chunk())
+        assert loaded.chunk_done
+    (plain, plain_forwards), (ahead, ahead_forwards) = runs.values()
+    euler = plain_forwards // 4
+    assert ahead_forwards == plain_forwards + euler
+    assert torch.allclose(ahead[:-substeps], plain[substeps:], atol=1e-5)
+    assert not torch.allclose(ahead, plain, atol=1e-3)
+    assert variant("sfp_state_lead1").checkpoint_of == "sfp_state"
+
+
 def test_loading_rejects_unknown_parameters_and_shape_mismatches(tmp_path):
     policy, data = _policy("sfp_state")
     path = save_policy(tmp_path / "p.safetensors", policy, _meta(data, "sfp_state"))

@@ -29,7 +29,11 @@ class IntegratorConfig:
         substeps: Euler sub-steps per action (dt = 1 / (t_pred * substeps)).
         sigma0: std of the initial noise at test time (0 gives deterministic execution).
         overlap: actions past the chunk's end its flow can be continued for (a hand-over
-            into the next chunk, see continuation); at most t_pred - t_chunk.
+            into the next chunk, see continuation); at most t_pred - t_chunk - lead.
+        lead: actions the stream runs ahead of the chunk's start: each chunk integrates
+            this many actions before it emits its first, so every command is the flow's
+            value one lead later (a servo that lags its target by that much, e.g.
+            Push-T's PD-tracked pusher under state imitation, then tracks the flow).
     """
 
     t_pred: int = T_PRED
@@ -37,6 +41,7 @@ class IntegratorConfig:
     substeps: int = 1
     sigma0: float = 0.0
     overlap: int = 0
+    lead: int = 0
 
     def __post_init__(self) -> None:
         if self.t_pred < 1:
@@ -47,13 +52,21 @@ class IntegratorConfig:
             raise ValueError(f"substeps must be >= 1, got {self.substeps}")
         if self.sigma0 < 0.0:
             raise ValueError(f"sigma0 must be >= 0, got {self.sigma0}")
-        if not 0 <= self.overlap <= self.t_pred - self.t_chunk:
-            raise ValueError(f"overlap must be in [0, t_pred - t_chunk = "
-                             f"{self.t_pred - self.t_chunk}], got {self.overlap}")
+        if not 0 <= self.lead <= self.t_pred - self.t_chunk:
+            raise ValueError(f"lead must be in [0, t_pred - t_chunk = "
+                             f"{self.t_pred - self.t_chunk}], got {self.lead}")
+        if not 0 <= self.overlap <= self.t_pred - self.t_chunk - self.lead:
+            raise ValueError(f"overlap must be in [0, t_pred - t_chunk - lead = "
+                             f"{self.t_pred - self.t_chunk - self.lead}], got {self.overlap}")
 
     @property
     def steps_per_chunk(self) -> int:
+        """Euler steps a chunk emits (after its lead)."""
         return self.t_chunk * self.substeps
+
+    @property
+    def lead_steps(self) -> int:
+        return self.lead * self.substeps
 
     @property
     def dt(self) -> float:
@@ -80,12 +93,13 @@ class StreamingIntegrator:
 
     @property
     def t(self) -> float:
-        """Current flow time in [0, t_chunk / t_pred]."""
+        """Current flow time in [0, (lead + t_chunk) / t_pred]."""
         return self._step / (self.config.t_pred * self.config.substeps)
 
     @property
     def chunk_done(self) -> bool:
-        return self._x is None or self._step >= self.config.steps_per_chunk
+        c = self.config
+        return self._x is None or self._step >= c.lead_steps + c.steps_per_chunk
 
     def reset(self) -> None:
         """Forget the current chunk (new episode): the next step needs start_chunk()."""
@@ -104,11 +118,14 @@ class StreamingIntegrator:
 
     def start_from_state(self, x0: Tensor, cond: Tensor, planned: ChunkStep | None = None
                          ) -> None:
-        """Begin a chunk from a full flow state (B, S), e.g. a sampled [a_0, z_0]."""
+        """Begin a chunk from a full flow state (B, S), e.g. a sampled [a_0, z_0]; its lead
+        steps run here."""
         self._x = x0.clone()
         self._cond = cond
         self._step = 0
         self._chunk_step = planned if planned is not None else self.plan(cond)
+        for _ in range(self.config.lead_steps):
+            self._euler()
 
     def plan(self, cond: Tensor) -> ChunkStep | None:
         """The chunk's prepared step for conditioning cond (None without prepare); touches
@@ -120,7 +137,8 @@ class StreamingIntegrator:
         times = self._times
         if times is None or times.dtype != cond.dtype or times.device != cond.device:
             times = torch.tensor([k / (c.t_pred * c.substeps)  # as self.t, exactly
-                                  for k in range((c.t_chunk + c.overlap) * c.substeps)],
+                                  for k in range((c.lead + c.t_chunk + c.overlap)
+                                                 * c.substeps)],
                                  dtype=cond.dtype, device=cond.device)
             self._times = times
         return self.prepare(times, cond, cond.dtype)
@@ -132,6 +150,10 @@ class StreamingIntegrator:
             raise RuntimeError("start_chunk() must be called before step()")
         if self.chunk_done:
             raise RuntimeError("chunk finished; call start_chunk() with a new observation")
+        self._euler()
+        return self.flow.action(self._x)
+
+    def _euler(self) -> None:
         x = self._x
         if self._chunk_step is not None:
             velocity = self._chunk_step(x, self._step)
@@ -140,7 +162,6 @@ class StreamingIntegrator:
             velocity = self.velocity(x, t, self._cond)
         self._x = x + velocity * self.config.dt
         self._step += 1
-        return self.flow.action(self._x)
 
     def stream(
         self, a_start: Tensor, cond: Tensor, generator: torch.Generator | None = None

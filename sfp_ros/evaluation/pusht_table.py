@@ -33,8 +33,8 @@ from sfp_ros.policy.train import TrainConfig
 from sfp_ros.policy.variants import variant
 from sfp_ros.robot import pusher
 
-VARIANTS = ("sfp_state", "sfp_action", "sfp_k0", "dp_ddpm", "dp_ddim", "flow_chunk",
-            "regression")
+VARIANTS = ("sfp_state", "sfp_state_lead1", "sfp_action", "sfp_k0", "dp_ddpm", "dp_ddim",
+            "flow_chunk", "regression")
 PAPER = {  # Table 1: avg of 5 best / max, state obs state imitation, action imitation, image
     "dp_ddpm": ("92.9 / 94.4", "90.7 / 92.8", "87.0 / 90.1"),
     "dp_ddim": ("87.0 / 89.0", "81.4 / 85.3", "85.3 / 91.5"),
@@ -184,9 +184,10 @@ def markdown(rows: list[dict], snapshots: int, episodes: int) -> str:
                   f"pusht/evaluate.py): {_protocol_line('sfp_authors', episodes, snapshots)}.",
                   ""]
         lines += _table(authors, {}, "")
-    lines += ["", "Commands (training; dp_ddim runs dp_ddpm's weights with 10 DDIM steps):", ""]
+    lines += ["", "Commands (training; dp_ddim runs dp_ddpm's weights with 10 DDIM steps, "
+              "sfp_state_lead1 sfp_state's streaming one action ahead):", ""]
     lines += [f"- {_protocol(r)} {r['observation']} {r['variant']}: `{r['command']}`"
-              for r in rows if r["variant"] != "dp_ddim"]
+              for r in rows if not variant(r["variant"]).checkpoint_of]
     return "\n".join(lines) + "\n"
 
 

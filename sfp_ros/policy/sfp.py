@@ -1,6 +1,7 @@
 """Streaming Flow Policy head: v_theta(a, t | h) trained with Alg. 1, executed with Alg. 2.
 
-params: sigma0 (0.4), k (10), latent (False), sigma1 (0.1, latent only), substeps (1).
+params: sigma0 (0.4), k (10), latent (False), sigma1 (0.1, latent only), substeps (1), lead
+(0: actions each chunk integrates before its first command, see IntegratorConfig.lead).
 One next_action() = one Euler step = one network forward, up to 10 Euler steps per demo
 action (100 Hz at a 10 Hz demo rate); a faster loop's ticks between Euler steps follow a
 cubic B-spline over them (sfp_ros.core.spline).
@@ -21,7 +22,8 @@ from sfp_ros.core.networks import VelocityMLP, VelocityNetConfig
 from sfp_ros.core.trajectory import PiecewiseLinearTrajectory
 from sfp_ros.policy.base import Policy
 
-DEFAULTS = {"sigma0": 0.4, "k": 10.0, "latent": False, "sigma1": 0.1, "substeps": 1}
+DEFAULTS = {"sigma0": 0.4, "k": 10.0, "latent": False, "sigma1": 0.1, "substeps": 1,
+            "lead": 0}
 
 
 class StreamingFlowPolicy(Policy):
@@ -39,6 +41,7 @@ class StreamingFlowPolicy(Policy):
         self.net = VelocityMLP(VelocityNetConfig(
             state_dim=self.flow.state_dim(c.action_dim), cond_dim=self.cond_dim,
             hidden_dim=c.hidden_dim, num_blocks=c.num_blocks))
+        self.lead = int(p["lead"])
         self.set_substeps(p["substeps"])
 
     def set_substeps(self, substeps: int) -> None:
@@ -50,8 +53,8 @@ class StreamingFlowPolicy(Policy):
         self.ticks_per_step = substeps // euler
         self.integrator = StreamingIntegrator(
             self.flow, self.net,
-            IntegratorConfig(t_pred=c.t_pred, t_chunk=c.t_chunk,
-                             substeps=euler, overlap=c.t_pred - c.t_chunk),
+            IntegratorConfig(t_pred=c.t_pred, t_chunk=c.t_chunk, substeps=euler,
+                             overlap=c.t_pred - c.t_chunk - self.lead, lead=self.lead),
             prepare=self.net.prepare_chunk)
         self._stream: SplineStream | None = None
         self._ticks_left = 0
@@ -119,4 +122,5 @@ class StreamingFlowPolicy(Policy):
         return self._stream if self._stream is not None and self.chunk_done else None
 
     def forwards_per_chunk(self) -> int:
-        return self.integrator.config.steps_per_chunk
+        c = self.integrator.config
+        return c.lead_steps + c.steps_per_chunk

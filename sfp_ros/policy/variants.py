@@ -1,6 +1,7 @@
 """Named method variants of the results table: (method, params, target) per name.
 
-Execution-only variants (dp_ddim) reuse another variant's checkpoint with other parameters.
+Execution-only variants (dp_ddim, sfp_state_lead1) reuse another variant's checkpoint with
+other parameters.
 """
 from __future__ import annotations
 
@@ -24,6 +25,9 @@ class Variant:
 VARIANTS: dict[str, Variant] = {
     "sfp_state": Variant("sfp", "state"),
     "sfp_action": Variant("sfp", "action"),
+    # sfp_state's weights streaming one action ahead (a servo that lags its target a step)
+    "sfp_state_lead1": Variant("sfp", "state", checkpoint_of="sfp_state",
+                               exec_params={"lead": 1}),
     "sfp_k0": Variant("sfp", "state", {"k": 0.0}),
     "sfp_latent": Variant("sfp", "state", {"latent": True, "sigma0": 0.1, "sigma1": 0.2}),
     "dp_ddpm": Variant("diffusion", "action", {"sampler": "ddpm"}),
