@@ -21,6 +21,8 @@ sim_bridge:
     camera_fy: 0.0            # 0: the nominal lens
     camera_cx: 0.0
     camera_cy: 0.0
+    cameras: camera           # realsense-ros camera names rendered: camera (the D435 above);
+                              # camera,wrist adds the hand's (a D405, /camera/wrist/...)
     real_time_factor: 1.0     # != 1 needs publish_clock and use_sim_time on every node
     publish_clock: false
     command_timeout: 0.5      # s without a command -> reported as holding (controllers hold)

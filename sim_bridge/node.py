@@ -38,7 +38,7 @@ from trajectory_msgs.msg import JointTrajectory
 from sfp_ros.ros.conversions import array_to_image, duration_to_seconds, stamp_seconds
 from sfp_ros.robot import topics
 from sfp_ros.robot.fr3 import ARM_DOF, FR3
-from sim_bridge.sim.realsense import CameraConfig, CameraFrame
+from sim_bridge.sim.realsense import CameraConfig, CameraFrame, rig_configs
 from sfp_ros.robot.camera_timing import CameraTiming
 from sim_bridge.sim.render_worker import RenderWorker
 from sim_bridge.sim.env import EnvConfig, FR3Env
@@ -65,6 +65,9 @@ class BridgeConfig:
     camera_width: int = 128
     camera_height: int = 96
     camera_depth: bool = True
+    # the cameras rendered and published, realsense-ros names: "camera" (external, the
+    # camera_* parameters above) and "wrist" (on the hand, the same size; its own topics)
+    cameras: str = "camera"
     real_time_factor: float = 1.0
     publish_clock: bool = False
     # the core's rules (sim_bridge.core.rules.CoreConfig: defaults and meaning there)
@@ -87,6 +90,7 @@ class BridgeConfig:
             if not 0 < self.camera_rate <= self.joint_state_rate:
                 raise ValueError("camera_rate must be in (0, joint_state_rate]")
             CameraTiming(self.camera_rate, self.camera_latency)  # its own checks
+            rig_configs(CameraConfig(), self.camera_names)  # names the simulator has
         if self.real_time_factor < 0:
             raise ValueError("real_time_factor must be >= 0 (0 = as fast as possible)")
         if self.real_time_factor != 1.0 and not self.publish_clock:
@@ -98,6 +102,10 @@ class BridgeConfig:
         if self.reset_settle_time < 0:
             raise ValueError("reset_settle_time must be >= 0")
 
+    @property
+    def camera_names(self) -> tuple[str, ...]:
+        return tuple(name.strip() for name in self.cameras.split(",") if name.strip())
+
 
 def gripper_goal(name: str, request, token) -> GripperGoal:
     """A franka_gripper Homing / Move / Grasp goal as the core's."""
@@ -107,6 +115,37 @@ def gripper_goal(name: str, request, token) -> GripperGoal:
         return GripperGoal(name, token, float(request.width), float(request.speed))
     return GripperGoal(name, token, float(request.width), float(request.speed),
                        float(request.epsilon.inner), float(request.epsilon.outer))
+
+
+class CameraPublishers:
+    """One camera's realsense-ros topics: colour, its camera_info, aligned depth and its
+    camera_info (the same intrinsics and frame: aligned to colour)."""
+
+    def __init__(self, node: Node, names: topics.CameraTopics) -> None:
+        self.frame_id = names.optical_frame
+        self.color = node.create_publisher(Image, names.color, 5)
+        self.depth = node.create_publisher(Image, names.depth, 5)
+        self.info = node.create_publisher(CameraInfo, names.info, 5)
+        self.depth_info = node.create_publisher(CameraInfo, names.depth_info, 5)
+
+    def send(self, frame: CameraFrame, k: np.ndarray, stamp) -> None:
+        color = array_to_image(frame.color, "rgb8")
+        color.header.stamp, color.header.frame_id = stamp, self.frame_id
+        self.color.publish(color)
+        info = CameraInfo()
+        info.header = color.header
+        info.height, info.width = color.height, color.width
+        info.distortion_model = "plumb_bob"
+        info.d = [0.0] * 5
+        info.k = k.reshape(-1).tolist()
+        info.r = np.eye(3).reshape(-1).tolist()
+        info.p = np.column_stack([k, np.zeros(3)]).reshape(-1).tolist()
+        self.info.publish(info)
+        if frame.depth_mm is not None:
+            depth = array_to_image(frame.depth_mm, "16UC1")
+            depth.header = color.header
+            self.depth.publish(depth)
+            self.depth_info.publish(info)
 
 
 class SimBridge(Node):
@@ -125,9 +164,10 @@ class SimBridge(Node):
         timing = CameraTiming(c.camera_rate, c.camera_latency) if camera else CameraTiming()
         self.env = FR3Env(EnvConfig(task=c.task, control_hz=c.joint_state_rate,
                                     physics_hz=c.physics_hz, camera=camera,
-                                    camera_timing=timing, render=False))
-        self.camera = camera
-        self.render = RenderWorker(self.env.model, camera, self._frame_rendered) \
+                                    cameras=c.camera_names, camera_timing=timing,
+                                    render=False))
+        self.cameras = self.env.config.camera_configs()
+        self.render = RenderWorker(self.env.model, self.cameras, self._frame_rendered) \
             if camera else None
         self.env.on_exposure = self._on_exposure
         self.frames_published = 0
@@ -142,10 +182,8 @@ class SimBridge(Node):
         self.pub_joints = self.create_publisher(JointState, c.joint_states_topic, 10)
         self.pub_features = self.create_publisher(Float64MultiArray, topics.FEATURES, 10)
         self.pub_success = self.create_publisher(Bool, topics.SUCCESS, 10)
-        self.pub_color = self.create_publisher(Image, topics.COLOR, 5)
-        self.pub_depth = self.create_publisher(Image, topics.DEPTH, 5)
-        self.pub_info = self.create_publisher(CameraInfo, topics.CAMERA_INFO, 5)
-        self.pub_depth_info = self.create_publisher(CameraInfo, topics.DEPTH_INFO, 5)
+        self.pub_camera = {name: CameraPublishers(self, topics.CameraTopics(name))
+                           for name in self.cameras}
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.pub_clock = self.create_publisher(Clock, "/clock", 10) if c.publish_clock else None
         self.create_subscription(JointTrajectory, c.trajectory_topic, self._on_trajectory, 10)
@@ -158,8 +196,8 @@ class SimBridge(Node):
         self.create_service(SetBool, topics.SIM_GUIDING, self._on_guiding)
         self.create_subscription(Wrench, topics.SIM_HAND_WRENCH, self._on_hand_wrench, 10)
         self.pub_robot_state = self._create_robot_state()
-        camera_text = f"{c.camera_width}x{c.camera_height} at {c.camera_rate:g} Hz" \
-            if camera else "off"
+        camera_text = f"{', '.join(self.cameras)} {c.camera_width}x{c.camera_height} at " \
+            f"{c.camera_rate:g} Hz" if camera else "off"
         self.get_logger().info(
             f"task {c.task}, seed {c.seed}, joint states {c.joint_state_rate:g} Hz, camera "
             f"{camera_text}, real-time factor {c.real_time_factor:g}")
@@ -430,7 +468,7 @@ class SimBridge(Node):
             stamp = Time(nanoseconds=int(round((ros0 + (bridge_t - sim0) / rtf) * 1e9)))
         self.render.submit(data, (self.core.episode, t, stamp.to_msg()))
 
-    def _frame_rendered(self, frame: CameraFrame, tag) -> None:
+    def _frame_rendered(self, frame: dict[str, CameraFrame], tag) -> None:
         """Render thread: the frame waits for its publication time in the schedule (one
         rendered from the scene before a reset is dropped)."""
         if tag[0] == self.core.episode:
@@ -471,25 +509,9 @@ class SimBridge(Node):
             self.pub_robot_state.publish(state)
         self.pub_success.publish(Bool(data=bool(o.success)))
 
-    def _send_frame(self, frame: CameraFrame, stamp) -> None:
-        color = array_to_image(frame.color, "rgb8")
-        color.header.stamp, color.header.frame_id = stamp, topics.OPTICAL_FRAME
-        self.pub_color.publish(color)
-        info = CameraInfo()
-        info.header = color.header
-        info.height, info.width = color.height, color.width
-        info.distortion_model = "plumb_bob"
-        info.d = [0.0] * 5
-        k = self.camera.intrinsics()
-        info.k = k.reshape(-1).tolist()
-        info.r = np.eye(3).reshape(-1).tolist()
-        info.p = np.column_stack([k, np.zeros(3)]).reshape(-1).tolist()
-        self.pub_info.publish(info)
-        if frame.depth_mm is not None:  # aligned to colour: same intrinsics and frame
-            depth = array_to_image(frame.depth_mm, "16UC1")
-            depth.header = color.header
-            self.pub_depth.publish(depth)
-            self.pub_depth_info.publish(info)
+    def _send_frame(self, frames: dict[str, CameraFrame], stamp) -> None:
+        for name, frame in frames.items():
+            self.pub_camera[name].send(frame, self.cameras[name].intrinsics(), stamp)
 
     def _publish_diagnostics(self, t: float, wall0: float, sim0: float) -> None:
         status = DiagnosticStatus(name=topics.BRIDGE_STATUS, hardware_id="fr3_sim")

@@ -36,7 +36,8 @@ def main() -> None:
         k = env.env.config.camera.intrinsics()  # the bridge's camera_info for this camera
         node._on_camera_info(CameraInfo(height=96, width=128, k=k.reshape(-1).tolist()))
         got = []
-        for exposure, frame in frames:  # stamped as if published now, 40 ms after exposure
+        for exposure, views in frames:  # stamped as if published now, 40 ms after exposure
+            frame = views["camera"]
             offset = node.get_clock().now().nanoseconds * 1e-9 - exposure - 0.04
             color = array_to_image(frame.color, "rgb8")
             stamp = rclpy.time.Time(nanoseconds=int(round((offset + exposure) * 1e9)))

@@ -27,8 +27,8 @@ def test_known_points_project_to_their_rendered_pixels(env, point):
     env.data.mocap_pos[target] = point
     env.data.qpos[:7] = [0.0, -1.2, 0.0, -2.8, 0.0, 1.6, 0.78]  # arm folded out of view
     mujoco.mj_forward(env.model, env.data)
-    frame = env.camera.render(env.data)
-    position, rotation = env.camera.optical_pose(env.data)
+    frame = env.camera.cameras["camera"].render(env.data)
+    position, rotation = env.camera.cameras["camera"].optical_pose(env.data)
     p_cam = rotation.T @ (np.asarray(point) - position)
     uvw = env.config.camera.intrinsics() @ p_cam
     u, v = uvw[:2] / uvw[2]
@@ -144,8 +144,8 @@ def test_another_units_lens_renders_as_its_camera_matrix_says(lens):
         env.data.mocap_pos[target] = point
         env.data.qpos[:7] = [0.0, -1.2, 0.0, -2.8, 0.0, 1.6, 0.78]  # arm out of view
         mujoco.mj_forward(env.model, env.data)
-        frame = env.camera.render(env.data)
-        position, rotation = env.camera.optical_pose(env.data)
+        frame = env.camera.cameras["camera"].render(env.data)
+        position, rotation = env.camera.cameras["camera"].optical_pose(env.data)
         uvw = env.config.camera.intrinsics() @ (rotation.T @ (np.asarray(point) - position))
         rgb = frame.color.astype(int)
         rows, cols = np.nonzero((rgb[..., 1] > rgb[..., 0] + 40)

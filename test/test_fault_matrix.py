@@ -25,7 +25,7 @@ from sfp_ros.evaluation.probe import TopicProbe  # noqa: E402
 from sfp_ros.robot import topics  # noqa: E402
 from sfp_ros.robot.fr3 import (ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, START_POSE,  # noqa: E402
                                default_limits)
-from sim_bridge.sim.realsense import CameraConfig  # noqa: E402
+from sim_bridge.sim.realsense import WRIST_FOVY_DEG, CameraConfig  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -41,27 +41,33 @@ class FakeFR3(TopicProbe):
     at 15 Hz, with aligned depth of the same stamp when `depth`) of an arm that moves to each
     setpoint over one setpoint interval, as the JTC does (an arm that jumped to each setpoint
     within one 10 ms joint state moved faster than an FR3 can, and the policy rightly held on
-    it: 'joint_states jumped'); `mode` / `image_mode` inject faults. The shared probe records what
-    policy_node sends (setpoints, diagnostics) and spins the publishers' timers."""
+    it: 'joint_states jumped'); `mode` / `image_mode` (and `wrist_mode`, the wrist camera's,
+    when `wrist`) inject faults. The shared probe records what policy_node sends (setpoints,
+    diagnostics) and spins the publishers' timers."""
 
-    def __init__(self, image_shape: tuple[int, int] | None = None, depth: bool = False) -> None:
+    def __init__(self, image_shape: tuple[int, int] | None = None, depth: bool = False,
+                 wrist: bool = False) -> None:
         self.q = np.concatenate([START_POSE, [FINGER_MAX, FINGER_MAX]])  # before any callback
         self._segment = (time.monotonic(), 0.1, START_POSE.copy(), START_POSE.copy())
-        self.mode, self.image_mode = "ok", "ok"
+        self.mode, self.image_mode, self.wrist_mode = "ok", "ok", "ok"
         self.rng = np.random.default_rng(0)
         super().__init__("fake_fr3")
         n = self.node
         self.image_shape = image_shape
         self.pub_joints = n.create_publisher(JointState, "/joint_states", 50)
         self.pub_features = n.create_publisher(Float64MultiArray, "/sfp/task_features", 10)
-        self.pub_image = n.create_publisher(Image, "/camera/camera/color/image_raw", 5)
-        self.pub_info = n.create_publisher(CameraInfo, "/camera/camera/color/camera_info", 5)
-        self.pub_depth = n.create_publisher(
-            Image, "/camera/camera/aligned_depth_to_color/image_raw", 5) if depth else None
+        self.cameras = {}  # realsense-ros camera name -> (colour, camera_info, depth) publishers
+        for name in ("camera", "wrist") if wrist else ("camera",):
+            names = topics.CameraTopics(name)
+            self.cameras[name] = (n.create_publisher(Image, names.color, 5),
+                                  n.create_publisher(CameraInfo, names.info, 5),
+                                  n.create_publisher(Image, names.depth, 5) if depth else None)
         n.create_timer(0.01, self._publish_joints)
         n.create_timer(0.1, lambda: self.pub_features.publish(Float64MultiArray(data=FEATURES)))
-        if image_shape:
-            n.create_timer(1 / 15, self._publish_image)
+        if image_shape:  # each camera on its own clock, as two cameras are
+            n.create_timer(1 / 15, lambda: self._publish_image("camera", self.image_mode))
+            if wrist:
+                n.create_timer(1 / 15, lambda: self._publish_image("wrist", self.wrist_mode))
 
     def _on_setpoint(self, msg: JointTrajectory) -> None:
         super()._on_setpoint(msg)
@@ -116,8 +122,8 @@ class FakeFR3(TopicProbe):
         for _ in range(20 if self.mode == "burst" else 1):
             self.pub_joints.publish(self._joint_message())
 
-    def _publish_image(self) -> None:
-        mode = self.image_mode
+    def _publish_image(self, camera: str, mode: str) -> None:
+        pub_image, pub_info, pub_depth = self.cameras[camera]
         if mode == "silence":
             return
         h, w = self.image_shape
@@ -146,22 +152,21 @@ class FakeFR3(TopicProbe):
         elif mode == "short_data":
             msg.data = msg.data[: len(msg.data) // 2]
         msg.header.stamp = self.node.get_clock().now().to_msg()
-        self.pub_image.publish(msg)
+        pub_image.publish(msg)
         # realsense-ros' camera_info for the frame sent; another unit's lens in two cases:
         # a wider one is warped into the trained camera, a narrower one cannot cover it
         fovy = {"camera_info_narrow_lens": 30.0, "camera_info_wider_lens": 50.0}.get(
-            mode, CameraConfig.fovy_deg)
+            mode, CameraConfig.fovy_deg if camera == "camera" else WRIST_FOVY_DEG)
         info = CameraInfo(header=msg.header, height=msg.height, width=msg.width)
         if msg.height >= 8 and msg.width >= 8:
             k = CameraConfig(width=msg.width, height=msg.height, fovy_deg=fovy).intrinsics()
             info.k = k.reshape(-1).tolist()
-            self.pub_info.publish(info)
-        if self.pub_depth is not None and mode != "depth_missing":
-            self.pub_depth.publish(self._depth_message(msg))
+            pub_info.publish(info)
+        if pub_depth is not None and mode != "depth_missing":
+            pub_depth.publish(self._depth_message(msg, mode))
 
-    def _depth_message(self, color: Image) -> Image:
+    def _depth_message(self, color: Image, mode: str) -> Image:
         """realsense-ros' aligned depth of the colour frame sent: same size and stamp."""
-        mode = self.image_mode
         h, w = (color.height // 2, color.width) if mode == "depth_not_aligned" else \
             (color.height, color.width)
         msg = array_to_image(self.rng.integers(500, 1500, (h, w), dtype=np.uint16), "16UC1")
@@ -240,7 +245,7 @@ def _run_case(reliability, robot, log, group, case, expected, apply, hold_key,
     apply()
     time.sleep(duration)
     onset = robot.wait_hold(mark, hold_key, timeout=5.0) if hold_key else None
-    robot.mode = robot.image_mode = "ok"
+    robot.mode = robot.image_mode = robot.wrist_mode = "ok"
     resumed = (recover - 0.5) * RATE
     if hold_key:
         robot.wait_hold(robot.mark(topics.POLICY_STATUS), "", timeout=10.0)
@@ -285,11 +290,11 @@ JOINT_CASES = [
 
 
 def _input_matrix(tmp_path, reliability, group, cases, mode_attribute, streams, params,
-                  image_shape=None, depth=False):
+                  image_shape=None, depth=False, wrist=False):
     """One policy_node against the fake robot; each case injected, measured, recovered; then
     every setpoint of the run checked; SIGINT exits 0 without a traceback."""
     rclpy.init()
-    robot = FakeFR3(image_shape, depth)
+    robot = FakeFR3(image_shape, depth, wrist)
     log = tmp_path / "policy.log"
     policy = _start_policy(params, log)
     try:
@@ -319,15 +324,16 @@ def test_joint_state_faults_hold_name_the_input_and_resume(tmp_path, reliability
                   "streams (matched by name / newest kept)", {})
 
 
-def _tiny_camera_policy(root: Path, depth: bool) -> Path:
+def _tiny_camera_policy(root: Path, depth: bool, cameras: str = "camera") -> Path:
     """A tiny camera-only policy (what it does does not matter here, only its inputs)."""
     from sfp_ros.policy.train import TrainConfig, train
     from sim_bridge.sim.collect import main as collect
     collect(["--task", "reach", "--episodes", "3", "--width", "16", "--height", "16",
-             "--out", str(root)])
+             "--cameras", cameras, "--out", str(root)])
     return train(TrainConfig(data=str(root / "reach"), out=str(root / "run"),
                              variant="sfp_state", steps=10, batch_size=8, hidden_dim=32,
-                             image=True, depth=depth, features=False, val_episodes=1))
+                             image=True, depth=depth, features=False, val_episodes=1,
+                             cameras=cameras))
 
 
 @pytest.fixture(scope="module")
@@ -370,6 +376,49 @@ def test_depth_faults_hold_and_colour_is_only_used_with_its_own_depth(tmp_path, 
     _input_matrix(tmp_path, reliability, "depth", DEPTH_CASES, "image_mode",
                   "paired by stamp, fitted, streams", {"checkpoint": str(depth_checkpoint)},
                   image_shape=(16, 16), depth=True)
+
+
+@pytest.fixture(scope="module")
+def two_camera_checkpoint(tmp_path_factory):
+    return _tiny_camera_policy(tmp_path_factory.mktemp("two_cameras"), depth=True,
+                               cameras="camera,wrist")
+
+
+TWO_CAMERA_CASES = [  # (which camera, its fault, the hold)
+    ("wrist", "silence", "stale.image_wrist"),
+    ("wrist", "depth_other_stamp", "stale.image_wrist"),
+    ("wrist", "mono8", "invalid.image_wrist"),
+    ("camera", "silence", "stale.image"),
+    ("wrist", "native_4_3", ""),
+]
+
+
+def test_two_cameras_each_pair_by_its_own_stamps_and_either_holds_on_its_own(
+        tmp_path, reliability, two_camera_checkpoint):
+    """A policy trained on the external camera and the wrist camera: each camera's colour is
+    paired with its own depth by stamp, warped by its own camera_info; a fault of either
+    holds, naming that camera's input, while the other streams on."""
+    attribute = {"camera": "image_mode", "wrist": "wrist_mode"}
+    rclpy.init()
+    robot = FakeFR3((16, 16), depth=True, wrist=True)
+    log = tmp_path / "policy.log"
+    policy = _start_policy({"checkpoint": str(two_camera_checkpoint)}, log)
+    try:
+        _wait_streaming(robot)
+        diag = robot.fresh_diag()
+        assert float(diag["image_wrist_age_ms_p50"]) < 100, diag  # both cameras arrive
+        for camera, mode, hold_key in TWO_CAMERA_CASES:
+            expected = f"hold ({hold_key}) within 2 ticks, resume" if hold_key else \
+                "the wrist's 4:3 frame fitted, streams"
+            _run_case(reliability, robot, log, "two cameras", f"{camera} {mode}", expected,
+                      lambda c=camera, m=mode: setattr(robot, attribute[c], m), hold_key)
+        _check_setpoints(robot.setpoints)
+        assert policy.poll() is None, log.read_text()
+    finally:
+        code = launcher.stop(policy)
+        robot.close()
+        rclpy.try_shutdown()
+    assert code == 0 and "Traceback" not in log.read_text()
 
 
 def _call(node, client, request, timeout=30.0):  # configure loads torch: slow machines

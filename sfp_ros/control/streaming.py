@@ -34,7 +34,7 @@ from sfp_ros.control.hold import Hold, HoldReason
 from sfp_ros.core.safety import SafetyFilter, SafetyLimits
 from sfp_ros.policy.base import Policy
 from sfp_ros.robot.checkpoint_meta import CheckpointMeta
-from sfp_ros.robot.observation_rule import ObservationRule
+from sfp_ros.robot.observation_rule import ObservationRule, is_image_input, joined_image
 
 
 CHUNK_STARTS = ("crossfade", "blend", "measured")
@@ -291,7 +291,7 @@ class StreamingController:
             if slot.value is None:
                 return Hold(HoldReason.WAITING, f"waiting for observations ({name})", name)
             age = now - slot.arrival
-            if age > (self.config.image_stale_timeout if name == "image"
+            if age > (self.config.image_stale_timeout if is_image_input(name)
                       else self.config.stale_timeout):
                 return Hold(HoldReason.STALE, f"stale {name}: last message "
                             f"{age * 1e3:.0f} ms ago", name)
@@ -350,7 +350,7 @@ class StreamingController:
             obs_state, state, _ = self.rule.compose(values, self.command)  # the new command
         i, lead = self._tick_index, self._lead
         if i == 0 or (i + lead) % self.config.substeps == 0:  # a demo step's observation
-            self.history.push(obs_state, values.get("image"))
+            self.history.push(obs_state, joined_image(values, self.rule.names))
             if lead and i > 0 and (i + lead) % self._steps_per_chunk == 0:
                 self._plan = self._planner.submit(self._plan_chunk, _scheduling(),
                                                   *self.history.tensors(self.policy.device))

@@ -55,10 +55,13 @@ class PolicyNodeConfig:
             normal scheduling); 0 keeps normal scheduling.
         position_margin, velocity_scale, acceleration_scale, jerk_scale: safety filter
             (see SafetyLimits).
-        image_topic, camera_info_topic, depth_topic: the camera's colour stream, its
-            camera_info (checked against the checkpoint's intrinsics) and the depth aligned
-            to colour (subscribed for checkpoints trained with a depth channel; paired with
-            colour frames by stamp).
+        image_topic, camera_info_topic, depth_topic: the checkpoint's first camera's colour
+            stream, its camera_info (checked against the checkpoint's intrinsics) and the
+            depth aligned to colour (subscribed for checkpoints trained with a depth channel;
+            paired with colour frames by stamp). A checkpoint's other cameras (e.g. "wrist")
+            take realsense-ros's topics under their names, /camera/<name>/... (remap them
+            with --ros-args -r where a driver publishes elsewhere); each camera is paired,
+            warped and held on its own.
         robot_state_topic: franka_robot_state_broadcaster's franka_msgs/FrankaRobotState
             (where franka_msgs is installed): a robot_mode other than idle / move (a
             reflex, a user stop, hand guiding, error recovery) holds until the robot is
@@ -155,6 +158,15 @@ class PolicyNodeConfig:
     @property
     def checkpoint_path(self) -> Path:
         return Path(self.checkpoint) if self.checkpoint else SHIPPED_CHECKPOINT
+
+    def camera_topics(self, name: str, index: int) -> tuple[str, str, str]:
+        """(colour, camera_info, aligned depth) topics of the checkpoint's camera ``name``,
+        its ``index``-th: the first camera's are the parameters, another's realsense-ros's
+        under its name."""
+        if index == 0:
+            return self.image_topic, self.camera_info_topic, self.depth_topic
+        names = topics.CameraTopics(name)
+        return names.color, names.info, names.depth
 
     def robot(self) -> RobotSpec:
         """The FR3 with its joints named as this installation names them."""

@@ -50,7 +50,9 @@ from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_match
 from sfp_ros.policy.io import LoadedPolicy, load_policy, read_meta
 from sfp_ros.robot import topics
 from sfp_ros.robot.camera import CameraInput
+from sfp_ros.robot.checkpoint_meta import CameraContract
 from sfp_ros.robot.fr3 import ARM_DOF, FR3ObservationRule
+from sfp_ros.robot.observation_rule import IMAGE, image_inputs
 
 ERROR_PERIOD = 1.0  # s between repeats of the same error
 EVENT_PERIOD = 0.05  # s at least between diagnostics sent for hold changes (a flapping input)
@@ -68,6 +70,7 @@ class PolicyNode(LifecycleNode):
         self.timer = None  # rclpy timer (sim time) ...
         self.loop: DeadlineLoop | None = None  # ... or the deadline loop main() drives
         self._subs, self._pubs = [], []
+        self._cameras: dict[str, CameraStream] = {}  # by input name ("image", "image_wrist")
         self._tick_ms: deque[float] = deque(maxlen=1000)  # tick start -> published
         self._compute_ms: deque[float] = deque(maxlen=1000)  # the controller's share
         self._published = 0
@@ -113,7 +116,7 @@ class PolicyNode(LifecycleNode):
             meta = self.loaded.meta
             substeps = check_checkpoint_matches(meta, c)
             rule = FR3ObservationRule(meta.observed_features, meta.image_size,
-                                      meta.image_channels, c.robot())
+                                      meta.image_channels, c.robot(), meta.camera_names)
             self.controller = StreamingController(self.loaded.policy, meta, rule,
                                                   c.control(substeps), c.limits())
             warmup_ms = self._warm_up()
@@ -126,18 +129,10 @@ class PolicyNode(LifecycleNode):
         if "features" in rule.names:
             self._subs.append(self.create_subscription(
                 Float64MultiArray, c.features_topic, self._on_features, 10))
-        if "image" in rule.names:
-            self._subs.append(self.create_subscription(Image, c.image_topic, self._on_image,
-                                                       qos_profile_sensor_data))
-            self._camera = CameraStream(CameraInput(rule.image_shape, rule.channels == 4,
-                                                    meta.camera_k))
-            if rule.channels == 4:
-                self._subs.append(self.create_subscription(
-                    Image, c.depth_topic, self._on_depth, qos_profile_sensor_data))
-            if meta.camera_k is not None:  # the input's camera matrix, if recorded
-                self._subs.append(self.create_subscription(
-                    CameraInfo, c.camera_info_topic, self._on_camera_info,
-                    qos_profile_sensor_data))
+        self._cameras.clear()
+        for index, (name, input_name, contract) in enumerate(
+                zip(rule.cameras, image_inputs(rule.cameras), meta.cameras)):
+            self._watch_camera(input_name, contract, rule, c.camera_topics(name, index))
         self._watch_robot_state(c.robot_state_topic)
         arm_type, arm_topic = (JointTrajectory, c.trajectory_topic) \
             if c.output == "joint_trajectory" else (Float64MultiArray, c.forward_topic)
@@ -155,6 +150,24 @@ class PolicyNode(LifecycleNode):
             f"warm-up {warmup_ms:.0f} ms")
         self._publish_diagnostics()  # every transition is a diagnostics event to wait on
         return TransitionCallbackReturn.SUCCESS
+
+    def _watch_camera(self, input_name: str, contract: CameraContract,
+                      rule: FR3ObservationRule, names: tuple[str, str, str]) -> None:
+        """One camera of the checkpoint: its colour (and aligned depth) frames become input
+        ``input_name``, warped by its own camera_info into its trained camera."""
+        color, info, depth = names
+        self._cameras[input_name] = CameraStream(
+            CameraInput(rule.image_shape, rule.channels == 4, contract.k), topic=color)
+        self._subs.append(self.create_subscription(
+            Image, color, partial(self._on_image, input=input_name), qos_profile_sensor_data))
+        if rule.channels == 4:
+            self._subs.append(self.create_subscription(
+                Image, depth, partial(self._on_depth, input=input_name),
+                qos_profile_sensor_data))
+        if contract.k is not None:  # the input's camera matrix, if recorded
+            self._subs.append(self.create_subscription(
+                CameraInfo, info, partial(self._on_camera_info, input=input_name),
+                qos_profile_sensor_data))
 
     def _watch_robot_state(self, topic: str) -> None:
         """The FR3's own mode, where franka_msgs is installed (the robot PC; the bridge
@@ -310,39 +323,41 @@ class PolicyNode(LifecycleNode):
         # Float64MultiArray has no header: its arrival is its stamp
         self._hand_over("features", lambda m: np.asarray(m.data, dtype=np.float64), msg, None)
 
-    def _on_image(self, msg: Image) -> None:
+    def _on_image(self, msg: Image, input: str = IMAGE) -> None:
         if self.controller is None:
             return
-        if self._camera.error:  # a frame from another lens / resolution is not an input
-            self.controller.reject("image", self._camera.error)
+        camera = self._cameras[input]
+        if camera.error:  # a frame from another lens / resolution is not an input
+            self.controller.reject(input, camera.error)
             return
-        self._frame("color", image_to_array, msg)
+        self._frame(input, "color", image_to_array, msg)
 
-    def _on_depth(self, msg: Image) -> None:
+    def _on_depth(self, msg: Image, input: str = IMAGE) -> None:
         if self.controller is not None:
-            self._frame("depth", depth_to_array, msg)
+            self._frame(input, "depth", depth_to_array, msg)
 
-    def _frame(self, kind: str, parse, msg: Image) -> None:
+    def _frame(self, input: str, kind: str, parse, msg: Image) -> None:
         """Camera frames -> the image input through CameraInput, as the evaluation builds it
         (colour and depth of one stamp become one input, never a frame's colour with another
         frame's depth)."""
         stamp = msg.header.stamp
         now = self._now()
+        camera = self._cameras[input]
         try:
-            image = self._camera.input.add(kind, stamp.sec * 1_000_000_000 + stamp.nanosec,
-                                           parse(msg))
+            image = camera.input.add(kind, stamp.sec * 1_000_000_000 + stamp.nanosec,
+                                     parse(msg))
         except ValueError as error:
-            self.controller.reject("image", str(error))
+            self.controller.reject(input, str(error))
             return
         if image is not None:
-            self._camera.delay_ms.append((now - stamp_seconds(stamp)) * 1e3)
-            self.controller.update("image", image, stamp_seconds(stamp), now)
+            camera.delay_ms.append((now - stamp_seconds(stamp)) * 1e3)
+            self.controller.update(input, image, stamp_seconds(stamp), now)
 
-    def _on_camera_info(self, msg: CameraInfo) -> None:
+    def _on_camera_info(self, msg: CameraInfo, input: str = IMAGE) -> None:
         """The live lens: frames are warped into the trained camera (a warning when it
         differs), refused only when its field of view cannot cover the trained one."""
         lens = (tuple(msg.k), msg.height, msg.width)
-        camera = self._camera
+        camera = self._cameras[input]
         if lens == camera.lens:  # realsense-ros repeats it with every frame
             return
         camera.lens = lens
@@ -352,12 +367,13 @@ class PolicyNode(LifecycleNode):
         except ValueError as problem:
             difference, error = "", str(problem)
         if error:
-            self.get_logger().error(f"images refused: {error}")
+            self.get_logger().error(f"{camera.topic}: images refused: {error}")
         elif difference:
-            self.get_logger().warn(f"{difference}: frames are warped into the trained "
-                                   "camera (crop and scale from camera_info)")
+            self.get_logger().warn(f"{camera.topic}: {difference}: frames are warped into "
+                                   "the trained camera (crop and scale from camera_info)")
         elif camera.error:
-            self.get_logger().info("camera_info covers the trained camera again")
+            self.get_logger().info(f"{camera.topic}: camera_info covers the trained camera "
+                                   "again")
         camera.error = error
 
     # ---- control loop -----------------------------------------------------------------------
@@ -444,10 +460,11 @@ class PolicyNode(LifecycleNode):
                            "tick_late_ms_p50": f"{np.percentile(late, 50):.3f}",
                            "tick_late_ms_p99": f"{np.percentile(late, 99):.3f}",
                            "tick_late_ms_max": f"{late.max():.3f}"})
-        if controller is not None and "image" in controller.rule.names:
-            delay = np.array(list(self._camera.delay_ms) or [np.nan])
-            values.update({"image_age_ms_p50": f"{np.percentile(delay, 50):.1f}",
-                           "image_age_ms_max": f"{delay.max():.1f}"})
+        if controller is not None:
+            for input_name, camera in self._cameras.items():  # image_age_ms_*, image_wrist_...
+                delay = np.array(list(camera.delay_ms) or [np.nan])
+                values.update({f"{input_name}_age_ms_p50": f"{np.percentile(delay, 50):.1f}",
+                               f"{input_name}_age_ms_max": f"{delay.max():.1f}"})
         if controller is not None:
             s = controller.stats
             values.update({"hold_ticks": str(s.hold_ticks), "holds": str(s.holds),
@@ -467,12 +484,13 @@ class PolicyNode(LifecycleNode):
 
 @dataclass
 class CameraStream:
-    """The image input's topics, for checkpoints that have one: frames become the input
-    through CameraInput (colour and depth of one stamp), lens is the last camera_info seen
-    (K, height, width), error why frames are refused now ('' if they are not), delay_ms the
-    recent frames' age on arrival."""
+    """One camera's topics, for checkpoints that have one: frames become its input through
+    CameraInput (colour and depth of one stamp), lens is the last camera_info seen (K,
+    height, width), error why frames are refused now ('' if they are not), delay_ms the
+    recent frames' age on arrival, topic its colour topic (for messages)."""
 
     input: CameraInput
+    topic: str = ""
     lens: tuple | None = None
     error: str = ""
     delay_ms: deque = field(default_factory=lambda: deque(maxlen=300))

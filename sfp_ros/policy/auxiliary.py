@@ -31,7 +31,7 @@ class FeatureAuxiliary(nn.Module):
             raise ValueError(f"aux weight must be > 0, got {weight}")
         self.policy = policy
         self.normalizer = normalizer
-        self.head = nn.Linear(encoder.image_embed_dim, normalizer.dim)
+        self.head = nn.Linear(encoder.frame_embed_dim, normalizer.dim)
         self.weight = weight
 
     def frame_predictions(self, batch: Batch) -> tuple[Tensor, Tensor]:

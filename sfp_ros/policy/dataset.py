@@ -20,10 +20,11 @@ from torch import Tensor
 
 from sfp_ros.core.horizons import OBS_HORIZON, T_PRED
 from sfp_ros.recording.arrays import EpisodeArrays
-from sfp_ros.recording.episode import STAMP_SLACK, Episode, newest_index
+from sfp_ros.recording.episode import STAMP_SLACK, CameraRecording, Episode, newest_index
 from sfp_ros.robot.camera import fit_image, fit_rgbd, fitted_intrinsics
 from sfp_ros.robot.fr3 import (ARM_DOF, ARM_JOINTS, FINGER_JOINTS, FR3, measured_setpoint,
                                observation_vector)
+from sfp_ros.robot.topics import CAMERA, CameraTopics
 
 TARGETS = ("state", "action")
 
@@ -46,6 +47,8 @@ class DatasetConfig:
         image_size: (h, w) network input: recorded frames go through the camera pipeline
             policy_node applies to the live stream (sfp_ros.robot.camera.fit_image: centre
             crop to the aspect, area resize); None keeps the recorded size.
+        cameras: the realsense-ros camera names whose frames the image holds, side by side
+            in this order (each fitted to image_size; e.g. ("camera", "wrist")).
         aux_target: a training-only target for the image encoder at each observation step
             (Batch.aux), never an input: "task_features" (the simulator's
             /sfp/task_features: a robot has none), "keypoint" (where the demonstration
@@ -63,8 +66,15 @@ class DatasetConfig:
     image_size: tuple[int, int] | None = None
     depth: bool = False
     aux_target: str = ""
+    cameras: tuple[str, ...] = (CAMERA,)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "cameras", tuple(self.cameras))
+        if not self.cameras or len(set(self.cameras)) != len(self.cameras):
+            raise ValueError(f"cameras must name one or more cameras once each, got "
+                             f"{self.cameras}")
+        for name in self.cameras:
+            CameraTopics(name)  # validates the name
         if self.depth and not self.image:
             raise ValueError("depth is a channel of the image: set image too")
         if self.aux_target not in AUX_TARGETS:
@@ -134,10 +144,13 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
     if not demo_hz > 0:
         raise ValueError(f"{episode.path}: no control_hz in the recording's metadata; set "
                          "the dataset's demo_hz (the rate to resample it to)")
-    arrival = episode.image_arrival if len(episode.image_arrival) else episode.image_time
-    if config.image and not len(arrival):
-        raise ValueError(f"{episode.path}: needs colour images")
-    at = step_times(episode, demo_hz, arrival if config.image else None,
+    cameras = [episode.camera(name) for name in config.cameras] if config.image else []
+    arrivals = [c.image_arrival if len(c.image_arrival) else c.image_time for c in cameras]
+    for name, arrival in zip(config.cameras, arrivals):
+        if not len(arrival):
+            raise ValueError(f"{episode.path}: needs colour images of camera {name!r} on "
+                             f"{CameraTopics(name).color}")
+    at = step_times(episode, demo_hz, arrivals,
                     episode.feature_time if config.reads_features else None)
     joints = newest_before(episode.joint_time, at, "joint state", episode.path)
     arm = episode.joint_positions[joints][:, [names.index(n) for n in ARM_JOINTS]]
@@ -165,16 +178,24 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
     if config.image:
         # the newest frame a policy had at each step: by arrival (published / recorded),
         # as policy_node's newest frame and the evaluation's (sfp_ros.robot.camera_timing)
-        frames = newest_before(arrival, at, "colour image", episode.path)
-        images, size = _fitted_frames(episode, frames, config)
-        height, width = episode.frame_size or images.shape[1:3]
-        camera = {"camera_frame": [int(height), int(width)]}
+        fitted, contracts = [], []
+        for name, recording, arrival in zip(config.cameras, cameras, arrivals):
+            frames = newest_before(arrival, at, f"colour image of {name!r}", episode.path)
+            views, size = _fitted_frames(episode, recording, frames, config)
+            fitted.append(views)
+            height, width = recording.frame_size or views.shape[1:3]
+            contract = {"name": name, "frame": [int(height), int(width)], "k": None}
+            if recording.camera_k is not None:  # what the network's input sees
+                contract["k"] = fitted_intrinsics(recording.camera_k, height, width,
+                                                  size).tolist()
+            contracts.append(contract)
+        images = np.concatenate(fitted, axis=-1)  # the cameras' channels side by side
+        camera = {"camera_frame": contracts[0]["frame"], "cameras": contracts}
+        if contracts[0]["k"] is not None:
+            camera["camera_k"] = contracts[0]["k"]
         if "camera_rate" in episode.metadata:  # the simulated camera's timing model
             camera["camera_timing"] = {"rate": float(episode.metadata["camera_rate"]),
                                        "latency": float(episode.metadata["camera_latency"])}
-        if episode.camera_k is not None:  # what the network's input sees, for policy_node
-            camera["camera_k"] = fitted_intrinsics(episode.camera_k, height, width,
-                                                   size).tolist()
     return EpisodeArrays(obs=obs, state=state, actions=actions, images=images,
                          metadata={**episode.metadata, "control_hz": demo_hz,
                                    "path": str(episode.path), **camera},
@@ -204,38 +225,40 @@ def demo_keypoint(arm: np.ndarray, gripper: np.ndarray) -> np.ndarray:
     return np.concatenate([pose.translation, [np.cos(yaw), np.sin(yaw)]])
 
 
-def _fitted_frames(episode: Episode, frames: np.ndarray, config: DatasetConfig
-                   ) -> tuple[np.ndarray, tuple[int, int]]:
-    """The network inputs of the given frames (fitted while reading, or now) and their size."""
-    if episode.images is not None:  # read for this input already
-        size = tuple(episode.images.shape[1:3])
+def _fitted_frames(episode: Episode, camera: CameraRecording, frames: np.ndarray,
+                   config: DatasetConfig) -> tuple[np.ndarray, tuple[int, int]]:
+    """The network inputs of one camera's given frames (fitted while reading, or now) and
+    their size."""
+    if camera.images is not None:  # read for this input already
+        size = tuple(camera.images.shape[1:3])
         channels = 4 if config.depth else 3
         if (config.image_size and tuple(config.image_size) != size) or \
-                episode.images.shape[3] != channels:
+                camera.images.shape[3] != channels:
             raise ValueError(f"{episode.path} was read for a {size} input with "
-                             f"{episode.images.shape[3]} channels, the dataset wants "
+                             f"{camera.images.shape[3]} channels, the dataset wants "
                              f"{config.image_size or size} with {channels}")
-        return episode.images[frames], size
-    images = episode.color[frames]
+        return camera.images[frames], size
+    images = camera.color[frames]
     size = config.image_size or tuple(images.shape[1:3])
     try:
         if config.depth:
-            if episode.depth_mm is None:
+            if camera.depth_mm is None:
                 raise ValueError("needs aligned depth images (depth: true)")
             return np.stack([fit_rgbd(c, d, size)
-                             for c, d in zip(images, episode.depth_mm[frames])]), size
+                             for c, d in zip(images, camera.depth_mm[frames])]), size
         return np.stack([fit_image(frame, size) for frame in images]), size
     except ValueError as error:
         raise ValueError(f"{episode.path}: {error}") from error
 
 
-def step_times(episode: Episode, demo_hz: float, frames: np.ndarray | None = None,
+def step_times(episode: Episode, demo_hz: float, frames: list[np.ndarray] | None = None,
                features: np.ndarray | None = None) -> np.ndarray:
     """The control steps of a recording, inside the span where every stream it needs is
     present (a `ros2 bag record` start often catches the arm before the camera's first
     frame): its setpoint stamps when they come at the demo rate (the project's recorder),
     else a demo-rate grid; a kinesthetic recording's grid spans its joint states."""
-    streams = [episode.joint_time] + [s for s in (frames, features) if s is not None]
+    streams = [episode.joint_time, *(frames or [])] + \
+        ([] if features is None else [features])
     t = episode.setpoint_time if not episode.kinesthetic else episode.joint_time
     if any(len(s) == 0 for s in streams):
         return t[:1]  # a missing stream is reported by the caller, by name

@@ -4,7 +4,10 @@ The image CNN follows robomimic's recipe (a ResNet-style block with GroupNorm in
 BatchNorm, then spatial-softmax keypoints) at a size a CPU trains and runs in ~0.8 ms a frame;
 torchvision is not usable with this torch build, so it is written here. With an aligned depth
 channel each keypoint also reports the depth at its position: image position + depth locate
-a point in 3D (a floating goal's height is otherwise only in its shadow).
+a point in 3D (a floating goal's height is otherwise only in its shadow). Several cameras
+(an external one and a wrist camera) come as one image with their channels side by side, in
+the checkpoint's camera order; each camera has its own CNN, as Diffusion Policy gives each
+view its own ResNet.
 """
 from __future__ import annotations
 
@@ -23,8 +26,9 @@ class EncoderConfig:
         obs_dim: low-dimensional observation size S per step.
         obs_horizon: number of stacked observations H.
         state_embed_dim: output size of the state MLP.
-        image_shape: (C, h, w) image per step: C = 3 colour, 4 colour + depth channel
-            (sfp_ros.robot.camera.fit_rgbd); None for state-only policies.
+        image_shape: (C, h, w) image per step: C = cameras x (3 colour, or 4 colour + depth
+            channel: sfp_ros.robot.camera.fit_rgbd); None for state-only policies.
+        cameras: how many cameras the image's channels hold (each its own CNN).
         image_channels: channels of the two CNN stages.
         num_keypoints: spatial-softmax keypoints per image.
         image_embed_dim: output size per image.
@@ -41,22 +45,37 @@ class EncoderConfig:
     num_keypoints: int = 16
     image_embed_dim: int = 64
     image_shift: int = 0
+    cameras: int = 1
 
     def __post_init__(self) -> None:
         if self.image_shift < 0:
             raise ValueError(f"image_shift must be >= 0, got {self.image_shift}")
         if self.obs_dim < 1 or self.obs_horizon < 1:
             raise ValueError("obs_dim and obs_horizon must be >= 1")
+        if self.cameras < 1:
+            raise ValueError(f"cameras must be >= 1, got {self.cameras}")
         if self.image_shape is not None:
             object.__setattr__(self, "image_shape", tuple(self.image_shape))
-            if len(self.image_shape) != 3 or self.image_shape[0] not in (3, 4):
-                raise ValueError(f"image_shape must be (3, h, w) colour or (4, h, w) colour "
-                                 f"+ depth, got {self.image_shape}")
+            if len(self.image_shape) != 3 or self.image_shape[0] % self.cameras or \
+                    self.image_shape[0] // self.cameras not in (3, 4):
+                raise ValueError(f"image_shape must be (cameras x 3, h, w) colour or "
+                                 f"(cameras x 4, h, w) colour + depth, got {self.image_shape}"
+                                 f" for {self.cameras} camera(s)")
         object.__setattr__(self, "image_channels", tuple(self.image_channels))
 
     @property
+    def camera_channels(self) -> int:
+        """Channels of one camera's image (3 or 4)."""
+        return self.image_shape[0] // self.cameras
+
+    @property
+    def frame_embed_dim(self) -> int:
+        """Embedding of one observation step's images (every camera's)."""
+        return self.cameras * self.image_embed_dim
+
+    @property
     def cond_dim(self) -> int:
-        image = self.obs_horizon * self.image_embed_dim if self.image_shape else 0
+        image = self.obs_horizon * self.frame_embed_dim if self.image_shape else 0
         return self.state_embed_dim + image
 
 
@@ -99,12 +118,12 @@ class SpatialSoftmax(nn.Module):
 
 
 class ImageEncoder(nn.Module):
-    """(B, C, h, w) uint8 -> (B, image_embed_dim)."""
+    """(B, C, h, w) uint8 of one camera -> (B, image_embed_dim)."""
 
     def __init__(self, config: EncoderConfig) -> None:
         super().__init__()
         c1, c2 = config.image_channels
-        channels = config.image_shape[0]
+        channels = config.camera_channels
         self.net = nn.Sequential(
             nn.Conv2d(channels, c1, 5, stride=2, padding=2, bias=False), nn.GroupNorm(8, c1),
             nn.ReLU(),
@@ -134,7 +153,8 @@ def random_shift(x: Tensor, pad: int) -> Tensor:
 
 
 class ObservationEncoder(nn.Module):
-    """Normalised obs_state (B, H, S) [+ images (B, H, 3, h, w)] -> conditioning (B, C)."""
+    """Normalised obs_state (B, H, S) [+ images (B, H, C, h, w), the cameras' channels side
+    by side] -> conditioning (B, C)."""
 
     def __init__(self, config: EncoderConfig) -> None:
         super().__init__()
@@ -143,7 +163,10 @@ class ObservationEncoder(nn.Module):
             nn.Linear(config.obs_horizon * config.obs_dim, 256), nn.Mish(),
             nn.Linear(256, config.state_embed_dim),
         )
-        self.image = ImageEncoder(config) if config.image_shape else None
+        self.image = ImageEncoder(config) if config.image_shape else None  # the first camera
+        self.other_cameras = nn.ModuleList(
+            [ImageEncoder(config) for _ in range(config.cameras - 1)] if config.image_shape
+            else [])
 
     def forward(self, obs_state: Tensor, image: Tensor | None = None) -> Tensor:
         c = self.config
@@ -156,12 +179,15 @@ class ObservationEncoder(nn.Module):
                 got = None if image is None else tuple(image.shape)
                 raise ValueError(f"expected image (B, {c.obs_horizon}, *{c.image_shape}), "
                                  f"got {got}")
-            frames = self.image(image.flatten(0, 1))
-            parts.append(frames.reshape(obs_state.shape[0], -1))
+            frames = image.flatten(0, 1)  # (B H, C, h, w)
+            channels = c.camera_channels
+            embeddings = [encoder(frames[:, i * channels:(i + 1) * channels])
+                          for i, encoder in enumerate([self.image, *self.other_cameras])]
+            parts.append(torch.cat(embeddings, dim=-1).reshape(obs_state.shape[0], -1))
         return torch.cat(parts, dim=-1)
 
     def frame_embeddings(self, cond: Tensor) -> Tensor:
-        """The image part of forward()'s conditioning (B, C) as (B, H, image_embed_dim)."""
+        """The image part of forward()'s conditioning (B, C) as (B, H, frame_embed_dim)."""
         c = self.config
         return cond[:, c.state_embed_dim:].reshape(cond.shape[0], c.obs_horizon,
-                                                   c.image_embed_dim)
+                                                   c.frame_embed_dim)

@@ -45,8 +45,9 @@ from sfp_ros.recording.episode import Episode, describe, read_folder
 from sfp_ros.recording.pusht_zarr import is_zarr, read_pusht_zarr
 from sfp_ros.robot import pusher
 from sfp_ros.robot.camera import parse_size
-from sfp_ros.robot.checkpoint_meta import CheckpointMeta
+from sfp_ros.robot.checkpoint_meta import CameraContract, CheckpointMeta
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS
+from sfp_ros.robot.topics import CAMERA
 
 
 @dataclass(frozen=True)
@@ -60,6 +61,9 @@ class TrainConfig:
             observation (on for Push-T's store and .npz arrays, off for FR3 recordings:
             a robot has no /sfp/task_features, only the simulator publishes them).
         depth: the aligned depth image as a fourth image channel.
+        cameras: the cameras the image input holds, by realsense-ros camera name,
+            comma-separated ("camera": the external one; "camera,wrist": with the wrist
+            camera's frames too, each camera its own encoder).
         demo_hz: resample recordings without episode metadata (rosbag2 from the robot)
             to this control rate (Hz).
         image_size: network input "WxH" (e.g. "96x96"): recorded frames are fitted to it
@@ -102,6 +106,7 @@ class TrainConfig:
     image: bool = False
     features: bool | None = None
     depth: bool = False
+    cameras: str = CAMERA
     demo_hz: float | None = None
     image_size: str | None = None
     image_shift: int = 0
@@ -136,6 +141,8 @@ class TrainConfig:
         variant(self.variant)
         self.input_size()  # validates
         pusher.protocol_named(self.pusht_protocol)
+        if self.camera_names() != (CAMERA,) and not self.image:
+            raise ValueError(f"cameras {self.cameras!r} need image: true")
         if self.steps < 1 or self.batch_size < 1 or not self.lr > 0:
             raise ValueError("steps, batch_size and lr must be positive")
         if not 0.0 <= self.ema_decay < 1.0:
@@ -150,6 +157,9 @@ class TrainConfig:
         if self.aux_weight < 0 or (self.aux_weight and not self.image):
             raise ValueError(f"aux_weight must be >= 0 and needs image: true, got "
                              f"{self.aux_weight} with image {self.image}")
+
+    def camera_names(self) -> tuple[str, ...]:
+        return tuple(name.strip() for name in self.cameras.split(","))
 
     def input_size(self) -> tuple[int, int] | None:
         """image_size as (h, w)."""
@@ -293,7 +303,8 @@ def build_run(config: TrainConfig) -> TrainRun:
         method=spec.method, action_dim=data.action_dim,
         encoder=EncoderConfig(obs_dim=data.obs_dim, obs_horizon=config.obs_horizon,
                               image_shape=data.image_shape,
-                              image_shift=config.image_shift),
+                              image_shift=config.image_shift,
+                              cameras=len(dcfg.cameras) if config.image else 1),
         t_pred=config.t_pred, t_chunk=config.t_chunk, hidden_dim=config.hidden_dim,
         num_blocks=config.num_blocks, params={**spec.params, **config.params})
     torch.manual_seed(config.seed)  # identical initial weights on every rank
@@ -464,7 +475,6 @@ def checkpoint_meta(config: TrainConfig, method: str, dcfg: DatasetConfig,
                     fr3: bool) -> CheckpointMeta:
     """What the checkpoint promises its users: rates, observation layout, camera, seeds."""
     first = episodes[0].metadata
-    frame = first.get("camera_frame") if config.image else None
     return CheckpointMeta(
         task=str(first.get("task", "unknown")), variant=config.variant, method=method,
         t_chunk=config.t_chunk, demo_hz=float(first.get("control_hz", 10.0)),
@@ -475,26 +485,37 @@ def checkpoint_meta(config: TrainConfig, method: str, dcfg: DatasetConfig,
         aux_target=dcfg.aux_target, depth=dcfg.depth,
         arm_joints=ARM_JOINTS if fr3 else None,  # what policy_node checks on the robot
         gripper_joint=FINGER_JOINTS[0] if fr3 else None,
-        camera_k=camera_intrinsics(episodes) if config.image else None,
-        camera_frame=tuple(frame) if frame else None,
+        cameras=camera_contracts(episodes) if config.image else (),
         # the simulated camera's rate and latency: the evaluation's too
         camera_timing=first.get("camera_timing") if config.image else None,
         episode_seeds=tuple(episode_seeds(episodes)), dataset=asdict(dcfg))
 
 
-def camera_intrinsics(episodes: list[EpisodeArrays]) -> list[list[float]] | None:
-    """The camera matrix of the network's input (None for recordings without camera_info);
-    ValueError if the recordings disagree (another camera or resolution)."""
-    frames = {tuple(e.metadata.get("camera_frame") or ()) for e in episodes}
-    if len(frames) > 1:
-        raise ValueError(f"the recordings' frames differ in size {sorted(frames)}: one "
-                         "camera, one resolution")
-    ks = [e.metadata.get("camera_k") for e in episodes]
-    if any(k is None for k in ks):
-        return None
-    if any(not np.allclose(k, ks[0], rtol=1e-3, atol=1e-3) for k in ks):
-        raise ValueError("the recordings' camera_info differ: one camera, one resolution")
-    return ks[0]
+def camera_contracts(episodes: list[EpisodeArrays]) -> tuple[CameraContract, ...]:
+    """Each camera of the network's input: name, camera matrix (None for recordings without
+    camera_info) and frame; ValueError if the recordings disagree (another camera or
+    resolution)."""
+    listed = [e.metadata.get("cameras") for e in episodes]
+    if any(not cameras for cameras in listed):  # arrays from elsewhere: no camera contract
+        return (CameraContract(CAMERA),)
+    out = []
+    for index, first in enumerate(listed[0]):
+        name = first["name"]
+        views = [cameras[index] for cameras in listed]
+        frames = {tuple(v["frame"] or ()) for v in views}
+        if len(frames) > 1 or any(v["name"] != name for v in views):
+            raise ValueError(f"the recordings' frames of camera {name!r} differ "
+                             f"{sorted(frames)}: one camera, one resolution")
+        ks = [v["k"] for v in views]
+        if any(k is None for k in ks):
+            k = None
+        elif any(not np.allclose(k, ks[0], rtol=1e-3, atol=1e-3) for k in ks):
+            raise ValueError(f"the recordings' camera_info of camera {name!r} differ: one "
+                             "camera, one resolution")
+        else:
+            k = ks[0]
+        out.append(CameraContract(name, k, tuple(first["frame"]) if first["frame"] else None))
+    return tuple(out)
 
 
 def episode_seeds(episodes: list[EpisodeArrays]) -> list[int]:
@@ -517,6 +538,7 @@ def dataset_config(config: TrainConfig) -> DatasetConfig:
                          target=variant(config.variant).target, image=config.image,
                          features=features, demo_hz=config.demo_hz,
                          image_size=config.input_size(), depth=config.depth,
+                         cameras=config.camera_names(),
                          aux_target=config.aux_target if config.aux_weight > 0 else "")
 
 
@@ -526,7 +548,8 @@ def read_recordings(folder: str, config: DatasetConfig, limit: int | None,
     colour paired with depth only when the input has a depth channel)."""
     return read_folder(folder, load_images=config.image, keep_failed=keep_failed,
                        image_size=config.image_size if config.image else None,
-                       depth=config.depth if config.image else False, limit=limit)
+                       depth=config.depth if config.image else False, limit=limit,
+                       cameras=config.cameras)
 
 
 def load_episodes(folder: str, config: DatasetConfig, limit: int | None = None,

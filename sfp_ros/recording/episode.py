@@ -9,6 +9,7 @@ Topics (same names as the real drivers, so recordings from the robot read the sa
   /camera/camera/color/image_raw                 sensor_msgs/Image (rgb8)
   /camera/camera/aligned_depth_to_color/image_raw  sensor_msgs/Image (16UC1, mm)
   /camera/camera/color/camera_info               sensor_msgs/CameraInfo
+  /camera/<name>/...                             the same of any other camera (e.g. wrist)
 Episode metadata (task, seed, success, rates) is an MCAP metadata record named "episode".
 """
 from __future__ import annotations
@@ -27,8 +28,8 @@ from rosbags.typesys import Stores, get_typestore
 from sfp_ros.recording.msgdefs import message_definition
 from sfp_ros.robot.camera import FramePairs, fit_image, fit_rgbd
 from sfp_ros.robot.fr3 import ARM_JOINTS, FINGER_JOINTS, FINGER_MAX
-from sfp_ros.robot.topics import (CAMERA_INFO, COLOR, DEPTH, FEATURES, GRIPPER, JOINT_STATES,
-                                  OPTICAL_FRAME, SETPOINT, SUCCESS)
+from sfp_ros.robot.topics import (CAMERA, COLOR, FEATURES, GRIPPER, JOINT_STATES, SETPOINT,
+                                  SUCCESS, CameraTopics)
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -38,10 +39,29 @@ SCHEMAS = {  # rosbag2's type names, as `ros2 bag record` writes them
     GRIPPER: "std_msgs/msg/Float64",
     FEATURES: "std_msgs/msg/Float64MultiArray",
     SUCCESS: "std_msgs/msg/Bool",
-    COLOR: "sensor_msgs/msg/Image",
-    DEPTH: "sensor_msgs/msg/Image",
-    CAMERA_INFO: "sensor_msgs/msg/CameraInfo",
 }
+CAMERA_SCHEMAS = {"color": "sensor_msgs/msg/Image", "depth": "sensor_msgs/msg/Image",
+                  "info": "sensor_msgs/msg/CameraInfo"}
+
+
+def camera_stream(topic: str) -> tuple[str, str] | None:
+    """(camera name, "color" / "depth" / "info") of a realsense-ros topic, else None."""
+    parts = topic.split("/")
+    if len(parts) < 4 or parts[1] != "camera":
+        return None
+    camera = CameraTopics(parts[2]) if parts[2].replace("_", "").isalnum() else None
+    if camera is None:
+        return None
+    for kind in ("color", "depth", "info"):
+        if topic == getattr(camera, kind):
+            return camera.name, kind
+    return None
+
+
+def schema(topic: str) -> str:
+    """The message type recorded on ``topic``."""
+    stream = camera_stream(topic)
+    return CAMERA_SCHEMAS[stream[1]] if stream else SCHEMAS[topic]
 
 
 def _stamp(t_ns: int) -> dict[str, int]:
@@ -69,7 +89,7 @@ class EpisodeWriter:
 
     def _write(self, topic: str, message: dict[str, Any], t_ns: int) -> None:
         if topic not in self._schemas:
-            datatype = SCHEMAS[topic]
+            datatype = schema(topic)
             self._schemas[topic] = self._writer.register_msgdef(datatype,
                                                                 message_definition(datatype))
         self._writer.write_message(topic, self._schemas[topic], message, log_time=t_ns,
@@ -96,22 +116,25 @@ class EpisodeWriter:
         self._write(SUCCESS, {"data": bool(value)}, t_ns)
 
     def camera(self, t_ns: int, color: np.ndarray, depth_mm: np.ndarray, k: np.ndarray,
-               log_ns: int | None = None) -> None:
-        """A frame stamped ``t_ns`` (its exposure, as realsense-ros stamps it), recorded at
-        ``log_ns`` (when it was published; default the stamp), as `ros2 bag record` logs
-        a frame when it arrives."""
+               log_ns: int | None = None, name: str = CAMERA) -> None:
+        """A frame of camera ``name`` stamped ``t_ns`` (its exposure, as realsense-ros stamps
+        it), recorded at ``log_ns`` (when it was published; default the stamp), as `ros2 bag
+        record` logs a frame when it arrives."""
         height, width = color.shape[:2]
-        header = _header(t_ns, OPTICAL_FRAME)
+        topics = CameraTopics(name)
+        header = _header(t_ns, topics.optical_frame)
         t_ns = t_ns if log_ns is None else log_ns
-        self._write(COLOR, {"header": header, "height": height, "width": width,
-                            "encoding": "rgb8", "is_bigendian": 0, "step": 3 * width,
-                            "data": np.ascontiguousarray(color, np.uint8).tobytes()}, t_ns)
-        self._write(DEPTH, {"header": header, "height": height, "width": width,
-                            "encoding": "16UC1", "is_bigendian": 0, "step": 2 * width,
-                            "data": np.ascontiguousarray(depth_mm, "<u2").tobytes()}, t_ns)
+        self._write(topics.color, {
+            "header": header, "height": height, "width": width, "encoding": "rgb8",
+            "is_bigendian": 0, "step": 3 * width,
+            "data": np.ascontiguousarray(color, np.uint8).tobytes()}, t_ns)
+        self._write(topics.depth, {
+            "header": header, "height": height, "width": width, "encoding": "16UC1",
+            "is_bigendian": 0, "step": 2 * width,
+            "data": np.ascontiguousarray(depth_mm, "<u2").tobytes()}, t_ns)
         p = np.zeros((3, 4))
         p[:, :3] = k
-        self._write(CAMERA_INFO, {"header": header, "height": height, "width": width,
+        self._write(topics.info, {"header": header, "height": height, "width": width,
                                   "distortion_model": "plumb_bob", "d": [0.0] * 5,
                                   "k": k.reshape(-1).tolist(), "r": np.eye(3).reshape(-1).tolist(),
                                   "p": p.reshape(-1).tolist(), "binning_x": 0, "binning_y": 0,
@@ -155,6 +178,19 @@ def remove_unfinished(folder: str | Path) -> list[Path]:
 
 
 @dataclass
+class CameraRecording:
+    """One camera's frames in a recording (Episode's image fields, per camera)."""
+
+    image_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    image_arrival: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    color: np.ndarray | None = None
+    depth_mm: np.ndarray | None = None
+    images: np.ndarray | None = None
+    frame_size: tuple[int, int] | None = None
+    camera_k: np.ndarray | None = None
+
+
+@dataclass
 class Episode:
     """Arrays of one recording; times are seconds (header stamps, else the recording time).
 
@@ -174,6 +210,8 @@ class Episode:
         color (K, H, W, 3) uint8, depth_mm (K, H, W) uint16: frames as recorded; or, read
             for a network input (image_size), images (K, h, w, C) uint8 already fitted and
             frame_size (H, W) the recorded size. camera_k (3, 3): the recorded camera.
+            These are the external camera's ("camera"); more_cameras: the others read, by
+            name (camera(name) gives either).
     """
 
     path: Path
@@ -198,6 +236,17 @@ class Episode:
     images: np.ndarray | None = None
     frame_size: tuple[int, int] | None = None
     camera_k: np.ndarray | None = None
+    more_cameras: dict[str, CameraRecording] = field(default_factory=dict)
+
+    def camera(self, name: str) -> CameraRecording:
+        """The frames of camera ``name``; ValueError when the recording has none read."""
+        if name == CAMERA:
+            return CameraRecording(self.image_time, self.image_arrival, self.color,
+                                   self.depth_mm, self.images, self.frame_size, self.camera_k)
+        if name not in self.more_cameras:
+            raise ValueError(f"{self.path}: no frames of camera {name!r} on "
+                             f"{CameraTopics(name).color}")
+        return self.more_cameras[name]
 
     @property
     def kinesthetic(self) -> bool:
@@ -263,21 +312,80 @@ def gripper_from_fingers(finger: np.ndarray, finger_max: float) -> np.ndarray:
     return command
 
 
-class _EpisodeReader:
-    """One recording's messages into arrays, a method per topic. Frames are paired colour
-    with depth by stamp (FramePairs, as policy_node pairs them: a colour frame without its
-    depth is no frame) and, for a network input (image_size), fitted as they are read so
-    memory stays bounded by the training resolution."""
+class _CameraReader:
+    """One camera's frames: colour paired with depth by stamp (FramePairs, as policy_node
+    pairs them: a colour frame without its depth is no frame) and, for a network input
+    (image_size), fitted as they are read so memory stays bounded by the training
+    resolution."""
 
     def __init__(self, image_size: tuple[int, int] | None, depth: bool | None) -> None:
-        self.image_size = None if image_size is None else tuple(image_size)
-        self.depth = depth
-        self.names: list[str] | None = None
-        self.joints, self.setpoints, self.grippers, self.features = [], [], [], []
-        self.frames, self.success, self.camera_k = [], None, None
+        self.image_size = image_size
+        self.frames, self.camera_k = [], None
         self.frame_size: tuple[int, int] | None = None
         self.pairs = FramePairs() if depth is not False else None
         self.arrival: dict[int, float] = {}  # colour / depth log time by stamp (ns)
+
+    def info(self, ros, log_time: float) -> None:
+        self.camera_k = np.array(ros.k, dtype=np.float64).reshape(3, 3)
+
+    def color(self, ros, log_time: float) -> None:
+        frame = np.asarray(ros.data, np.uint8).reshape(ros.height, ros.width, -1)[..., :3]
+        self._frame("color", ros, frame, log_time)
+
+    def depth(self, ros, log_time: float) -> None:
+        if self.pairs is not None:
+            frame = np.asarray(ros.data, np.uint8).view("<u2").reshape(ros.height, ros.width)
+            self._frame("depth", ros, frame, log_time)
+
+    def _frame(self, kind: str, ros, frame: np.ndarray, log_time: float) -> None:
+        stamp = _stamp_ns(ros)
+        self.frame_size = self.frame_size or tuple(frame.shape[:2])
+        if self.pairs is None:  # colour only
+            self._keep(stamp, log_time, frame, None)
+            return
+        self.arrival[stamp] = max(self.arrival.get(stamp, log_time), log_time)
+        pair = self.pairs.add(kind, stamp, frame)
+        if pair is not None:
+            self._keep(stamp, self.arrival.pop(stamp), *pair)
+        for old in [s for s in self.arrival if s < stamp - 1_000_000_000]:
+            del self.arrival[old]  # frames that never got their partner
+
+    def _keep(self, stamp: int, arrival: float, color: np.ndarray,
+              depth: np.ndarray | None) -> None:
+        if self.image_size is not None:
+            image = fit_image(color, self.image_size) if depth is None else \
+                fit_rgbd(color, depth, self.image_size)
+            self.frames.append((stamp * 1e-9, arrival, image, None))
+        else:
+            self.frames.append((stamp * 1e-9, arrival, color, depth))
+
+    def recording(self) -> CameraRecording:
+        out = CameraRecording(camera_k=self.camera_k)
+        if self.frames:
+            out.image_time = np.array([f[0] for f in self.frames])
+            out.image_arrival = np.array([f[1] for f in self.frames])
+            out.frame_size = self.frame_size
+            stack = np.stack([f[2] for f in self.frames])
+            if self.image_size is not None:
+                out.images = stack
+            else:
+                out.color = stack
+                if self.frames[0][3] is not None:
+                    out.depth_mm = np.stack([f[3] for f in self.frames])
+        return out
+
+
+class _EpisodeReader:
+    """One recording's messages into arrays, a method per topic, a _CameraReader per
+    camera."""
+
+    def __init__(self, image_size: tuple[int, int] | None, depth: bool | None,
+                 cameras: tuple[str, ...]) -> None:
+        self.image_size = None if image_size is None else tuple(image_size)
+        self.names: list[str] | None = None
+        self.joints, self.setpoints, self.grippers, self.features = [], [], [], []
+        self.success = None
+        self.cameras = {name: _CameraReader(self.image_size, depth) for name in cameras}
 
     def joint_states(self, ros, t: float, log_time: float) -> None:
         self.names = self.names or list(ros.name)
@@ -305,39 +413,16 @@ class _EpisodeReader:
     def task_success(self, ros, t: float, log_time: float) -> None:
         self.success = bool(self.success) or bool(ros.data)
 
-    def camera_info(self, ros, t: float, log_time: float) -> None:
-        self.camera_k = np.array(ros.k, dtype=np.float64).reshape(3, 3)
-
-    def color(self, ros, t: float, log_time: float) -> None:
-        frame = np.asarray(ros.data, np.uint8).reshape(ros.height, ros.width, -1)[..., :3]
-        self._frame("color", ros, frame, log_time)
-
-    def aligned_depth(self, ros, t: float, log_time: float) -> None:
-        if self.pairs is not None:
-            frame = np.asarray(ros.data, np.uint8).view("<u2").reshape(ros.height, ros.width)
-            self._frame("depth", ros, frame, log_time)
-
-    def _frame(self, kind: str, ros, frame: np.ndarray, log_time: float) -> None:
-        stamp = _stamp_ns(ros)
-        self.frame_size = self.frame_size or tuple(frame.shape[:2])
-        if self.pairs is None:  # colour only
-            self._keep(stamp, log_time, frame, None)
-            return
-        self.arrival[stamp] = max(self.arrival.get(stamp, log_time), log_time)
-        pair = self.pairs.add(kind, stamp, frame)
-        if pair is not None:
-            self._keep(stamp, self.arrival.pop(stamp), *pair)
-        for old in [s for s in self.arrival if s < stamp - 1_000_000_000]:
-            del self.arrival[old]  # frames that never got their partner
-
-    def _keep(self, stamp: int, arrival: float, color: np.ndarray,
-              depth: np.ndarray | None) -> None:
-        if self.image_size is not None:
-            image = fit_image(color, self.image_size) if depth is None else \
-                fit_rgbd(color, depth, self.image_size)
-            self.frames.append((stamp * 1e-9, arrival, image, None))
-        else:
-            self.frames.append((stamp * 1e-9, arrival, color, depth))
+    def handler(self, topic: str):
+        """(reader method, log time -> ...) for a topic this reader reads, else None."""
+        if topic in HANDLERS:
+            method = HANDLERS[topic]
+            return lambda ros, t, log_time: method(self, ros, t, log_time)
+        stream = camera_stream(topic)
+        if stream is None or stream[0] not in self.cameras:
+            return None
+        method = getattr(self.cameras[stream[0]], stream[1])
+        return lambda ros, t, log_time: method(ros, log_time)
 
     def episode(self, path: Path, metadata: dict[str, str]) -> Episode:
         if not self.joints:
@@ -359,7 +444,9 @@ class _EpisodeReader:
             if len(gripper) else np.ones(len(setpoint_time))  # before any: the first
         label = metadata.get("success")
         success = label == "True" if label is not None else bool(self.success)
-        episode = Episode(
+        recordings = {name: camera.recording() for name, camera in self.cameras.items()}
+        main = recordings.pop(CAMERA, CameraRecording())
+        return Episode(
             path=path, metadata=metadata, joint_names=names, joint_time=joint_time,
             joint_positions=np.array([j[1] for j in self.joints]),
             joint_velocities=np.array([j[2] for j in self.joints]),
@@ -368,51 +455,44 @@ class _EpisodeReader:
             gripper_time=gripper_time, gripper=gripper,
             feature_time=np.array([f[0] for f in self.features]),
             features=np.array([f[1] for f in self.features]), success=success,
-            labelled=label is not None or self.success is not None, camera_k=self.camera_k)
-        if self.frames:
-            episode.image_time = np.array([f[0] for f in self.frames])
-            episode.image_arrival = np.array([f[1] for f in self.frames])
-            episode.frame_size = self.frame_size
-            stack = np.stack([f[2] for f in self.frames])
-            if self.image_size is not None:
-                episode.images = stack
-            else:
-                episode.color = stack
-                if self.frames[0][3] is not None:
-                    episode.depth_mm = np.stack([f[3] for f in self.frames])
-        return episode
+            labelled=label is not None or self.success is not None,
+            image_time=main.image_time, image_arrival=main.image_arrival, color=main.color,
+            depth_mm=main.depth_mm, images=main.images, frame_size=main.frame_size,
+            camera_k=main.camera_k, more_cameras=recordings)
 
 
 HANDLERS = {JOINT_STATES: _EpisodeReader.joint_states, SETPOINT: _EpisodeReader.setpoint,
             GRIPPER: _EpisodeReader.gripper, FEATURES: _EpisodeReader.task_features,
-            SUCCESS: _EpisodeReader.task_success, COLOR: _EpisodeReader.color,
-            DEPTH: _EpisodeReader.aligned_depth, CAMERA_INFO: _EpisodeReader.camera_info}
+            SUCCESS: _EpisodeReader.task_success}
 
 
 def read_episode(path: str | Path, load_images: bool = True,
                  image_size: tuple[int, int] | None = None,
-                 depth: bool | None = None) -> Episode:
+                 depth: bool | None = None, cameras: tuple[str, ...] = (CAMERA,)) -> Episode:
     """Decode one recording: a project episode (.mcap), a `ros2 bag record` MCAP file without
     its metadata.yaml, or a rosbag2 directory. One reader (rosbags, with the ROS 2 Jazzy
     typestore) for all; every stream keeps its own stamps. image_size: fit each frame to
     that network input as it is read (bounded memory); depth: pair colour with aligned
-    depth (None: when the recording has it; False: colour only). Raises ValueError naming
-    the problem for damaged or foreign files."""
+    depth (None: when the recording has it; False: colour only); cameras: whose frames to
+    read (realsense-ros camera names). Raises ValueError naming the problem for damaged or
+    foreign files."""
     path = Path(path)
-    reader = _EpisodeReader(image_size, depth)
+    reader = _EpisodeReader(image_size, depth, tuple(cameras) if load_images else ())
     try:
         metadata = _episode_metadata(path)
         with Reader(path) as bag:
             topics = {c.topic for c in bag.connections}
-            if depth is None and DEPTH not in topics:
-                reader.pairs = None  # colour only: nothing to pair with
-            if depth and load_images and DEPTH not in topics:
-                raise ValueError(f"no aligned depth frames on {DEPTH}")
-            wanted = [c for c in bag.connections if c.topic in HANDLERS
-                      and (load_images or c.topic not in (COLOR, DEPTH))]
+            for name, camera in reader.cameras.items():
+                depth_topic = CameraTopics(name).depth
+                if depth is None and depth_topic not in topics:
+                    camera.pairs = None  # colour only: nothing to pair with
+                if depth and depth_topic not in topics:
+                    raise ValueError(f"no aligned depth frames on {depth_topic}")
+            handlers = {c.topic: reader.handler(c.topic) for c in bag.connections}
+            wanted = [c for c in bag.connections if handlers[c.topic] is not None]
             for connection, log_time, raw in bag.messages(connections=wanted):
                 ros = TYPESTORE.deserialize_cdr(raw, connection.msgtype)
-                HANDLERS[connection.topic](reader, ros, _stamp_or_log_time(ros, log_time),
+                handlers[connection.topic](ros, _stamp_or_log_time(ros, log_time),
                                            log_time * 1e-9)
     except Exception as error:  # mcap / rosbags raise several types for damaged files
         raise ValueError(f"cannot read episode {path}: {error}") from error
@@ -422,7 +502,9 @@ def read_episode(path: str | Path, load_images: bool = True,
 def describe(episode: Episode) -> dict[str, dict[str, float]]:
     """Which streams a recording has, how many messages and at what median rate."""
     streams = {JOINT_STATES: episode.joint_time, SETPOINT: episode.setpoint_time,
-               FEATURES: episode.feature_time, COLOR: episode.image_time}
+               FEATURES: episode.feature_time, COLOR: episode.image_time,
+               **{CameraTopics(name).color: camera.image_time
+                  for name, camera in episode.more_cameras.items()}}
     found = {}
     for topic, times in streams.items():
         if len(times):
@@ -433,12 +515,13 @@ def describe(episode: Episode) -> dict[str, dict[str, float]]:
 
 def read_folder(folder: str | Path, load_images: bool = True, keep_failed: bool = False,
                 image_size: tuple[int, int] | None = None, depth: bool | None = None,
-                limit: int | None = None) -> list[Episode]:
+                limit: int | None = None, cameras: tuple[str, ...] = (CAMERA,)
+                ) -> list[Episode]:
     """The finished recordings of a folder, sorted by name: *.mcap files and rosbag2
     directories (with metadata.yaml); .part files of crashed runs are never read. A file
     that cannot be read, or an episode labelled unsuccessful (unless keep_failed), is
     skipped with one line naming it and why; ValueError if none is left. limit: stop after
-    that many episodes (image_size, depth: read_episode's)."""
+    that many episodes (image_size, depth, cameras: read_episode's)."""
     folder = Path(folder)
     paths = sorted([*folder.glob("*.mcap"), *(p.parent for p in folder.glob("*/metadata.yaml"))])
     if not paths:
@@ -448,7 +531,7 @@ def read_folder(folder: str | Path, load_images: bool = True, keep_failed: bool 
         if limit is not None and len(episodes) >= limit:
             break
         try:
-            episode = read_episode(path, load_images, image_size, depth)
+            episode = read_episode(path, load_images, image_size, depth, cameras)
         except ValueError as error:
             skipped.append(f"skipped {path}: {error}")
         else:

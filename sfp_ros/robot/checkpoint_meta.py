@@ -27,6 +27,27 @@ def substeps_per_action(control_rate: float, demo_hz: float) -> int:
 
 
 @dataclass(frozen=True)
+class CameraContract:
+    """One camera of an image policy: its realsense-ros name (its topics), the camera matrix
+    of the network's input (None: recordings without camera_info) and the (h, w) frame it
+    was recorded at."""
+
+    name: str
+    k: list[list[float]] | None = None
+    frame: tuple[int, int] | None = None
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "CameraContract":
+        frame = data.get("frame")
+        return cls(str(data["name"]), data.get("k"),
+                   tuple(int(v) for v in frame) if frame else None)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "k": self.k,
+                "frame": list(self.frame) if self.frame else None}
+
+
+@dataclass(frozen=True)
 class CheckpointMeta:
     """Attributes:
         task, variant: what it was trained on and as which method variant.
@@ -39,7 +60,8 @@ class CheckpointMeta:
         aux_target: the image encoder's training-only target ("": none, "task_features":
             the simulator's object pose, "keypoint": from the demonstration itself).
         arm_joints, gripper_joint: the robot's joint names (None: not an FR3 checkpoint).
-        camera_k: the camera matrix of the network's input; camera_frame: (h, w) recorded;
+        cameras: the image's cameras in channel order (name, input K, recorded frame; the
+            first is camera_k / camera_frame).
         camera_timing: the simulated camera's {"rate", "latency"} (None: a real camera's).
         episode_seeds: simulator seeds trained or validated on (evaluations must avoid them).
         train_seconds: training wall time; training: the run's whole record.
@@ -62,8 +84,7 @@ class CheckpointMeta:
     depth: bool = False
     arm_joints: tuple[str, ...] | None = None
     gripper_joint: str | None = None
-    camera_k: list[list[float]] | None = None
-    camera_frame: tuple[int, int] | None = None
+    cameras: tuple[CameraContract, ...] = ()
     camera_timing: dict[str, float] | None = None
     episode_seeds: tuple[int, ...] = ()
     train_seconds: float = float("nan")
@@ -80,6 +101,10 @@ class CheckpointMeta:
             action_dim = int(policy.get("action_dim", 8))
             image_shape = robot.get("image_shape")
             frame = robot.get("camera_frame")
+            cameras = tuple(CameraContract.from_dict(c) for c in robot.get("cameras") or ())
+            if not cameras and image_shape:  # written before cameras were listed: one camera
+                cameras = (CameraContract(topics.CAMERA, robot.get("camera_k"),
+                                          tuple(int(v) for v in frame) if frame else None),)
             return cls(
                 task=str(metadata.get("task", "unknown")),
                 variant=str(metadata.get("variant", "policy")),
@@ -96,8 +121,7 @@ class CheckpointMeta:
                 depth=bool(dataset.get("depth", False)),
                 arm_joints=tuple(robot["arm_joints"]) if robot.get("arm_joints") else None,
                 gripper_joint=robot.get("gripper_joint"),
-                camera_k=robot.get("camera_k"),
-                camera_frame=tuple(int(v) for v in frame) if frame else None,
+                cameras=cameras,
                 camera_timing=robot.get("camera_timing"),
                 episode_seeds=tuple(int(s) for s in training.get("episode_seeds") or ()),
                 train_seconds=float(training.get("seconds", float("nan"))),
@@ -116,7 +140,8 @@ class CheckpointMeta:
             robot.update(arm_joints=list(self.arm_joints), gripper_joint=self.gripper_joint)
         if self.uses_image:
             robot.update(camera_k=self.camera_k,
-                         camera_frame=list(self.camera_frame) if self.camera_frame else None)
+                         camera_frame=list(self.camera_frame) if self.camera_frame else None,
+                         cameras=[c.to_dict() for c in self.cameras])
             if self.camera_timing:
                 robot["camera_timing"] = dict(self.camera_timing)
         return {"robot": robot, "dataset": dict(self.dataset), "task": self.task,
@@ -141,9 +166,23 @@ class CheckpointMeta:
         return None if self.image_shape is None else self.image_shape[1:]
 
     @property
+    def camera_k(self) -> list[list[float]] | None:
+        """The first camera's input camera matrix."""
+        return self.cameras[0].k if self.cameras else None
+
+    @property
+    def camera_frame(self) -> tuple[int, int] | None:
+        """The (h, w) the first camera was recorded at."""
+        return self.cameras[0].frame if self.cameras else None
+
+    @property
+    def camera_names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.cameras)
+
+    @property
     def image_channels(self) -> int:
-        """3 (colour) or 4 (colour + aligned depth)."""
-        return self.image_shape[0] if self.image_shape else 3
+        """Channels of each camera's image: 3 (colour) or 4 (colour + aligned depth)."""
+        return self.image_shape[0] // max(1, len(self.cameras)) if self.image_shape else 3
 
     def substeps(self, control_rate: float) -> int:
         """Control ticks per demo action at control_rate (see substeps_per_action)."""

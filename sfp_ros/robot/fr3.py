@@ -11,7 +11,9 @@ import numpy as np
 
 from sfp_ros.core.safety import SafetyLimits
 from sfp_ros.robot import topics
+from sfp_ros.robot.observation_rule import image_inputs, is_image_input
 from sfp_ros.robot.spec import RobotSpec
+from sfp_ros.robot.topics import CAMERA
 
 ARM_JOINTS = tuple(f"fr3_joint{i}" for i in range(1, 8))
 ARM_DOF = len(ARM_JOINTS)  # the one joint count: setpoints are ARM_DOF joints + the gripper
@@ -110,19 +112,22 @@ class FR3ObservationRule:
     Inputs: "joint_states" (arm_dof + 1,) = the arm joints then the gripper joint (m), as
     the robot's spec names and limits them; "features" (F,) task features when the policy was
     trained with them; "image" (h, w, C) uint8: colour, plus the aligned depth as a fourth
-    channel (C = 4) when trained with it.
+    channel (C = 4) when trained with it; with more cameras, "image_<camera>" of each other
+    camera, the same (image_inputs(cameras)).
     """
 
     def __init__(self, features_dim: int | None, image_shape: tuple[int, int] | None,
-                 channels: int = 3, spec: RobotSpec | None = None) -> None:
+                 channels: int = 3, spec: RobotSpec | None = None,
+                 cameras: tuple[str, ...] = (CAMERA,)) -> None:
         self.spec = FR3 if spec is None else spec
         self.tracked_dims = self.spec.arm_dof  # compared with the last command; the
         #                                        gripper stops on objects
         self.features_dim = features_dim
         self.image_shape = None if image_shape is None else tuple(image_shape)
         self.channels = channels
+        self.cameras = tuple(cameras) if image_shape else ()
         self.names = ("joint_states",) + (("features",) if features_dim else ()) + \
-            (("image",) if image_shape else ())
+            image_inputs(self.cameras)
 
     def check(self, name: str, value: np.ndarray, previous: np.ndarray | None,
               dt: float) -> str:
@@ -154,10 +159,10 @@ class FR3ObservationRule:
             if value.shape != (self.features_dim,) or not np.isfinite(value).all():
                 raise ValueError(f"task features must be {self.features_dim} finite values, "
                                  f"got {value.tolist()}")
-        elif name == "image":
+        elif is_image_input(name) and name in self.names:
             want = (*self.image_shape, self.channels)
             if value.shape != want or value.dtype != np.uint8:
-                raise ValueError(f"image is {value.shape} {value.dtype}, policy needs "
+                raise ValueError(f"{name} is {value.shape} {value.dtype}, policy needs "
                                  f"{want} uint8")
         else:
             raise ValueError(f"unknown input {name!r}")

@@ -1,5 +1,7 @@
 """The ROS topic names of the robot's drivers (franka_ros2, realsense-ros) and of this
 package, in one light module: nodes read them without importing the recorder."""
+from dataclasses import dataclass
+
 JOINT_STATES = "/joint_states"
 SETPOINT = "/fr3_arm_controller/joint_trajectory"
 FORWARD = "/fr3_position_controller/commands"  # forward_command_controller's input
@@ -7,11 +9,49 @@ GRIPPER = "/sfp/gripper_command"
 GRIPPER_NAMESPACE = "/franka_gripper"  # franka_gripper's actions: homing, move, grasp
 FEATURES = "/sfp/task_features"
 SUCCESS = "/sim/task_success"
-COLOR = "/camera/camera/color/image_raw"
-DEPTH = "/camera/camera/aligned_depth_to_color/image_raw"
-CAMERA_INFO = "/camera/camera/color/camera_info"
-DEPTH_INFO = "/camera/camera/aligned_depth_to_color/camera_info"
-OPTICAL_FRAME = "camera_color_optical_frame"
+
+
+@dataclass(frozen=True)
+class CameraTopics:
+    """realsense-ros 4.x topics of one camera: /<camera_namespace>/<camera_name>/..., frame
+    <camera_name>_color_optical_frame (namespace "camera" as the driver's default)."""
+
+    name: str
+
+    def __post_init__(self) -> None:
+        if not self.name or not self.name.replace("_", "").isalnum():
+            raise ValueError(f"a camera name is letters, digits and _, got {self.name!r}")
+
+    @property
+    def color(self) -> str:
+        return f"/camera/{self.name}/color/image_raw"
+
+    @property
+    def depth(self) -> str:
+        return f"/camera/{self.name}/aligned_depth_to_color/image_raw"
+
+    @property
+    def info(self) -> str:
+        return f"/camera/{self.name}/color/camera_info"
+
+    @property
+    def depth_info(self) -> str:
+        return f"/camera/{self.name}/aligned_depth_to_color/camera_info"
+
+    @property
+    def optical_frame(self) -> str:
+        return f"{self.name}_color_optical_frame"
+
+
+# The external camera (realsense-ros's default camera_name "camera": a D435 on a tripod) and a
+# wrist camera on the hand (camera_name:=wrist, e.g. a D405)
+CAMERA, WRIST = "camera", "wrist"
+_DEFAULT = CameraTopics(CAMERA)
+COLOR = _DEFAULT.color
+DEPTH = _DEFAULT.depth
+CAMERA_INFO = _DEFAULT.info
+DEPTH_INFO = _DEFAULT.depth_info
+OPTICAL_FRAME = _DEFAULT.optical_frame
 DIAGNOSTICS = "/diagnostics"
 # diagnostics status names (DiagnosticStatus.name): what other processes read, typed values
 POLICY_STATUS = "policy_node"  # state, hold_reason, hold_input, hold.<key>, holds.<key>, ...

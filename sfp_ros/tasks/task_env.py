@@ -19,15 +19,18 @@ class CameraSetup:
     image: (h, w) of the network's input (None: the policy sees no camera); frame: (h, w) the
     camera renders, fitted to image as policy_node fits its topic's frames (None: = image);
     depth: the aligned depth is a fourth channel; trained_k: the camera matrix of the input
-    (frames are warped from the rendered lens into it; None: centre crop); lens: (fx, fy, cx,
-    cy) px of another unit to render (None: nominal); timing: the D435 timing model;
-    video_size: the square frame of filmed episodes of a policy without a camera (0: none).
+    (frames are warped from the rendered lens into it; None: centre crop), one per camera;
+    cameras: the input's cameras by realsense-ros name, in channel order; lens: (fx, fy,
+    cx, cy) px of another unit to render as the external camera (None: nominal); timing:
+    the D435 timing model; video_size: the square frame of filmed episodes of a policy
+    without a camera (0: none).
     """
 
     image: tuple[int, int] | None = None
     frame: tuple[int, int] | None = None
     depth: bool = False
-    trained_k: np.ndarray | None = field(default=None, compare=False)
+    trained_k: tuple[np.ndarray | None, ...] | None = field(default=None, compare=False)
+    cameras: tuple[str, ...] = ("camera",)
     lens: tuple[float, float, float, float] | None = None
     timing: CameraTiming = field(default_factory=CameraTiming)
     video_size: int = 0
@@ -40,7 +43,8 @@ class CameraSetup:
         frame / lens is asked for: the same field of view, fitted as on the robot)."""
         image = meta.image_size
         return cls(image=image, frame=frame or meta.camera_frame, depth=meta.image_channels == 4,
-                   trained_k=meta.camera_k if image else None, lens=lens,
+                   trained_k=tuple(c.k for c in meta.cameras) if image else None,
+                   cameras=meta.camera_names if image else ("camera",), lens=lens,
                    timing=timing or CameraTiming(), video_size=0 if image else video_size)
 
 

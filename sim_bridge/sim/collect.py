@@ -22,18 +22,22 @@ def record_episode(env: FR3Env, expert: ScriptedExpert, seed: int, path: Path) -
     metadata = {"task": env.config.task, "seed": seed, "control_hz": env.config.control_hz,
                 "source": "sim_expert"}
     timing = env.config.camera_timing
-    if env.config.camera is not None:
-        metadata.update(camera_rate=timing.rate, camera_latency=timing.latency)
+    cameras = env.config.camera_configs()
+    if cameras:
+        metadata.update(camera_rate=timing.rate, camera_latency=timing.latency,
+                        cameras=",".join(cameras))
     writer = EpisodeWriter(path, metadata)
     try:
         steps = int(env.task.timeout_s * env.config.control_hz)
         for step in range(steps):
             t_ns = int(round(observation.time * 1e9))
             # frames published since the last step, stamped at exposure (camera_timing)
-            for exposure, frame in observation.frames:
-                writer.camera(int(round(exposure * 1e9)), frame.color, frame.depth_mm,
-                              env.config.camera.intrinsics(),
-                              log_ns=int(round((exposure + timing.latency) * 1e9)))
+            for exposure, views in observation.frames:
+                for name, frame in views.items():
+                    writer.camera(int(round(exposure * 1e9)), frame.color, frame.depth_mm,
+                                  cameras[name].intrinsics(),
+                                  log_ns=int(round((exposure + timing.latency) * 1e9)),
+                                  name=name)
             writer.joint_state(t_ns, env.joint_names, observation.joint_positions,
                                observation.joint_velocities, observation.joint_efforts)
             writer.features(t_ns, observation.features)
@@ -60,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--width", type=int, default=128,
                         help="camera width (0: no camera); 4:3 as the D435's colour stream")
     parser.add_argument("--height", type=int, default=96)
+    parser.add_argument("--cameras", default="camera",
+                        help="comma-separated: camera (external), wrist (on the hand)")
     parser.add_argument("--camera-rate", type=float, default=CameraTiming.rate,
                         help="camera frames per second (a D435 streams 30 by default)")
     parser.add_argument("--camera-latency", type=float, default=CameraTiming.latency,
@@ -67,6 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     camera = CameraConfig(width=args.width, height=args.height) if args.width else None
     env = FR3Env(EnvConfig(task=args.task, control_hz=args.rate, camera=camera,
+                           cameras=tuple(args.cameras.split(",")),
                            camera_timing=CameraTiming(args.camera_rate, args.camera_latency)))
     expert = ScriptedExpert(env)
     folder = args.out / args.task

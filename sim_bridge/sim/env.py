@@ -16,7 +16,7 @@ from typing import Callable
 import mujoco
 import numpy as np
 
-from sim_bridge.sim.realsense import CameraConfig, CameraFrame, RealSenseCamera
+from sim_bridge.sim.realsense import CameraConfig, CameraFrame, CameraRig, rig_configs
 from sfp_ros.robot.camera_timing import CameraTiming, FrameSchedule
 from sim_bridge.sim.controllers import ArmReference, GripperRamp, Trajectory
 from sfp_ros.robot.fr3 import (ARM_DOF, ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, Q_MAX, Q_MIN,
@@ -34,6 +34,8 @@ class EnvConfig:
         control_hz: setpoint rate (10 Hz = the demo rate).
         physics_hz: MuJoCo step rate.
         camera: colour/depth camera, or None for state-only (no rendering at all).
+        cameras: the cameras that expose together, by realsense-ros name ("camera": the
+            external one, configured by ``camera``; "wrist": the hand's, the same size).
         camera_timing: the camera's rate and exposure -> publication latency.
         render: render each exposure at once and publish it through the schedule (False:
             the caller renders exposures, as the ROS bridge does on its own thread, through
@@ -44,6 +46,7 @@ class EnvConfig:
     control_hz: float = 10.0
     physics_hz: float = 1000.0
     camera: CameraConfig | None = None
+    cameras: tuple[str, ...] = ("camera",)
     camera_timing: CameraTiming = CameraTiming()
     render: bool = True
 
@@ -55,6 +58,11 @@ class EnvConfig:
             raise ValueError("physics_hz must be an integer multiple of control_hz")
         if self.camera is not None and self.camera_timing.rate > self.physics_hz:
             raise ValueError("camera rate must not exceed physics_hz")
+        object.__setattr__(self, "cameras", tuple(self.cameras))
+
+    def camera_configs(self) -> dict[str, CameraConfig]:
+        """Each camera's config, by realsense-ros name (empty without a camera)."""
+        return rig_configs(self.camera, self.cameras) if self.camera is not None else {}
 
 
 @dataclass
@@ -64,8 +72,9 @@ class Observation:
         joint_positions / joint_velocities / joint_efforts: (9,) arm joints then two fingers.
         gripper: measured opening in [0, 1].
         features: (F,) task features (target, cube pose, ...).
-        frames: (exposure time, frame) of the frames published since the previous
-            observation, oldest first (empty without a camera or when none was due).
+        frames: (exposure time, {camera name: frame}) of the exposures published since
+            the previous observation, oldest first (empty without a camera or when none
+            was due).
         success: the task's success test at this time.
     """
 
@@ -76,7 +85,8 @@ class Observation:
     gripper: float
     features: np.ndarray
     success: bool
-    frames: list[tuple[float, CameraFrame]] = field(default_factory=list, repr=False)
+    frames: list[tuple[float, dict[str, CameraFrame]]] = field(default_factory=list,
+                                                               repr=False)
 
 
 class FR3Env:
@@ -89,7 +99,7 @@ class FR3Env:
         self.model.opt.timestep = 1.0 / config.physics_hz
         self.data = mujoco.MjData(self.model)
         self.physics_steps = int(round(config.physics_hz / config.control_hz))
-        self.camera = RealSenseCamera(self.model, config.camera) \
+        self.camera = CameraRig(self.model, config.camera_configs()) \
             if config.camera and config.render else None
         self._arm_qpos = [self.model.jnt_qposadr[self.model.joint(n).id] for n in ARM_JOINTS]
         self._finger_qpos = [self.model.jnt_qposadr[self.model.joint(n).id]
@@ -191,7 +201,8 @@ class FR3Env:
         elif self.on_exposure is not None:
             self.on_exposure(self.data, self.data.time)
 
-    def observe(self, frames: list[tuple[float, CameraFrame]] | None = None) -> Observation:
+    def observe(self, frames: list[tuple[float, dict[str, CameraFrame]]] | None = None
+                ) -> Observation:
         """Current observation, with the frames published since the last one (rendered
         here) or ``frames``."""
         if frames is None:

@@ -1,8 +1,12 @@
-"""RealSense-D435-like camera on a MuJoCo camera: rgb8 colour, 16UC1 depth in mm, intrinsics."""
+"""RealSense-like cameras on MuJoCo cameras: rgb8 colour, 16UC1 depth in mm, intrinsics.
+
+The scene's external camera plays a D435 on a tripod (realsense-ros camera name "camera"); the
+hand's "wrist" camera a D405 on the FR3's hand (camera_name:=wrist), moving with it.
+"""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -52,6 +56,22 @@ class CameraConfig:
 
 
 SENSOR_PITCH = 1e-5  # m a pixel: MuJoCo takes a lens as a sensor size and focal lengths
+# realsense-ros camera name -> MuJoCo camera (fr3.xml's hand camera: "wrist")
+SIM_CAMERAS = {"camera": "scene_camera", "wrist": "wrist"}
+WRIST_FOVY_DEG = 58.0  # a D405's vertical field of view
+
+
+def rig_configs(template: CameraConfig, names: tuple[str, ...]) -> dict[str, CameraConfig]:
+    """Each named camera's config: the external camera's is the template; another camera has
+    the template's size and depth, its own MuJoCo camera and nominal lens."""
+    unknown = [n for n in names if n not in SIM_CAMERAS]
+    if unknown or not names:
+        raise ValueError(f"the simulator has cameras {sorted(SIM_CAMERAS)}, not {unknown}")
+    out = {}
+    for name in names:
+        out[name] = template if name == "camera" else \
+            replace(template, name=SIM_CAMERAS[name], fovy_deg=WRIST_FOVY_DEG, lens=None)
+    return out
 
 
 @dataclass(frozen=True)
@@ -110,3 +130,18 @@ class RealSenseCamera:
 
     def close(self) -> None:
         self._renderer.close()
+
+
+class CameraRig:
+    """Several cameras exposing together: render(data) -> {camera name: CameraFrame}."""
+
+    def __init__(self, model: mujoco.MjModel, configs: dict[str, CameraConfig]) -> None:
+        self.configs = dict(configs)
+        self.cameras = {name: RealSenseCamera(model, config) for name, config in configs.items()}
+
+    def render(self, data: mujoco.MjData) -> dict[str, CameraFrame]:
+        return {name: camera.render(data) for name, camera in self.cameras.items()}
+
+    def close(self) -> None:
+        for camera in self.cameras.values():
+            camera.close()

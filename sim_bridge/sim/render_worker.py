@@ -15,16 +15,17 @@ from typing import Any, Callable
 
 import mujoco
 
-from sim_bridge.sim.realsense import CameraConfig, CameraFrame, RealSenseCamera
+from sim_bridge.sim.realsense import CameraConfig, CameraFrame, CameraRig
 
 
 class RenderWorker:
-    """submit(data, tag) -> False when busy (dropped); deliver(frame, tag) on this thread."""
+    """submit(data, tag) -> False when busy (dropped); deliver({camera name: frame}, tag) on
+    this thread: every camera of the rig renders each exposure."""
 
-    def __init__(self, model: mujoco.MjModel, config: CameraConfig,
-                 deliver: Callable[[CameraFrame, Any], None]) -> None:
+    def __init__(self, model: mujoco.MjModel, configs: dict[str, CameraConfig],
+                 deliver: Callable[[dict[str, CameraFrame], Any], None]) -> None:
         self._model = model
-        self._config = config
+        self._configs = dict(configs)
         self._deliver = deliver
         self._snapshot = mujoco.MjData(model)
         self._tag: Any = None
@@ -54,7 +55,7 @@ class RenderWorker:
 
     def _run(self) -> None:
         try:
-            camera = RealSenseCamera(self._model, self._config)
+            camera = CameraRig(self._model, self._configs)
         except BaseException as error:  # reported by the constructor
             self._error = error
             self._ready.set()

@@ -54,7 +54,8 @@
                         <body name="fr3_tcp" pos="0 0 0.1034">
                           <site name="tcp" size="0.005" rgba="1 0 0 1" group="3"/>
                         </body>
-                        <camera name="wrist" pos="0.05 0 0.02" xyaxes="0 -1 0 0.8 0 0.6" fovy="58"/>
+                        <!-- a D405 on the hand's side, looking past the fingers (tilted 14 deg to their axis) -->
+                        <camera name="wrist" pos="0.06 0 0.04" xyaxes="0 -1 0 -0.970 0 -0.243" fovy="58"/>
                         <body name="fr3_leftfinger" pos="0 0 0.0584" gravcomp="1">
                           <inertial pos="0 0.01 0.03" mass="0.015" diaginertia="2.4e-6 2.4e-6 1e-6"/>
                           <joint name="fr3_finger_joint1" type="slide" axis="0 1 0" range="0 0.04" damping="5" armature="0.1"/>
