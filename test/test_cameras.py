@@ -150,3 +150,23 @@ def test_a_quiet_wrist_camera_holds_naming_it_while_the_external_one_streams(che
     controller.update("image", frame, t, t)
     back = controller.tick(t)
     assert back.hold is None or back.hold.input != "image_wrist"
+
+
+def test_the_bridge_films_with_both_cameras_and_policy_node_streams_on_them_over_dds(
+        checkpoint, tmp_path):
+    """The installed nodes: sim_bridge renders the wrist camera too (cameras:=camera,wrist,
+    as evaluate --transport dds asks for a two-camera checkpoint) and policy_node pairs and
+    streams on both cameras' topics, with no hold on either."""
+    import rclpy  # noqa: F401  (DDS: after the ROS-free tests above)
+    from sfp_ros.evaluation.dds import run_dds_episodes
+    from sfp_ros.robot import topics
+    results, diagnostics, codes, _ = run_dds_episodes(
+        "reach", checkpoint, 1, 62_100, tmp_path, control_rate=10.0,
+        bridge_params={"cameras": "camera,wrist"})
+    policy = diagnostics[topics.POLICY_STATUS]
+    assert all(code == 0 for code in codes.values()), codes
+    assert len(results) == 1 and len(results[0].times) > 20
+    assert float(policy["image_wrist_age_ms_p50"]) < 150, policy  # ~40 ms + a tick
+    assert float(policy["image_age_ms_p50"]) < 150, policy
+    held = {k: v for k, v in results[0].holds.items() if v and not k.startswith("waiting")}
+    assert not held, held

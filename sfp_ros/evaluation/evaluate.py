@@ -183,7 +183,9 @@ def evaluate_over_dds(path: Path, name: str, run: EvalRun, logs: Path,
     hz = run.control_rate or meta.demo_hz
     results, diagnostics, codes, _ = run_dds_episodes(
         task, path, episodes, seed, logs, control_rate=hz,
-        bridge_params={"camera_rate": timing.rate, "camera_latency": timing.latency},
+        bridge_params={"camera_rate": timing.rate, "camera_latency": timing.latency,
+                       # the checkpoint's cameras rendered (the wrist camera when it has one)
+                       "cameras": ",".join(meta.camera_names or ("camera",))},
         policy_params=exec_params, on_episode=lambda i, r: tqdm.write(r.line(i)))
     summary = summarize_dds(results, diagnostics, codes)
     node = diagnostics.get(topics.POLICY_STATUS, {})  # what the node ran, as it says
