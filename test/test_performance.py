@@ -49,3 +49,26 @@ def test_a_merged_run_replaces_its_sections_and_says_which_run_made_the_others(t
     assert "(This section: `performance` on 2026-01-01.)" in text
     assert text.count("(This section:") == 1  # the startup section is the latest run's
     assert "Median exec -> active 0.50 s" in text
+
+
+def test_the_training_section_times_each_phase_of_a_real_image_step(monkeypatch):
+    """Two steps of SFP's image training on a small Push-T slice: every phase is timed, the
+    step is their sum, and the table renders from it."""
+    import pytest
+    from sfp_ros.benchmark import training
+    from sfp_ros.benchmark.markdown import _training
+    if not training.DATA.exists():
+        pytest.skip(f"Push-T demonstrations not at {training.DATA}")
+    monkeypatch.setitem(training.RECIPE, "episodes", 8)  # a slice of the store
+    monkeypatch.setitem(training.RECIPE, "val_episodes", 1)
+    row = training.phases("sfp_action", 2, 1)
+    ms = row["ms"]
+    assert all(ms[k] > 0 for k in ("data", "encoder", "forward", "backward"))
+    assert row["step_ms"] == ms["data"] + ms["forward"] + ms["backward"]
+    assert ms["encoder"] < ms["forward"] and 100 < row["windows"] < 2000
+    section = {"rows": [{"variant": "sfp_action", "one_thread": row, "two_threads": row,
+                         "torchrun_2": {"steps_per_s": row["steps_per_s"]},
+                         "windows": row["windows"], "speedup_torchrun_2": 1.0}],
+               "batch_size": 64, "steps": 2, "data": "Push-T"}
+    text = "\n".join(_training({"training": section}))
+    assert "| sfp_action | 1 thread |" in text and "torchrun, 2 processes" in text

@@ -21,7 +21,9 @@ Sections (each measured side by side within this run, so ratios are comparable):
               aligned depth at 15 Hz
   startup     policy_node's exec -> active and exec -> first setpoint with the shipped
               checkpoint beside a running bridge (DDS)
+  training    image training on Push-T: a step's data path, encoder, forward and backward,
+              steps/s at 1 thread, 2 threads and 2 torchrun processes (SFP and DP-DDPM)
 """
 
 SECTIONS = ("latency", "ticks", "nodes", "boundaries", "smoothness", "interfaces", "bridge",
-            "startup")
+            "startup", "training")

@@ -217,9 +217,37 @@ def _startup(results: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _training(results: dict[str, Any]) -> list[str]:
+    section = results["training"]
+    lines = ["## Image training throughput (Push-T, 96x96, batch "
+             f"{section.get('batch_size', '-')})", ""]
+    if "skipped" in section:
+        return lines + [f"Not run: {section['skipped']}.", ""]
+    lines += [f"{section['data']}; median of {section['steps']} steps each way. A step: the "
+              "batch's data path, the forward (the encoder alone beside it, without "
+              "gradients), backward + optimiser + EMA.", "",
+              "| method | run as | data | encoder | forward | backward | steps/s | epochs/h | "
+              "vs 1 thread |", "|---|---|---|---|---|---|---|---|---|"]
+    for row in section["rows"]:
+        windows = row["windows"]
+        for name, label in (("one_thread", "1 thread"), ("two_threads", "2 threads")):
+            r = row[name]
+            ms, rate = r["ms"], r["steps_per_s"]
+            lines.append(
+                f"| {row['variant']} | {label} | {ms['data']:.1f} | {ms['encoder']:.1f} | "
+                f"{ms['forward']:.1f} | {ms['backward']:.1f} | {rate:.2f} | "
+                f"{rate * 3600 * section['batch_size'] / windows:.1f} | "
+                f"{rate / row['one_thread']['steps_per_s']:.2f} |")
+        rate = row["torchrun_2"]["steps_per_s"]
+        lines.append(f"| {row['variant']} | torchrun, 2 processes | - | - | - | - | "
+                     f"{rate:.2f} | {rate * 3600 * section['batch_size'] / windows:.1f} | "
+                     f"{row['speedup_torchrun_2']:.2f} |")
+    return lines + [""]
+
+
 SECTIONS = {"latency": _latency, "ticks": _ticks, "nodes": _nodes, "boundaries": _boundaries,
             "smoothness": _smoothness, "interfaces": _interfaces, "bridge": _bridge,
-            "startup": _startup}
+            "startup": _startup, "training": _training}
 
 
 def markdown(results: dict[str, Any]) -> str:

@@ -41,6 +41,9 @@ def run(sections: tuple[str, ...], quick: bool, logs: Path) -> dict[str, Any]:
         from sfp_ros.benchmark.smoothness import smoothness_run
         results["smoothness"] = [smoothness_run(rate, 2.0 if quick else 5.0)
                                  for rate in (100.0, 1000.0)]
+    if "training" in sections:
+        from sfp_ros.benchmark.training import training_runs
+        results["training"] = training_runs(20 if quick else 100)
     ros = [s for s in ("nodes", "boundaries", "bridge", "startup") if s in sections]
     if ros:
         import rclpy
