@@ -63,7 +63,7 @@ def test_the_wrist_camera_records_beside_the_external_one_and_moves_with_the_han
     with pytest.raises(ValueError, match="no frames of camera 'left'"):
         episode.camera("left")
     only_external = read_episode(path)
-    assert only_external.more_cameras == {}  # another camera is read only when asked for
+    assert set(only_external.cameras) == {"camera"}  # another camera: only when asked for
     with pytest.raises(ValueError, match="letters, digits"):
         CameraTopics("wrist/left")
 

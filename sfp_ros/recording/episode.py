@@ -179,7 +179,16 @@ def remove_unfinished(folder: str | Path) -> list[Path]:
 
 @dataclass
 class CameraRecording:
-    """One camera's frames in a recording (Episode's image fields, per camera)."""
+    """One camera's frames in a recording.
+
+    Attributes:
+        image_time, image_arrival: each complete frame's stamp (exposure) and when it was
+            recorded (published: when a policy could have had it; for colour + depth the
+            later of the two).
+        color (K, H, W, 3) uint8, depth_mm (K, H, W) uint16: frames as recorded; or, read
+            for a network input (image_size), images (K, h, w, C) uint8 already fitted and
+            frame_size (H, W) the recorded size. camera_k (3, 3): the recorded camera.
+    """
 
     image_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
     image_arrival: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -188,6 +197,22 @@ class CameraRecording:
     images: np.ndarray | None = None
     frame_size: tuple[int, int] | None = None
     camera_k: np.ndarray | None = None
+
+
+class _ExternalCamera:
+    """An Episode attribute that is its external camera's (cameras["camera"]): the one
+    camera of every single-camera recording and policy."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, episode: "Episode | None", owner: type | None = None):
+        if episode is None:
+            return self
+        return getattr(episode.cameras.setdefault(CAMERA, CameraRecording()), self.name)
+
+    def __set__(self, episode: "Episode", value) -> None:
+        setattr(episode.cameras.setdefault(CAMERA, CameraRecording()), self.name, value)
 
 
 @dataclass
@@ -204,14 +229,9 @@ class Episode:
         feature_time, features (L, F): task features.
         success: the episode's label (metadata "success", else /sim/task_success);
             labelled: whether it has one (a plain robot bag has none).
-        image_time, image_arrival: each complete frame's stamp (exposure) and when it was
-            recorded (published: when a policy could have had it; for colour + depth the
-            later of the two).
-        color (K, H, W, 3) uint8, depth_mm (K, H, W) uint16: frames as recorded; or, read
-            for a network input (image_size), images (K, h, w, C) uint8 already fitted and
-            frame_size (H, W) the recorded size. camera_k (3, 3): the recorded camera.
-            These are the external camera's ("camera"); more_cameras: the others read, by
-            name (camera(name) gives either).
+        cameras: the frames read, by realsense-ros camera name (CameraRecording); image_time,
+            image_arrival, color, depth_mm, images, frame_size and camera_k are the external
+            camera's ("camera").
     """
 
     path: Path
@@ -229,24 +249,22 @@ class Episode:
     labelled: bool = False
     gripper_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
     gripper: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    image_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    image_arrival: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    color: np.ndarray | None = None
-    depth_mm: np.ndarray | None = None
-    images: np.ndarray | None = None
-    frame_size: tuple[int, int] | None = None
-    camera_k: np.ndarray | None = None
-    more_cameras: dict[str, CameraRecording] = field(default_factory=dict)
+    cameras: dict[str, CameraRecording] = field(default_factory=dict)
+
+    image_time = _ExternalCamera()
+    image_arrival = _ExternalCamera()
+    color = _ExternalCamera()
+    depth_mm = _ExternalCamera()
+    images = _ExternalCamera()
+    frame_size = _ExternalCamera()
+    camera_k = _ExternalCamera()
 
     def camera(self, name: str) -> CameraRecording:
         """The frames of camera ``name``; ValueError when the recording has none read."""
-        if name == CAMERA:
-            return CameraRecording(self.image_time, self.image_arrival, self.color,
-                                   self.depth_mm, self.images, self.frame_size, self.camera_k)
-        if name not in self.more_cameras:
+        if name not in self.cameras:
             raise ValueError(f"{self.path}: no frames of camera {name!r} on "
                              f"{CameraTopics(name).color}")
-        return self.more_cameras[name]
+        return self.cameras[name]
 
     @property
     def kinesthetic(self) -> bool:
@@ -444,8 +462,6 @@ class _EpisodeReader:
             if len(gripper) else np.ones(len(setpoint_time))  # before any: the first
         label = metadata.get("success")
         success = label == "True" if label is not None else bool(self.success)
-        recordings = {name: camera.recording() for name, camera in self.cameras.items()}
-        main = recordings.pop(CAMERA, CameraRecording())
         return Episode(
             path=path, metadata=metadata, joint_names=names, joint_time=joint_time,
             joint_positions=np.array([j[1] for j in self.joints]),
@@ -456,9 +472,7 @@ class _EpisodeReader:
             feature_time=np.array([f[0] for f in self.features]),
             features=np.array([f[1] for f in self.features]), success=success,
             labelled=label is not None or self.success is not None,
-            image_time=main.image_time, image_arrival=main.image_arrival, color=main.color,
-            depth_mm=main.depth_mm, images=main.images, frame_size=main.frame_size,
-            camera_k=main.camera_k, more_cameras=recordings)
+            cameras={name: camera.recording() for name, camera in self.cameras.items()})
 
 
 HANDLERS = {JOINT_STATES: _EpisodeReader.joint_states, SETPOINT: _EpisodeReader.setpoint,
@@ -504,7 +518,7 @@ def describe(episode: Episode) -> dict[str, dict[str, float]]:
     streams = {JOINT_STATES: episode.joint_time, SETPOINT: episode.setpoint_time,
                FEATURES: episode.feature_time, COLOR: episode.image_time,
                **{CameraTopics(name).color: camera.image_time
-                  for name, camera in episode.more_cameras.items()}}
+                  for name, camera in episode.cameras.items() if name != CAMERA}}
     found = {}
     for topic, times in streams.items():
         if len(times):
