@@ -165,3 +165,27 @@ def test_a_checkpoint_of_one_protocol_is_evaluated_on_its_own(tmp_path):
     assert summary["steps_mean"] <= 200 and 0.0 <= summary["score_mean"] <= 1.0
     with pytest.raises(ValueError, match="protocol must be one of"):
         TrainConfig(data=str(STORE), out=str(out), pusht_protocol="lerobot")
+
+
+def test_the_table_puts_the_sfp_authors_score_beside_diffusion_policys_and_merges_rows():
+    from sfp_ros.evaluation.pusht_table import markdown, merge_rows
+
+    def row(protocol, variant, score):
+        return {"protocol": protocol, "observation": "state", "variant": variant,
+                "target": "state", "score_mean_of_last": score, "score_best": score + 0.01,
+                "final_score_ci95": (score - 0.1, score + 0.05), "final_success_rate": 0.2,
+                "first_action_ms_p50": 1.0, "action_ms_mean": 0.3, "forwards_per_chunk": 8,
+                "train_seconds": 100.0, "command": "train ..."}
+    earlier = [row("diffusion_policy", "sfp_state", 0.864), row("diffusion_policy",
+                                                                "dp_ddpm", 0.921)]
+    rows = merge_rows(earlier, [row("diffusion_policy", "sfp_state", 0.9),
+                                row("sfp_authors", "sfp_state", 0.85)])
+    assert [(r["protocol"], r["variant"], r["score_mean_of_last"]) for r in rows] == [
+        ("diffusion_policy", "sfp_state", 0.9), ("diffusion_policy", "dp_ddpm", 0.921),
+        ("sfp_authors", "sfp_state", 0.85)]
+    text = markdown(rows, 3, 50)
+    dp_line = next(line for line in text.splitlines() if line.startswith("| state | sfp_state"))
+    assert "| 90.0 / 91.0 | 95.1 / 96.0 | 85.0 / 86.0 |" in dp_line  # ours, paper, authors'
+    assert "(seeds 500-549), at most 200 steps, PD gains k_p 500" in text
+    ddpm_line = next(line for line in text.splitlines() if line.startswith("| state | dp_ddpm"))
+    assert "| 92.1 / 93.1 | 92.9 / 94.4 | - |" in ddpm_line  # not run on their protocol

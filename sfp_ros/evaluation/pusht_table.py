@@ -11,8 +11,9 @@ the SFP authors' seeds 500-549 at gain 500); a row reports the mean of their sco
 best of them (the paper reports the mean of the 5 best and the best of all checkpoints: the
 mean of the last ones is the stricter of the two), then latency measured for every row in
 one pass at the end, one after another in this process (side by side). --merge keeps the
-other protocol's rows of --out's json, so each protocol's rows sit in one table, the SFP
-authors' score as a column beside Diffusion Policy's. Each checkpoint's evaluation is cached
+rows of --out's json this run does not make (another protocol's, rows trained before), so
+both protocols' rows sit in one table, the SFP authors' score as a column beside Diffusion
+Policy's. Each checkpoint's evaluation is cached
 beside it (eval_<name>_....json): a re-run only adds.
 """
 from __future__ import annotations
@@ -132,6 +133,16 @@ def _protocol(r: dict) -> str:
     return r.get("protocol", "diffusion_policy")  # rows made before the second protocol
 
 
+def _key(r: dict) -> tuple[str, str, str]:
+    return _protocol(r), r["observation"], r["variant"]
+
+
+def merge_rows(earlier: list[dict], rows: list[dict]) -> list[dict]:
+    """The earlier table's rows with this run's in their place (new ones at the end)."""
+    now = {_key(r): r for r in rows}
+    return [now.pop(_key(r), r) for r in earlier] + list(now.values())
+
+
 def _score(r: dict | None) -> str:
     if r is None:
         return "-"
@@ -205,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--latency-episodes", type=int, default=3)
     parser.add_argument("--out", type=Path, default=Path("docs/pusht"))
     parser.add_argument("--merge", action="store_true",
-                        help="keep the other protocol's rows of --out's json")
+                        help="keep the rows of --out's json that this run does not make")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     rows = []
@@ -224,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
         r.update(latency(r, args.latency_episodes))
     made = args.out.with_suffix(".json")
     if args.merge and made.exists():
-        rows = [r for r in json.loads(made.read_text()) if _protocol(r) != args.protocol] + rows
+        rows = merge_rows(json.loads(made.read_text()), rows)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     made.write_text(json.dumps(rows, indent=1))
     args.out.with_suffix(".md").write_text(markdown(rows, args.snapshots, args.episodes))
