@@ -170,3 +170,25 @@ def test_the_bridge_films_with_both_cameras_and_policy_node_streams_on_them_over
     assert float(policy["image_age_ms_p50"]) < 150, policy
     held = {k: v for k, v in results[0].holds.items() if v and not k.startswith("waiting")}
     assert not held, held
+
+
+@pytest.mark.skipif(__import__("shutil").which("g++") is None,
+                    reason="torch.compile on a CPU needs a C++ compiler")
+def test_compiled_encoders_train_the_same_model(recordings, tmp_path):
+    """train --compile: the image encoders' forward compiled (most of an image step); the
+    checkpoint holds the same modules and the run the same losses."""
+    import json
+    common = dict(data=str(recordings), variant="sfp_action", image=True, cameras="camera,wrist",
+                  image_size="24x24", steps=8, batch_size=16, hidden_dim=32, val_episodes=1,
+                  tensorboard=False, val_every=0)
+    runs = {}
+    for compiled in (False, True):
+        out = tmp_path / str(compiled)
+        path = train(TrainConfig(out=str(out), compile=compiled, **common))
+        runs[compiled] = (load_policy(path).policy.state_dict(),
+                          json.loads((out / "train_log.json").read_text())["losses"])
+    (eager, eager_losses), (fast, fast_losses) = runs[False], runs[True]
+    assert list(eager) == list(fast)
+    np.testing.assert_allclose(fast_losses, eager_losses, rtol=1e-3, atol=1e-5)
+    for name in eager:
+        torch.testing.assert_close(fast[name], eager[name], rtol=1e-3, atol=1e-4)

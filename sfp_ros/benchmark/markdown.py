@@ -230,7 +230,10 @@ def _training(results: dict[str, Any]) -> list[str]:
               "vs 1 thread |", "|---|---|---|---|---|---|---|---|---|"]
     for row in section["rows"]:
         windows = row["windows"]
-        for name, label in (("one_thread", "1 thread"), ("two_threads", "2 threads")):
+        for name, label in (("one_thread", "1 thread"), ("two_threads", "2 threads"),
+                            ("compiled", "1 thread, encoders compiled")):
+            if name not in row:
+                continue
             r = row[name]
             ms, rate = r["ms"], r["steps_per_s"]
             lines.append(

@@ -3,8 +3,9 @@
 Where a step's time goes (the batch's data path, the image encoder's forward, the rest of
 the forward, backward + optimiser + EMA), for SFP and DP-DDPM at the recipe of
 scripts/benchmark_pusht.sh (batch 64, 96x96 frames, random shift 4), at one thread, at both
-of this machine's cores, and as two torchrun (DDP, gloo) processes of one thread each: the
-steps per second each way, and the epochs an hour that makes. Needs Diffusion Policy's
+of this machine's cores, at one thread with the encoders compiled (train --compile), and as
+two torchrun (DDP, gloo) processes of one thread each: the steps per second each way, and
+the epochs an hour that makes. Needs Diffusion Policy's
 Push-T store (../shared/data/pusht, or PUSHT_DATA).
 """
 from __future__ import annotations
@@ -25,17 +26,19 @@ RECIPE = {"image": True, "features": False, "image_shift": 4, "batch_size": 64,
           "tensorboard": False, "val_every": 0}
 
 
-def _config(out: Path, variant: str, steps: int):
+def _config(out: Path, variant: str, steps: int, compile: bool = False):
     from sfp_ros.policy.train import TrainConfig
-    return TrainConfig(data=str(DATA), out=str(out), variant=variant, steps=steps, **RECIPE)
+    return TrainConfig(data=str(DATA), out=str(out), variant=variant, steps=steps,
+                       compile=compile, **RECIPE)
 
 
-def phases(variant: str, steps: int, threads: int) -> dict[str, Any]:
-    """ms a step per phase, in this process at ``threads`` threads (after 3 warm-up steps)."""
+def phases(variant: str, steps: int, threads: int, compile: bool = False) -> dict[str, Any]:
+    """ms a step per phase, in this process at ``threads`` threads (after 3 warm-up steps;
+    compile: train --compile's encoders)."""
     from sfp_ros.policy.train import build_run
     torch.set_num_threads(threads)
     with tempfile.TemporaryDirectory() as out:
-        run = build_run(_config(Path(out), variant, steps))
+        run = build_run(_config(Path(out), variant, steps, compile))
         timers: dict[str, list[float]] = {"data": [], "encoder": [], "forward": [],
                                           "backward": []}
         encoder = run.policy.encoder
@@ -59,8 +62,8 @@ def phases(variant: str, steps: int, threads: int) -> dict[str, Any]:
                     timers[name].append(dt * 1e3)
     ms = {name: float(np.median(values)) for name, values in timers.items()}
     step_ms = ms["data"] + ms["forward"] + ms["backward"]  # the encoder runs inside forward
-    return {"variant": variant, "threads": threads, "ms": ms, "step_ms": step_ms,
-            "steps_per_s": 1e3 / step_ms, "windows": len(run.data)}
+    return {"variant": variant, "threads": threads, "compile": compile, "ms": ms,
+            "step_ms": step_ms, "steps_per_s": 1e3 / step_ms, "windows": len(run.data)}
 
 
 def torchrun_throughput(variant: str, steps: int, processes: int) -> dict[str, Any]:
@@ -88,9 +91,10 @@ def training_runs(steps: int) -> dict[str, Any]:
     rows = []
     for variant in ("sfp_action", "dp_ddpm"):
         single, both = phases(variant, steps, 1), phases(variant, steps, 2)
+        compiled = phases(variant, steps, 1, compile=True)
         ddp = torchrun_throughput(variant, steps, 2)
         rows.append({"variant": variant, "one_thread": single, "two_threads": both,
-                     "torchrun_2": ddp, "windows": single["windows"],
+                     "compiled": compiled, "torchrun_2": ddp, "windows": single["windows"],
                      "speedup_two_threads": both["steps_per_s"] / single["steps_per_s"],
                      "speedup_torchrun_2": ddp["steps_per_s"] / single["steps_per_s"]})
     torch.set_num_threads(1)

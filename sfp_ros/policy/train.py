@@ -85,6 +85,10 @@ class TrainConfig:
             <out>/tensorboard/ (`tensorboard --logdir <out>`).
         precision: "auto" (bf16 autocast on a GPU that has it, fp16 with loss scaling on
             one that does not, fp32 on a CPU), or "fp32", "bf16", "fp16".
+        compile: compile the image encoders' forward with torch.compile (a minute's
+            compilation at the start; the image training's encoder is most of a step:
+            docs/performance.md "Image training throughput"). The weights are the same
+            modules, so checkpoints do not change.
         save_every: also write the EMA weights every this many steps to
             <out>/snapshots/step_NNNNNN.safetensors, and the whole training state to
             <out>/resume/ (0: only the final policy).
@@ -128,6 +132,7 @@ class TrainConfig:
     val_every: int = 500
     tensorboard: bool = True
     precision: str = "auto"
+    compile: bool = False
     save_every: int = 0
     seed: int = 0
     device: str = "auto"
@@ -311,6 +316,9 @@ def build_run(config: TrainConfig) -> TrainRun:
     policy = build_policy(pcfg, obs_norm, act_norm).to(device)
     ema = AveragedModel(policy, multi_avg_fn=get_ema_multi_avg_fn(config.ema_decay),
                         use_buffers=True)
+    if config.compile and policy.encoder.image is not None:  # after EMA's eager copy
+        for encoder in (policy.encoder.image, *policy.encoder.other_cameras):
+            encoder.compile()
     trainable = FeatureAuxiliary(policy, MinMaxNormalizer.fit(data.aux),
                                  config.aux_weight).to(device) if config.aux_weight else policy
     model = DistributedDataParallel(trainable) if world > 1 else trainable
