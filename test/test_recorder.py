@@ -66,16 +66,19 @@ def test_the_recorder_records_the_bridge_over_dds_and_survives_kill_9(tmp_path):
     """What a user does: start the robot (here the bridge), the recorder, then start / stop
     / keep by service while guiding the arm by hand (the bridge's guiding mode: a hand's
     force moves it, as under gravity compensation); kill -9 while recording and start it
-    again: the episode is there."""
+    again: the episode is there. The robot has a wrist camera too: the recorder records
+    both cameras' topics and the dataset reads both."""
     from geometry_msgs.msg import Wrench
     from std_srvs.srv import SetBool, Trigger
     from sfp_ros.robot.kinematics import FR3Kinematics
     from sfp_ros.evaluation.probe import TopicProbe
     from sfp_ros.ros import launcher
     out = tmp_path / "demos"
-    bridge = launcher.start("sim_bridge", launcher.config_file("sim.yaml"), {"seed": 20_030},
+    bridge = launcher.start("sim_bridge", launcher.config_file("sim.yaml"),
+                            {"seed": 20_030, "cameras": "camera,wrist"},
                             log=tmp_path / "bridge.log")
-    params = {"out": str(out), "task": "reach", "operator": "test", "mode": "kinesthetic"}
+    params = {"out": str(out), "task": "reach", "operator": "test", "mode": "kinesthetic",
+              "cameras": ["/camera/camera", "/camera/wrist"]}
     recorder = launcher.start("recorder", None, params, log=tmp_path / "recorder.log")
     rclpy.init()
     probe = TopicProbe("recorder_probe")
@@ -102,7 +105,8 @@ def test_the_recorder_records_the_bridge_over_dds_and_survives_kill_9(tmp_path):
         answer = call("keep_success")
         assert answer.success and "episode_0000.mcap" in answer.message, answer.message
         assert not call("stop").success  # nothing is recording
-        episode = read_episode(out / "episode_0000.mcap", image_size=(24, 32), depth=True)
+        episode = read_episode(out / "episode_0000.mcap", image_size=(24, 32), depth=True,
+                               cameras=("camera", "wrist"))
         assert episode.metadata["task"] == "reach" and episode.success
         assert episode.metadata["mode"] == "kinesthetic"
         seconds = episode.joint_time[-1] - episode.joint_time[0]
@@ -111,8 +115,12 @@ def test_the_recorder_records_the_bridge_over_dds_and_survives_kill_9(tmp_path):
         assert len(episode.images) > 0.8 * 30 * seconds  # colour paired with its depth
         assert float(episode.metadata["rate./joint_states"]) == pytest.approx(100, rel=0.2)
         assert "camera_k./camera/camera/color/camera_info" in episode.metadata
+        assert "camera_k./camera/wrist/color/camera_info" in episode.metadata
+        assert len(episode.camera("wrist").images) > 0.8 * 30 * seconds
         arrays = fr3_episode_arrays(episode, DatasetConfig(image=True, depth=True,
-                                                           image_size=(24, 32)))
+                                                           image_size=(24, 32),
+                                                           cameras=("camera", "wrist")))
+        assert arrays.images.shape[-1] == 8  # both cameras' colour + depth
         assert episode.kinesthetic and len(arrays.actions) >= 15  # 10 Hz, the measured path
         kinematics = FR3Kinematics()
         path = np.array([kinematics.tcp_pose(a[:7]).translation for a in arrays.actions])
