@@ -45,3 +45,22 @@ def test_record_by_teleop_and_by_hand_train_on_it_and_run_trials(tmp_path):
     assert results[0].seed == 7200 and not results[0].holds, results[0].line(0)
     assert json.dumps(results[0].record())  # what trials.json keeps of it
     assert np.isfinite(np.array(results[0].positions)).all()
+
+
+def test_the_operator_picks_and_lifts_by_spacemouse_and_by_hand(tmp_path):
+    """pick_lift as a person demonstrates it: turn the hand to the cube's faces over it, come
+    down, close the gripper (the SpaceMouse's button through teleop; by hand the gripper's
+    own command), lift; the bridge says when the cube is up. Both recordings read as
+    training data whose gripper command closes once."""
+    from sfp_ros.evaluation.rehearsal import rehearse
+    from sfp_ros.policy.dataset import DatasetConfig, fr3_episode_arrays
+    from sfp_ros.recording.episode import read_folder
+    for mode, seed in (("teleop", 7400), ("kinesthetic", 7500)):
+        (done, kept), = rehearse("pick_lift", 1, tmp_path / mode, mode, tmp_path / f"logs_{mode}",
+                                 seed, CAMERA)
+        assert done and "(success)" in kept, (mode, kept)
+        (episode,) = read_folder(tmp_path / mode, load_images=False)
+        assert episode.success and episode.kinesthetic == (mode == "kinesthetic")
+        gripper = fr3_episode_arrays(episode, DatasetConfig()).actions[:, 7]
+        assert gripper[0] == 1.0 and gripper[-1] == 0.0
+        assert np.count_nonzero(np.diff(gripper) < -0.5) == 1, gripper  # one close

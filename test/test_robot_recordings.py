@@ -29,6 +29,22 @@ def test_a_kinesthetic_recording_trains_on_the_measured_path(tmp_path):
     assert np.allclose(arrays.actions[:, 7], 1.0)  # the hand stayed open
 
 
+def test_a_kinesthetic_recording_whose_gripper_command_comes_later_keeps_its_start(tmp_path):
+    """A person guides the arm, then presses the gripper's close button 1.5 s in: the first
+    /sfp/gripper_command comes after the first joint state. Main refused the whole episode
+    ('the first setpoint precedes every gripper message'); before the first command the
+    command in force is what the fingers say (open)."""
+    from robot_bags import STORE, T0
+    close = ("/sfp/gripper_command", "std_msgs/msg/Float64", T0 + 1.5,
+             STORE.types["std_msgs/msg/Float64"](data=0.0))
+    episode = read_episode(write_bag(tmp_path / "bag", Bag(
+        setpoints=False, gripper_commands=False, extra=[close])))
+    arrays = fr3_episode_arrays(episode, DatasetConfig(demo_hz=10.0))
+    assert len(arrays.obs) == pytest.approx(30, abs=1)  # the whole recording
+    gripper = arrays.actions[:, 7]
+    assert np.all(gripper[:13] == 1.0) and np.all(gripper[16:] == 0.0), gripper
+
+
 def test_a_camera_that_starts_late_is_trimmed_to_where_every_stream_is_present(tmp_path):
     """Most `ros2 bag record` starts catch the arm before the first frame (main refused the
     whole bag: 'the first setpoint precedes every colour image message')."""

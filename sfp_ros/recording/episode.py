@@ -225,7 +225,8 @@ class Episode:
         setpoint_time, setpoints (M, ARM_DOF + 1): arm setpoint + the gripper command in
             force (M = 0 for a kinesthetic recording: the arm was moved by hand).
         gripper_time, gripper (G,): the gripper command, recorded or, without
-            /sfp/gripper_command, inferred from the fingers' motion (gripper_from_fingers).
+            /sfp/gripper_command, inferred from the fingers' motion (gripper_from_fingers);
+            before the first recorded command, the one the fingers' opening implies.
         feature_time, features (L, F): task features.
         success: the episode's label (metadata "success", else /sim/task_success);
             labelled: whether it has one (a plain robot bag has none).
@@ -452,6 +453,10 @@ class _EpisodeReader:
         if self.grippers:
             gripper_time = np.array([g[0] for g in self.grippers])
             gripper = np.array([g[1] for g in self.grippers])
+            if finger is not None and gripper_time[0] > joint_time[0]:
+                # before the first command (a button pressed later): what the fingers say
+                gripper_time = np.r_[joint_time[0], gripper_time]
+                gripper = np.r_[gripper_from_fingers(finger[:1], FINGER_MAX), gripper]
         elif finger is not None:
             gripper_time, gripper = joint_time, gripper_from_fingers(finger, FINGER_MAX)
         else:
