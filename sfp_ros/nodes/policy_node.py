@@ -159,14 +159,14 @@ class PolicyNode(LifecycleNode):
         self._cameras[input_name] = CameraStream(
             CameraInput(rule.image_shape, rule.channels == 4, contract.k), topic=color)
         self._subs.append(self.create_subscription(
-            Image, color, partial(self._on_image, input=input_name), qos_profile_sensor_data))
+            Image, color, partial(self._on_image, input_name=input_name), qos_profile_sensor_data))
         if rule.channels == 4:
             self._subs.append(self.create_subscription(
-                Image, depth, partial(self._on_depth, input=input_name),
+                Image, depth, partial(self._on_depth, input_name=input_name),
                 qos_profile_sensor_data))
         if contract.k is not None:  # the input's camera matrix, if recorded
             self._subs.append(self.create_subscription(
-                CameraInfo, info, partial(self._on_camera_info, input=input_name),
+                CameraInfo, info, partial(self._on_camera_info, input_name=input_name),
                 qos_profile_sensor_data))
 
     def _watch_robot_state(self, topic: str) -> None:
@@ -323,41 +323,41 @@ class PolicyNode(LifecycleNode):
         # Float64MultiArray has no header: its arrival is its stamp
         self._hand_over("features", lambda m: np.asarray(m.data, dtype=np.float64), msg, None)
 
-    def _on_image(self, msg: Image, input: str = IMAGE) -> None:
+    def _on_image(self, msg: Image, input_name: str = IMAGE) -> None:
         if self.controller is None:
             return
-        camera = self._cameras[input]
+        camera = self._cameras[input_name]
         if camera.error:  # a frame from another lens / resolution is not an input
-            self.controller.reject(input, camera.error)
+            self.controller.reject(input_name, camera.error)
             return
-        self._frame(input, "color", image_to_array, msg)
+        self._frame(input_name, "color", image_to_array, msg)
 
-    def _on_depth(self, msg: Image, input: str = IMAGE) -> None:
+    def _on_depth(self, msg: Image, input_name: str = IMAGE) -> None:
         if self.controller is not None:
-            self._frame(input, "depth", depth_to_array, msg)
+            self._frame(input_name, "depth", depth_to_array, msg)
 
-    def _frame(self, input: str, kind: str, parse, msg: Image) -> None:
-        """Camera frames -> the image input through CameraInput, as the evaluation builds it
-        (colour and depth of one stamp become one input, never a frame's colour with another
-        frame's depth)."""
+    def _frame(self, input_name: str, kind: str, parse, msg: Image) -> None:
+        """Camera frames -> the image input ``input_name`` through its CameraInput, as the
+        evaluation builds it (colour and depth of one stamp become one input, never a frame's
+        colour with another frame's depth)."""
         stamp = msg.header.stamp
         now = self._now()
-        camera = self._cameras[input]
+        camera = self._cameras[input_name]
         try:
             image = camera.input.add(kind, stamp.sec * 1_000_000_000 + stamp.nanosec,
                                      parse(msg))
         except ValueError as error:
-            self.controller.reject(input, str(error))
+            self.controller.reject(input_name, str(error))
             return
         if image is not None:
             camera.delay_ms.append((now - stamp_seconds(stamp)) * 1e3)
-            self.controller.update(input, image, stamp_seconds(stamp), now)
+            self.controller.update(input_name, image, stamp_seconds(stamp), now)
 
-    def _on_camera_info(self, msg: CameraInfo, input: str = IMAGE) -> None:
+    def _on_camera_info(self, msg: CameraInfo, input_name: str = IMAGE) -> None:
         """The live lens: frames are warped into the trained camera (a warning when it
         differs), refused only when its field of view cannot cover the trained one."""
         lens = (tuple(msg.k), msg.height, msg.width)
-        camera = self._cameras[input]
+        camera = self._cameras[input_name]
         if lens == camera.lens:  # realsense-ros repeats it with every frame
             return
         camera.lens = lens
