@@ -181,7 +181,14 @@ def _protocol_line(name: str, episodes: int, snapshots: int) -> str:
             f"; per row the mean over the last {snapshots} checkpoints / the best of them")
 
 
+def _order(r: dict) -> tuple[int, int]:
+    """Observation (state, then image), then the paper's method order."""
+    return (r["observation"] != "state",
+            VARIANTS.index(r["variant"]) if r["variant"] in VARIANTS else len(VARIANTS))
+
+
 def markdown(rows: list[dict], snapshots: int, episodes: int) -> str:
+    rows = sorted(rows, key=_order)
     dp = [r for r in rows if _protocol(r) == "diffusion_policy"]
     authors = [r for r in rows if _protocol(r) == "sfp_authors"]
     by_kind = {(r["observation"], r["variant"]): r for r in authors}
