@@ -86,9 +86,9 @@ class TrainConfig:
         precision: "auto" (bf16 autocast on a GPU that has it, fp16 with loss scaling on
             one that does not, fp32 on a CPU), or "fp32", "bf16", "fp16".
         compile: compile the image encoders' forward with torch.compile (a minute's
-            compilation at the start; the image training's encoder is most of a step:
-            docs/performance.md "Image training throughput"). The weights are the same
-            modules, so checkpoints do not change.
+            compilation at the start; the encoder is most of an image step, but on this
+            CPU compiling gave 0.96x: docs/performance.md "Image training throughput").
+            The weights are the same modules, so checkpoints do not change.
         save_every: also write the EMA weights every this many steps to
             <out>/snapshots/step_NNNNNN.safetensors, and the whole training state to
             <out>/resume/ (0: only the final policy).
