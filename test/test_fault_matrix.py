@@ -289,20 +289,29 @@ JOINT_CASES = [
 ]
 
 
-def _input_matrix(tmp_path, reliability, group, cases, mode_attribute, streams, params,
-                  image_shape=None, depth=False, wrist=False):
-    """One policy_node against the fake robot; each case injected, measured, recovered; then
-    every setpoint of the run checked; SIGINT exits 0 without a traceback."""
+def _input_matrix(tmp_path, reliability, group, cases, inject, streams, params,
+                  image_shape=None, depth=False, wrist=False, started=None):
+    """One policy_node against the fake robot; each case injected (inject(robot, case): the
+    name of a FakeFR3 mode attribute, or a function), measured, recovered; then every
+    setpoint of the run checked; SIGINT exits 0 without a traceback. started(robot) checks
+    the streaming node before the first case."""
+    if isinstance(inject, str):
+        attribute = inject
+
+        def inject(robot, case):
+            setattr(robot, attribute, case)
     rclpy.init()
     robot = FakeFR3(image_shape, depth, wrist)
     log = tmp_path / "policy.log"
     policy = _start_policy(params, log)
     try:
         _wait_streaming(robot)
+        if started is not None:
+            started(robot)
         for mode, hold_key in cases:
             expected = f"hold ({hold_key}) within 2 ticks, resume" if hold_key else streams
             _run_case(reliability, robot, log, group, mode, expected,
-                      lambda m=mode: setattr(robot, mode_attribute, m), hold_key)
+                      lambda m=mode: inject(robot, m), hold_key)
         count, largest = _check_setpoints(robot.setpoints)
         final = robot.fresh_diag()
         spurious = {k: v for k, v in final.items() if k.startswith("hold.jumped")}
@@ -399,26 +408,19 @@ def test_two_cameras_each_pair_by_its_own_stamps_and_either_holds_on_its_own(
     paired with its own depth by stamp, warped by its own camera_info; a fault of either
     holds, naming that camera's input, while the other streams on."""
     attribute = {"camera": "image_mode", "wrist": "wrist_mode"}
-    rclpy.init()
-    robot = FakeFR3((16, 16), depth=True, wrist=True)
-    log = tmp_path / "policy.log"
-    policy = _start_policy({"checkpoint": str(two_camera_checkpoint)}, log)
-    try:
-        _wait_streaming(robot)
+
+    def inject(robot, case):
+        camera, mode = case.split()
+        setattr(robot, attribute[camera], mode)
+
+    def both_cameras_arrive(robot):
         diag = robot.fresh_diag()
-        assert float(diag["image_wrist_age_ms_p50"]) < 100, diag  # both cameras arrive
-        for camera, mode, hold_key in TWO_CAMERA_CASES:
-            expected = f"hold ({hold_key}) within 2 ticks, resume" if hold_key else \
-                "the wrist's 4:3 frame fitted, streams"
-            _run_case(reliability, robot, log, "two cameras", f"{camera} {mode}", expected,
-                      lambda c=camera, m=mode: setattr(robot, attribute[c], m), hold_key)
-        _check_setpoints(robot.setpoints)
-        assert policy.poll() is None, log.read_text()
-    finally:
-        code = launcher.stop(policy)
-        robot.close()
-        rclpy.try_shutdown()
-    assert code == 0 and "Traceback" not in log.read_text()
+        assert float(diag["image_wrist_age_ms_p50"]) < 100, diag
+    _input_matrix(tmp_path, reliability, "two cameras",
+                  [(f"{camera} {mode}", hold) for camera, mode, hold in TWO_CAMERA_CASES],
+                  inject, "the wrist's 4:3 frame fitted, streams",
+                  {"checkpoint": str(two_camera_checkpoint)}, image_shape=(16, 16),
+                  depth=True, wrist=True, started=both_cameras_arrive)
 
 
 def _call(node, client, request, timeout=30.0):  # configure loads torch: slow machines

@@ -25,8 +25,8 @@ def make_task_env(name: str, control_hz: float, features_dim: int | None = None,
     if name in PUSHT_TASKS:
         from sfp_ros.tasks.pusht import PushTTaskEnv
         protocol = pusher.TASKS[name]
-        layout = pusher.layout_of(features_dim) if features_dim else "agent"
-        return PushTTaskEnv(image=camera.image is not None, layout=layout,
+        return PushTTaskEnv(image=camera.image is not None,
+                            layout=pusher.layout_of(features_dim),
                             video=camera.video_size > 0, protocol=protocol)
     raise ValueError(f"unknown task {name!r}; choose one of {FR3_TASKS + PUSHT_TASKS}")
 

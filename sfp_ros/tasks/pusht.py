@@ -16,7 +16,8 @@ import numpy as np
 from sfp_ros.robot import pusher
 from sfp_ros.tasks.task_env import StepResult
 
-TEST_SEED = pusher.PROTOCOLS["diffusion_policy"].first_seed  # Diffusion Policy's first
+# Diffusion Policy's first Push-T test seed
+TEST_SEED = pusher.PROTOCOLS["diffusion_policy"].first_seed
 
 
 def _env_class():
