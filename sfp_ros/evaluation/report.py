@@ -40,7 +40,7 @@ def markdown(summaries: list[dict], header: str) -> str:
                                      for k in ("left", "right", "through", "none"))]
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
-    return "\n".join(lines + motion_table(summaries))
+    return "\n".join(lines + motion_table(summaries) + versus_table(summaries))
 
 
 MOTION = ("method", "control", "success", "95% CI", "completion (s)", "first action p50 (ms)",
@@ -65,6 +65,43 @@ def motion_table(summaries: list[dict]) -> list[str]:
             f"{s['interval_ms_max']:.0f}", str(s["missed_ticks"]), str(s["holds"]),
             f"{s['setpoint_jerk_p99']:.1f}", f"{s['arm_acceleration_p99']:.2f}",
             f"{s['arm_jerk_p99']:.1f}"]) + " |")
+    return lines + [""]
+
+
+VERSUS = ("completion_s_mean", "first_action_ms_p50", "interval_ms_max",
+          "arm_acceleration_p99", "arm_jerk_p99")
+
+
+def versus(summaries: list[dict]) -> list[dict]:
+    """Each DDS row against sfp_state of the same run (task, control rate and runs folder:
+    one `evaluate --runs` call, the same seeds, minutes apart): other / SFP for each of
+    VERSUS, so "faster and smoother" reads off as ratios above 1."""
+    rows = [s for s in summaries if s.get("transport") == "dds" and "arm_jerk_p99" in s]
+
+    def run(s: dict) -> tuple:
+        return s["task"], s.get("control_hz"), str(Path(s["checkpoint"]).parent.parent)
+    base = {run(s): s for s in rows if s["variant"] == "sfp_state over DDS"}
+    out = []
+    for s in rows:
+        ref = base.get(run(s))
+        if ref is None or ref is s:
+            continue
+        out.append({"task": s["task"], "variant": s["variant"], "control_hz": s["control_hz"],
+                    **{k: s[k] / ref[k] if ref[k] else float("nan") for k in VERSUS}})
+    return out
+
+
+def versus_table(summaries: list[dict]) -> list[str]:
+    rows = versus(summaries)
+    if not rows:
+        return []
+    cols = ("task", "method", "control", "completion", "first action", "longest gap",
+            "arm acc. p99", "arm jerk p99")
+    lines = ["### The loop that runs: each method / SFP state imitation of the same run", "",
+             "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in rows:
+        lines.append("| " + " | ".join([r["task"], r["variant"], f"{r['control_hz']:g} Hz"] +
+                                       [f"{r[k]:.2f}x" for k in VERSUS]) + " |")
     return lines + [""]
 
 
