@@ -341,3 +341,34 @@ def test_the_default_chunk_start_bends_the_stream_no_more_at_a_boundary_than_els
     assert ratios["blend"] > 1.6, ratios  # the kink is there to be removed
     assert ratios[None] <= 1.3, ratios
     assert reached[None] == reached["blend"] == len(seeds), reached
+
+
+def test_prefetch_takes_the_euler_steps_out_of_the_ticks_at_1_khz(loaded, monkeypatch):
+    """At 1 kHz (100 ticks a demo action, 10 Euler steps) with prefetch() called after each
+    tick, as policy_node calls it after publishing, only chunk-boundary ticks run a forward
+    (the new spline's first steps); the stream is the one computed inside the ticks."""
+    from sfp_ros.core.state_path import NumpyStatePath
+    step, where = NumpyStatePath._step, {"in": None, "forwards": []}
+    monkeypatch.setattr(NumpyStatePath, "_step", lambda self, *args: (
+        where["forwards"].append(where["in"]) or step(self, *args)))
+    streams, per_chunk = {}, loaded.policy.config.t_chunk * 100
+    for prefetch in (False, True):
+        controller = _controller(loaded, rate=1000.0, plan_ahead=0.0, prefetch=prefetch)
+        arm = Arm(controller, rate=1000.0)
+        where["forwards"], in_ticks = [], []
+        for i in range(3 * per_chunk):  # the crossfades of two chunk boundaries
+            where["in"] = i
+            arm.tick()
+            if prefetch:
+                where["in"] = "prefetch"
+                controller.prefetch()
+        in_ticks = [i for i in where["forwards"] if i != "prefetch"]
+        streams[prefetch] = (np.array(arm.setpoints), len(where["forwards"]), in_ticks)
+    eager, deferred = streams[False], streams[True]
+    np.testing.assert_array_equal(deferred[0], eager[0])
+    # the same forwards, only elsewhere: at most one step earlier at the run's end and one a
+    # boundary for the faded stream's step after its crossfade's last tick
+    assert eager[1] <= deferred[1] <= eager[1] + 2
+    assert len(eager[2]) == eager[1]
+    assert {i % per_chunk for i in deferred[2]} == {0}, sorted(set(deferred[2]))
+    assert len(deferred[2]) <= 2 * 3  # two a boundary: the new spline's first two steps

@@ -45,12 +45,14 @@ def _ticks(results: dict[str, Any]) -> list[str]:
     lines: list[str] = []
     lines += ["## Controller tick without DDS (shipped policy, safety filter on)", "",
               "| rate | tick p50 | tick p99 | max | chunk-boundary tick p50 | p99 | "
-              "filter p50 | filter p99 |", "|---|---|---|---|---|---|---|---|"]
+              "filter p50 | filter p99 | after publish: ticks | p50 | p99 |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in results["ticks"]:
         lines.append(f"| {row['rate_hz']:g} Hz | {_f(row['tick']['p50'])} | "
                      f"{_f(row['tick']['p99'])} | {_f(row['tick']['max'])} | "
                      f"{_f(row['boundary_tick']['p50'])} | {_f(row['boundary_tick']['p99'])}"
-                     f" | {_f(row['filter']['p50'])} | {_f(row['filter']['p99'])} |")
+                     f" | {_f(row['filter']['p50'])} | {_f(row['filter']['p99'])} | "
+                     + _after_publish(row) + " |")
     floor = results.get("latency", {}).get("floor", {}).get("streaming_step", {}).get("p50")
     if floor:
         lines += ["", "Tick p99 / one streaming step p50: " + ", ".join(
@@ -58,6 +60,16 @@ def _ticks(results: dict[str, Any]) -> list[str]:
             for row in results["ticks"]), ""]
     lines.append("")
     return lines
+
+
+def _after_publish(row: dict[str, Any]) -> str:
+    """policy_node's prefetch after a publish: share of ticks that ran one, p50, p99."""
+    if "prefetch" not in row:  # a run from before prefetch
+        return "n/a | n/a | n/a"
+    if not row["prefetch_share"]:
+        return "0% | - | -"
+    return (f"{row['prefetch_share']:.0%} | {_f(row['prefetch']['p50'])} | "
+            f"{_f(row['prefetch']['p99'])}")
 
 
 def _nodes(results: dict[str, Any]) -> list[str]:

@@ -1,5 +1,6 @@
 """Section `ticks`: the streaming controller's tick (ROS-free) at 10 Hz - 1 kHz, paced by
-policy_node's deadline loop; chunk-boundary ticks apart, the safety filter's share."""
+policy_node's deadline loop; chunk-boundary ticks apart, the safety filter's share, and the
+work policy_node does after publishing (prefetch: above 100 Hz, SFP's next Euler step)."""
 from __future__ import annotations
 
 import time
@@ -22,7 +23,7 @@ def controller_ticks(rate: float, seconds: float) -> dict[str, Any]:
     from sfp_ros.robot.fr3 import FINGER_MAX, FR3ObservationRule, START_POSE, default_limits
     loaded = shipped()
     meta = loaded.meta
-    config = ControlConfig(control_rate=rate, substeps=meta.substeps(rate))
+    config = ControlConfig(control_rate=rate, substeps=meta.substeps(rate), prefetch=True)
     controller = StreamingController(loaded.policy, meta,
                                      FR3ObservationRule(meta.observed_features, None), config,
                                      default_limits())
@@ -30,7 +31,7 @@ def controller_ticks(rate: float, seconds: float) -> dict[str, Any]:
     controller.filter = timed = _TimedFilter(controller.filter)
     per_chunk = loaded.policy.config.t_chunk * config.substeps
     state = {"q": np.concatenate([START_POSE, [FINGER_MAX]]), "i": 0}
-    ticks, boundary, errors = [], [], []
+    ticks, boundary, errors, prefetched = [], [], [], []
 
     def tick() -> None:
         i = state["i"]
@@ -46,6 +47,10 @@ def controller_ticks(rate: float, seconds: float) -> dict[str, Any]:
         state["q"] = np.concatenate([result.setpoint[:ARM_DOF],
                                      [result.setpoint[ARM_DOF] * FINGER_MAX]])
         (boundary if i % per_chunk == 0 else ticks).append(result.compute_s)
+        begun = time.perf_counter()
+        with torch.inference_mode():
+            if controller.prefetch():  # as policy_node does once the setpoint is out
+                prefetched.append(time.perf_counter() - begun)
         state["i"] = i + 1
         if state["i"] >= seconds * rate:
             loop.stop()
@@ -56,6 +61,7 @@ def controller_ticks(rate: float, seconds: float) -> dict[str, Any]:
     skip = len(ticks) // 10  # warm-up
     return {"rate_hz": rate, "tick": ms(ticks[skip:]), "boundary_tick": ms(boundary[1:]),
             "filter": ms(timed.seconds[skip:]), "clipped": controller.stats.clipped,
+            "prefetch": ms(prefetched or [0.0]), "prefetch_share": len(prefetched) / len(ticks),
             "lead_ticks": config.lead_ticks, "missed": loop.stats.missed,
             "late": ms(list(loop.stats.lateness))}
 

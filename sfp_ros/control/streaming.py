@@ -84,6 +84,7 @@ class ControlConfig:
     chunk_start: str = "crossfade"
     crossfade_actions: int = 4
     plan_ahead: float = 0.005
+    prefetch: bool = False
 
     def __post_init__(self) -> None:
         for name in ("control_rate", "stale_timeout", "image_stale_timeout",
@@ -212,6 +213,7 @@ class StreamingController:
         self.config = config
         self.filter = None if limits is None else SafetyFilter(limits, 1.0 / config.control_rate)
         policy.set_substeps(config.substeps)  # also back to 1 after a faster controller
+        policy.defer_steps = config.prefetch
         self._lead = config.lead_ticks
         self._steps_per_chunk = policy.config.t_chunk * config.substeps
         longest = min(policy.config.t_chunk, policy.config.t_pred - policy.config.t_chunk)
@@ -298,6 +300,11 @@ class StreamingController:
         return None
 
     # ---- one tick ---------------------------------------------------------------------------
+    def prefetch(self) -> bool:
+        """Between ticks (ControlConfig.prefetch): the next ticks' work that can run now;
+        whether there was any."""
+        return self.policy.prefetch()
+
     def tick(self, now: float) -> Tick:
         start = time.perf_counter()
         result = self._tick(now)

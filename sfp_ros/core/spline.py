@@ -11,7 +11,10 @@ Euler step, with the flow's velocity there (its ends are extended linearly); SFP
 over a chunk's whole horizon, so the chunk's end is inside it and has no corner. The
 spline needs the step after a segment: the stream computes one Euler step ahead, on the
 tick ``phase`` of each segment (two streams at once, a chunk and the one it fades from,
-take different phases so that no tick runs two forwards).
+take different phases so that no tick runs two forwards). A ``deferred`` stream only marks
+that step due on that tick (phase 0: the segment's first) and computes it in prefetch(),
+which a control loop calls after publishing; a step still due when its segment begins is
+computed there.
 """
 from __future__ import annotations
 
@@ -34,12 +37,13 @@ class SplineStream:
     ``start``; the stream ends at the last one."""
 
     def __init__(self, step: Callable[[], Tensor], start: Tensor, ticks: int,
-                 steps: int, phase: int = 0) -> None:
+                 steps: int, phase: int = 0, deferred: bool = False) -> None:
         if ticks < 1 or steps < 1 or not 0 <= phase < ticks:
             raise ValueError(f"need ticks, steps >= 1 and phase in [0, ticks), got {ticks}, "
                              f"{steps}, {phase}")
         self._step, self._ticks, self._left, self._phase = step, ticks, steps, phase
         self._ahead: Tensor | None = None  # the next segment's new step, computed early
+        self._deferred, self._due = deferred, False  # due: prefetch() would compute it
         self._points: list[Tensor] = [start]  # p_n-1 (once known), p_n, p_n+1, p_n+2
         self._segments = steps  # segments not yet begun
         self._tick = ticks  # ticks done in the current segment (none begun yet)
@@ -56,6 +60,7 @@ class SplineStream:
         else:
             points.pop(0)
         if len(points) < 4:
+            self._due = False
             if self._ahead is not None:
                 points.append(self._ahead)
                 self._ahead = None
@@ -71,12 +76,23 @@ class SplineStream:
         self._left -= 1
         return self._step()
 
+    def prefetch(self) -> bool:
+        """Compute the Euler step due (deferred streams); whether there was one."""
+        if not self._due:
+            return False
+        self._due = False
+        self._ahead = self._next()
+        return True
+
     def __call__(self) -> Tensor:
         if self._tick == self._ticks:
             self._segment()
         self._tick += 1
-        if self._tick == self._phase and self._left and self._ahead is None:
-            self._ahead = self._next()
+        if self._left and self._ahead is None:
+            if self._deferred and self._tick == max(self._phase, 1):  # after a publish
+                self._due = True
+            elif self._tick == self._phase:
+                self._ahead = self._next()
         c0, c1, c2, c3 = self._coefficients
         if self._tick == self._ticks and self._segments == 0:
             return self._points[2]  # the last Euler step, exactly

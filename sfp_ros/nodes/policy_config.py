@@ -145,10 +145,11 @@ class PolicyNodeConfig:
                               self.acceleration_scale, self.jerk_scale)
 
     def control(self, substeps: int) -> ControlConfig:
-        """The streaming controller's config: its fields taken from here by name."""
+        """The streaming controller's config: its fields taken from here by name (the
+        node calls prefetch() after every publish)."""
         shared = {f.name: getattr(self, f.name) for f in fields(ControlConfig)
-                  if f.name != "substeps"}
-        return ControlConfig(substeps=substeps, **shared)
+                  if f.name not in ("substeps", "prefetch")}
+        return ControlConfig(substeps=substeps, prefetch=True, **shared)
 
     def exec_params(self) -> dict[str, Any]:
         """The checkpoint's execution parameters this node overrides (load_policy)."""

@@ -73,6 +73,7 @@ class PolicyNode(LifecycleNode):
         self._cameras: dict[str, CameraStream] = {}  # by input name ("image", "image_wrist")
         self._tick_ms: deque[float] = deque(maxlen=1000)  # tick start -> published
         self._compute_ms: deque[float] = deque(maxlen=1000)  # the controller's share
+        self._prefetch_ms: deque[float] = deque(maxlen=1000)  # work done after a publish
         self._published = 0
         self._first_setpoint_ms = np.nan
         self._last_error = ("", -np.inf)
@@ -385,6 +386,9 @@ class PolicyNode(LifecycleNode):
             self._publish(tick.setpoint)
             self._tick_ms.append((time.perf_counter() - start) * 1e3)
             self._compute_ms.append(tick.compute_s * 1e3)
+            begun = time.perf_counter()
+            if self.controller.prefetch():  # the next ticks' Euler step, the setpoint out
+                self._prefetch_ms.append((time.perf_counter() - begun) * 1e3)
         if tick.hold is not None:
             self._report(tick.hold)
         if tick.streaming and np.isnan(self._first_setpoint_ms):
@@ -440,6 +444,7 @@ class PolicyNode(LifecycleNode):
             status.message = "control timer stalled (is /clock running?)"
         ticks = np.array(list(self._tick_ms) or [0.0])
         compute = np.array(list(self._compute_ms) or [0.0])
+        prefetch = np.array(list(self._prefetch_ms) or [0.0])
         values = {"state": "active" if active else ("inactive" if controller else
                                                     "unconfigured"),
                   "stalled": str(stalled),
@@ -452,7 +457,9 @@ class PolicyNode(LifecycleNode):
                   "tick_ms_p99": f"{np.percentile(ticks, 99):.3f}",
                   "tick_ms_max": f"{ticks.max():.3f}",
                   "compute_ms_p50": f"{np.percentile(compute, 50):.3f}",
-                  "compute_ms_p99": f"{np.percentile(compute, 99):.3f}"}
+                  "compute_ms_p99": f"{np.percentile(compute, 99):.3f}",
+                  "prefetch_ms_p50": f"{np.percentile(prefetch, 50):.3f}",
+                  "prefetch_ms_p99": f"{np.percentile(prefetch, 99):.3f}"}
         if self.loop is not None:  # lateness of tick starts against their deadlines
             late = np.array(list(self.loop.stats.lateness) or [0.0]) * 1e3
             values.update({"timing": "deadline loop",

@@ -136,6 +136,14 @@ class Policy(nn.Module):
     def step(self) -> Tensor:
         raise NotImplementedError
 
+    defer_steps = False  # True: the control loop calls prefetch() between its ticks
+
+    def prefetch(self) -> bool:
+        """Work the next ticks would do that can run now, between ticks (SFP with
+        defer_steps: the Euler step its spline needs next); whether there was any. A loop
+        that calls it after publishing takes that forward out of its ticks."""
+        return False
+
     @property
     def chunk_done(self) -> bool:
         raise NotImplementedError

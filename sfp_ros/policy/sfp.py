@@ -57,6 +57,7 @@ class StreamingFlowPolicy(Policy):
                              overlap=c.t_pred - c.t_chunk - self.lead, lead=self.lead),
             prepare=self.net.prepare_chunk)
         self._stream: SplineStream | None = None
+        self._faded: SplineStream | None = None  # the finished chunk's (its continuation)
         self._ticks_left = 0
         self._chunks = 0
 
@@ -76,7 +77,7 @@ class StreamingFlowPolicy(Policy):
 
     def clear_chunk(self) -> None:
         self.integrator.reset()
-        self._stream, self._ticks_left = None, 0
+        self._stream, self._faded, self._ticks_left = None, None, 0
 
     @torch.no_grad()
     def plan(self, obs_state: Tensor, image: Tensor | None) -> tuple[Tensor, Any]:
@@ -93,10 +94,12 @@ class StreamingFlowPolicy(Policy):
             c, euler, ticks = self.config, self.integrator.config.substeps, self.ticks_per_step
             steps = self._horizon()
             self._chunks += 1
+            self._faded = self._stream if self.chunk_done else None
             self._stream = SplineStream(
                 lambda: next(steps), self.flow.action(self.integrator.state()), ticks,
                 (c.t_chunk + self.integrator.config.overlap) * euler,
-                phase=0 if self._chunks % 2 else ticks // 2)  # apart from the faded one
+                phase=0 if self._chunks % 2 else ticks // 2,  # apart from the faded one
+                deferred=self.defer_steps)
             self._ticks_left = c.t_chunk * euler * ticks
 
     def step(self) -> Tensor:
@@ -106,6 +109,9 @@ class StreamingFlowPolicy(Policy):
             raise RuntimeError("chunk finished; call begin_chunk() with a new observation")
         self._ticks_left -= 1
         return self._stream()
+
+    def prefetch(self) -> bool:
+        return any(s is not None and s.prefetch() for s in (self._stream, self._faded))
 
     @property
     def chunk_done(self) -> bool:
