@@ -32,7 +32,8 @@ def markdown(summaries: list[dict], header: str) -> str:
         lines += [f"### {task}: {observation}", "",
                   "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
         for s in rows:
-            cells = [s["variant"]] + _row(s)
+            dds = s.get("transport") == "dds" and s.get("control_hz")
+            cells = [s["variant"] + (f" at {s['control_hz']:g} Hz" if dds else "")] + _row(s)
             if bimodal:
                 sides = s["sides"]
                 cells += [f"{s['collision_rate']:.0%}",
