@@ -82,6 +82,7 @@ policy_node:
     jerk_scale: 0.8           # fraction of the FR3 jerk limit (binds above ~300 Hz)
     sampler: ""               # diffusion checkpoints: ddpm | ddim ("": as trained)
     inference_steps: 0        # diffusion checkpoints: denoising steps (0: the sampler's default)
+    lead: 0                   # SFP checkpoints: actions a chunk runs ahead (1: a servo lagging an action)
     device: cpu
     seed: 0
     num_threads: 1            # torch CPU threads (1 is fastest for this network)

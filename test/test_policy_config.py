@@ -62,10 +62,20 @@ def test_every_method_runs_faster_than_its_demo_rate_as_sub_steps():
     ({"position_margin": -0.1}, "position_margin"),
     ({"chunk_start": "splice"}, "chunk_start"), ({"crossfade_actions": 0}, "crossfade"),
     ({"sampler": "euler"}, "sampler"), ({"inference_steps": -1}, "inference_steps"),
+    ({"lead": -1}, "lead"),
 ])
 def test_bad_parameters_are_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
         PolicyNodeConfig(**kwargs)
+
+
+def test_execution_parameters_passed_to_a_checkpoint_are_the_ones_set():
+    from sfp_ros.nodes.policy_config import EXEC_METHODS
+    assert PolicyNodeConfig().exec_params() == {}
+    assert PolicyNodeConfig(lead=1).exec_params() == {"lead": 1}
+    both = PolicyNodeConfig(sampler="ddim", inference_steps=5).exec_params()
+    assert both == {"sampler": "ddim", "inference_steps": 5}
+    assert {EXEC_METHODS[k] for k in both} == {"diffusion"} and EXEC_METHODS["lead"] == "sfp"
 
 
 def test_gripper_adapter_sends_one_goal_per_change_with_hysteresis():

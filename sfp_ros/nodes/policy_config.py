@@ -18,6 +18,8 @@ from sfp_ros.robot.spec import RobotSpec
 OUTPUTS = ("joint_trajectory", "forward_command")
 TRAJECTORY_STAMPS = ("zero", "now")
 SAMPLERS = ("", "ddpm", "ddim")  # "": as trained (sfp_ros.policy.diffusion's samplers)
+# execution parameters the node passes to a checkpoint, and the method each applies to
+EXEC_METHODS = {"sampler": "diffusion", "inference_steps": "diffusion", "lead": "sfp"}
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,10 @@ class PolicyNodeConfig:
         sampler, inference_steps: how a diffusion checkpoint samples its chunk ("" / 0: as
             trained; "ddpm" or "ddim", and the denoising steps): one trained Diffusion Policy
             serves both samplers, as in Diffusion Policy. Refused for other methods.
+        lead: SFP only: actions each chunk integrates before its first command (0: as
+            trained; 1 streams one action ahead, for a servo that lags its setpoint by
+            about an action: sfp_ros.core.integrator.IntegratorConfig.lead). Refused for
+            other methods.
         device: torch device for the network ("cpu", "cuda", ...). seed: execution noise.
         num_threads: torch CPU threads; 1 is fastest for these small networks and never
             spin-waits against the controller or camera driver for a core.
@@ -108,6 +114,7 @@ class PolicyNodeConfig:
     jerk_scale: float = 0.8
     sampler: str = ""
     inference_steps: int = 0
+    lead: int = 0
     device: str = "cpu"
     seed: int = 0
     num_threads: int = 1
@@ -134,6 +141,8 @@ class PolicyNodeConfig:
             raise ValueError(f"sampler must be one of {SAMPLERS}, got {self.sampler!r}")
         if self.inference_steps < 0:
             raise ValueError(f"inference_steps must be >= 0, got {self.inference_steps}")
+        if self.lead < 0:
+            raise ValueError(f"lead must be >= 0, got {self.lead}")
         if self.num_threads < 1:
             raise ValueError(f"num_threads must be >= 1, got {self.num_threads}")
         self.limits()  # the filter and controller configs validate their own fields
@@ -153,8 +162,7 @@ class PolicyNodeConfig:
 
     def exec_params(self) -> dict[str, Any]:
         """The checkpoint's execution parameters this node overrides (load_policy)."""
-        return {k: v for k, v in (("sampler", self.sampler),
-                                  ("inference_steps", self.inference_steps)) if v}
+        return {k: getattr(self, k) for k in EXEC_METHODS if getattr(self, k)}
 
     @property
     def checkpoint_path(self) -> Path:

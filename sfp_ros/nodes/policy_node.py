@@ -46,7 +46,7 @@ from sfp_ros.control.streaming import StreamingController
 from sfp_ros.core.checkpoint import CheckpointError
 from sfp_ros.ros.conversions import (depth_to_array, image_to_array, positions_by_name,
                                      stamp_seconds, trajectory_message)
-from sfp_ros.nodes.policy_config import PolicyNodeConfig, check_checkpoint_matches
+from sfp_ros.nodes.policy_config import EXEC_METHODS, PolicyNodeConfig, check_checkpoint_matches
 from sfp_ros.policy.io import LoadedPolicy, load_policy, read_meta
 from sfp_ros.robot import topics
 from sfp_ros.robot.camera import CameraInput
@@ -109,9 +109,10 @@ class PolicyNode(LifecycleNode):
             c = self.config
             torch.set_num_threads(c.num_threads)
             params = c.exec_params()
-            method = read_meta(c.checkpoint_path).method if params else "diffusion"
-            if method != "diffusion":
-                raise ValueError(f"{sorted(params)} apply to diffusion checkpoints; "
+            method = read_meta(c.checkpoint_path).method if params else ""
+            wrong = sorted(k for k in params if EXEC_METHODS[k] != method)
+            if wrong:
+                raise ValueError(f"{wrong} apply to {EXEC_METHODS[wrong[0]]} checkpoints; "
                                  f"{c.checkpoint_path.name} is {method}")
             self.loaded = load_policy(c.checkpoint_path, c.device, params)
             meta = self.loaded.meta
