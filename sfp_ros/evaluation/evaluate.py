@@ -172,7 +172,7 @@ def evaluate_over_dds(path: Path, name: str, run: EvalRun, logs: Path,
                       exec_params: dict | None = None) -> dict:
     """The same episodes through the real nodes: sim_bridge (its camera timed as the run
     asks) and policy_node with this checkpoint (exec_params as its sampler / inference_steps
-    parameters: dp_ddim), over DDS on this machine."""
+    / lead parameters: dp_ddim, sfp_state_lead1), over DDS on this machine."""
     from sfp_ros.evaluation.dds import run_dds_episodes, summarize_dds
     from sfp_ros.robot import topics
     loaded = load_policy(path, params=exec_params)

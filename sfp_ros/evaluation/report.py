@@ -49,10 +49,15 @@ MOTION = ("method", "control", "success", "95% CI", "completion (s)", "first act
           "arm jerk p99")
 
 
+def _motion_rows(summaries: list[dict]) -> list[dict]:
+    """DDS rows that carry the motion figures (sfp_ros.evaluation.dds.motion)."""
+    return [s for s in summaries if s.get("transport") == "dds" and "arm_jerk_p99" in s]
+
+
 def motion_table(summaries: list[dict]) -> list[str]:
     """The loop that runs, as the hand feels it: DDS rows with their motion figures
     (sfp_ros.evaluation.dds.motion; jerk in rad/s^3, acceleration in rad/s^2)."""
-    rows = [s for s in summaries if s.get("transport") == "dds" and "arm_jerk_p99" in s]
+    rows = _motion_rows(summaries)
     if not rows:
         return []
     lines = ["### The loop that runs: policy_node + sim_bridge over DDS, motion", "",
@@ -77,7 +82,7 @@ def versus(summaries: list[dict]) -> list[dict]:
     """Each DDS row against sfp_state of the same run (task, control rate and runs folder:
     one `evaluate --runs` call, the same seeds, minutes apart): other / SFP for each of
     VERSUS, so "faster and smoother" reads off as ratios above 1."""
-    rows = [s for s in summaries if s.get("transport") == "dds" and "arm_jerk_p99" in s]
+    rows = _motion_rows(summaries)
 
     def run(s: dict) -> tuple:
         return s["task"], s.get("control_hz"), str(Path(s["checkpoint"]).parent.parent)
