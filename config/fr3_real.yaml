@@ -58,6 +58,7 @@ policy_node:
     chunk_start: crossfade
     crossfade_actions: 4
     plan_ahead: 0.005
+    late_plan: continue
     timing: deadline
     spin_wait: 0.0005
     realtime_priority: 20     # below franka_ros2's control loop; needs rtprio rights

@@ -72,6 +72,8 @@ policy_node:
                               # step | measured: the paper's (a step of the tracking lag)
     crossfade_actions: 4      # demo actions the old chunk's flow fades into the new one
     plan_ahead: 0.005         # s; sub-stepping encodes the next chunk's observation early
+    late_plan: continue       # a plan still running at the boundary: the finished chunk's
+                              # flow streams on (up to one demo step) | wait: the tick waits
     timing: deadline          # deadline: absolute steady-clock deadlines | timer (rclpy)
     spin_wait: 0.0005         # s busy-waited before each deadline (sleeps wake late); under
                               # SCHED_FIFO only up to 10% of a core (the kernel throttles more)

@@ -372,3 +372,67 @@ def test_prefetch_takes_the_euler_steps_out_of_the_ticks_at_1_khz(loaded, monkey
     assert len(eager[2]) == eager[1]
     assert {i % per_chunk for i in deferred[2]} == {0}, sorted(set(deferred[2]))
     assert len(deferred[2]) <= 2 * 3  # two a boundary: the new spline's first two steps
+
+
+def _late_plan_run(loaded, release_at, ticks=260):
+    """100 Hz (plan_ahead: one tick), late_plan "continue". The first plan made on the
+    worker (for the chunk boundary at tick 80) is held until tick ``release_at`` (None: by a
+    timer 0.2 s after the boundary); before every other boundary the run waits for its
+    plan, so that one alone can be late. The setpoints and the late ticks of each tick."""
+    import threading
+    import time
+    plan, release = loaded.policy.plan, threading.Event()
+    planned, finished = [], []
+
+    def held_plan(*args):
+        planned.append(threading.current_thread().name)
+        if len(planned) == 2:  # the first worker plan (the first chunk's is inline)
+            release.wait(30.0)
+        out = plan(*args)
+        finished.append(True)
+        return out
+
+    loaded.policy.plan = held_plan
+    try:
+        controller = _controller(loaded, rate=100.0, plan_ahead=0.005, late_plan="continue")
+        arm, late, starts = Arm(controller, rate=100.0), [], 0
+        for i in range(ticks):
+            if i == 80 and release_at is None:
+                threading.Timer(0.2, release.set).start()
+            if i == release_at:
+                release.set()
+            boundary = loaded.policy.chunk_done
+            if i > 0 and boundary and release.is_set():  # this boundary's plan: done
+                end = time.monotonic() + 30.0
+                while len(finished) <= starts and time.monotonic() < end:
+                    time.sleep(0.001)
+            before = controller.stats.late_plan_ticks
+            assert arm.tick().streaming
+            late.append(controller.stats.late_plan_ticks - before)
+            starts += boundary and not loaded.policy.chunk_done
+    finally:
+        release.set()
+        del loaded.policy.plan
+    assert planned[1].startswith("sfp-plan") and len(planned) == 4  # 3 boundaries
+    return np.array(arm.setpoints)[:, :7], np.array(late)
+
+
+def test_a_late_plan_is_bridged_by_the_finished_chunks_flow_for_up_to_one_demo_step(loaded):
+    """late_plan "continue" (policy_node's): at a chunk boundary whose plan is still
+    running, the finished chunk's flow streams on (no tick waits, no step, the arm keeps
+    moving) and the chunk starts on the first tick its plan is ready. Past one demo step
+    the boundary waits for it: its flow's horizon would not last the crossfade."""
+    on_time, _ = _late_plan_run(loaded, release_at=80)
+    late_q, late = _late_plan_run(loaded, release_at=85)
+    assert late.sum() == 5 and late[80:85].all(), np.nonzero(late)
+    np.testing.assert_array_equal(late_q[:80], on_time[:80])
+    steps = np.abs(np.diff(late_q, axis=0)).max(axis=1)
+    reference = np.abs(np.diff(on_time, axis=0)).max(axis=1)
+    assert steps[79:90].min() > 0.2 * reference[70:80].mean()  # moving on, not holding
+    assert steps[79:100].max() <= 1.2 * reference[70:100].max() + 1e-6, \
+        (steps[79:100].max(), reference[70:100].max())
+    assert np.abs(late_q[100:] - on_time[100:]).max() > 0  # the chunk began 5 ticks later
+    _, capped = _late_plan_run(loaded, release_at=None)
+    assert capped.sum() == 9 and capped[80:89].all(), np.nonzero(capped)  # then it waited
+    with pytest.raises(ValueError, match="late_plan"):
+        ControlConfig(late_plan="skip")

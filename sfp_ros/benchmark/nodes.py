@@ -66,7 +66,7 @@ def node_run(probe: TopicProbe, logs: Path, rate: float, seconds: float,
     out = {"rate_hz": rate, **_stream_timing(stamps, rate, seconds),
            "node": {k: diag.get(k) for k in ("tick_ms_p50", "tick_ms_p99", "tick_ms_max",
                                              "compute_ms_p50", "compute_ms_p99",
-                                             "missed_ticks", "tick_late_ms_p99",
+                                             "missed_ticks", "late_plan_ticks", "tick_late_ms_p99",
                                              "tick_late_ms_max", "timing", "streamed")},
            "bridge_reflexes": bridge.get("reflexes"), "exit_codes": codes,
            "holds": sum(holds_between({}, diag).values()),  # a fresh node: all it had

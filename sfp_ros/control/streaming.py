@@ -11,7 +11,8 @@ Per tick:
                                   planned on a worker thread)
   chunk boundary               -> start the chunk from the measured state (state imitation)
                                   or the last command (action imitation); the finished
-                                  chunk's flow fades into the new one (chunk_start)
+                                  chunk's flow fades into the new one (chunk_start); a plan
+                                  still running goes on while that flow streams (late_plan)
   one next_action (one Euler sub-step for SFP) -> safety filter -> the setpoint to publish
 
 A reading that jumps faster than the arm can move, or an arm far from its last command, means
@@ -38,6 +39,7 @@ from sfp_ros.robot.observation_rule import ObservationRule, is_image_input, join
 
 
 CHUNK_STARTS = ("crossfade", "blend", "measured")
+LATE_PLANS = ("wait", "continue")
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,14 @@ class ControlConfig:
             up to whole ticks, less than one demo step) before the chunk boundary, on a
             worker thread, so the boundary tick costs little more than any other; 0 plans at
             the boundary.
+        late_plan: what a chunk boundary does while the plan made ahead is still running
+            (a planner slower than plan_ahead, or starved of the CPU). "wait": the boundary
+            tick waits for it, however long that is. "continue": the finished chunk's flow
+            streams on past its end (it is defined there: its horizon is t_pred) for up to
+            one demo step, and the chunk starts at the first tick its plan is ready; then it
+            waits. A tick never waits on a planner that needs less than plan_ahead plus one
+            demo step, but the stream depends on the planner's timing, so "wait" (the
+            default here) keeps an evaluation reproducible; policy_node runs "continue".
     """
 
     control_rate: float = 10.0
@@ -85,6 +95,7 @@ class ControlConfig:
     crossfade_actions: int = 4
     plan_ahead: float = 0.005
     prefetch: bool = False
+    late_plan: str = "wait"
 
     def __post_init__(self) -> None:
         for name in ("control_rate", "stale_timeout", "image_stale_timeout",
@@ -97,6 +108,8 @@ class ControlConfig:
         if self.chunk_start not in CHUNK_STARTS:
             raise ValueError(f"chunk_start must be one of {CHUNK_STARTS}, got "
                              f"{self.chunk_start!r}")
+        if self.late_plan not in LATE_PLANS:
+            raise ValueError(f"late_plan must be one of {LATE_PLANS}, got {self.late_plan!r}")
         if self.crossfade_actions < 1:
             raise ValueError(f"crossfade_actions must be >= 1, got {self.crossfade_actions}")
         if not (np.isfinite(self.plan_ahead) and self.plan_ahead >= 0):
@@ -148,6 +161,7 @@ class ControlStats:
     holds: int = 0  # number of separate holds
     clipped: int = 0
     rearms: int = 0
+    late_plan_ticks: int = 0  # streamed from the finished chunk while its successor's plan ran
     reasons: dict[str, int] = field(default_factory=dict)  # hold ticks by Hold.key
     started: dict[str, int] = field(default_factory=dict)  # separate holds by Hold.key
     rejected: dict[str, int] = field(default_factory=dict)  # unusable readings by input
@@ -221,6 +235,13 @@ class StreamingController:
             raise ValueError(f"crossfade_actions must be <= min(t_chunk, t_pred - t_chunk) = "
                              f"{longest} for this policy, got {config.crossfade_actions}")
         self._crossfade_ticks = config.crossfade_actions * config.substeps
+        self._late_limit = 0  # ticks a chunk boundary may wait for a late plan (late_plan)
+        if config.late_plan == "continue" and self._lead:
+            c = policy.config
+            past = (c.t_pred - c.t_chunk - policy.lead) * config.substeps  # the flow's tail
+            if config.chunk_start == "crossfade":
+                past -= self._crossfade_ticks  # what the crossfade needs of it after
+            self._late_limit = max(0, min(config.substeps - 1, past))
         self._planner = ThreadPoolExecutor(1, "sfp-plan") if self._lead else None
         self._plan: Future | None = None
         self.stats = ControlStats()
@@ -242,6 +263,8 @@ class StreamingController:
         self._offset: np.ndarray | None = None  # blended chunk start: command - measured
         self._chunk_tick = 0
         self._tail = None  # crossfade: the finished chunk's continuation (see chunk_start)
+        self._bridge = None  # that continuation while a late plan runs (see late_plan)
+        self._late_left = 0
         self.fault: Hold | None = None  # the robot stopped itself: hold until it is cleared
         if self.filter is not None:
             self.filter.forget()  # unknown pose until the first reading
@@ -355,14 +378,20 @@ class StreamingController:
                 return tick
             self._rearm(measured)
             obs_state, state, _ = self.rule.compose(values, self.command)  # the new command
-        i, lead = self._tick_index, self._lead
-        if i == 0 or (i + lead) % self.config.substeps == 0:  # a demo step's observation
-            self.history.push(obs_state, joined_image(values, self.rule.names))
-            if lead and i > 0 and (i + lead) % self._steps_per_chunk == 0:
-                self._plan = self._planner.submit(self._plan_chunk, _scheduling(),
-                                                  *self.history.tensors(self.policy.device))
-        self._tick_index += 1
-        action = self._next_action(state)
+        if self._plan_late():  # the boundary's tick count stays where it is meanwhile
+            self._late_left -= 1
+            self.stats.late_plan_ticks += 1
+            action = self._bridge()[0].double().cpu().numpy()
+        else:
+            i, lead = self._tick_index, self._lead
+            if i == 0 or (i + lead) % self.config.substeps == 0:  # a demo step's observation
+                self.history.push(obs_state, joined_image(values, self.rule.names))
+                if lead and i > 0 and (i + lead) % self._steps_per_chunk == 0:
+                    self._plan = self._planner.submit(
+                        self._plan_chunk, _scheduling(),
+                        *self.history.tensors(self.policy.device))
+            self._tick_index += 1
+            action = self._next_action(state)
         if self.filter is None:
             if not np.isfinite(action).all():
                 return self._hold(Hold(HoldReason.BAD_OUTPUT, "invalid policy output: "
@@ -377,6 +406,15 @@ class StreamingController:
         self.command = filtered.setpoint
         return Tick(filtered.setpoint, True, None, filtered.clipped)
 
+    def _plan_late(self) -> bool:
+        """At a chunk boundary whose plan is still running, with late_plan "continue":
+        whether this tick streams the finished chunk's flow instead of waiting."""
+        if self._plan is None or self._plan.done() or not self.policy.chunk_done:
+            return False
+        if self._bridge is None and self._late_limit:
+            self._bridge, self._late_left = self.policy.continuation(), self._late_limit
+        return self._bridge is not None and self._late_left > 0
+
     def _next_action(self, state: np.ndarray) -> np.ndarray:
         policy = self.policy
         if policy.chunk_done:
@@ -384,7 +422,8 @@ class StreamingController:
             start = torch.as_tensor(state if state_start else self.command,
                                     dtype=torch.float32, device=policy.device).unsqueeze(0)
             mode = self.config.chunk_start
-            self._tail = policy.continuation() if mode == "crossfade" else None
+            bridge, self._bridge = self._bridge, None  # streamed on while the plan ran
+            self._tail = (bridge or policy.continuation()) if mode == "crossfade" else None
             if mode == "crossfade" and self._tail is None:
                 mode = "blend"  # the first chunk: nothing to fade from
             self._offset = self.command - state if state_start and mode == "blend" else None
@@ -419,7 +458,7 @@ class StreamingController:
             self.stats.started[hold.key] = self.stats.started.get(hold.key, 0) + 1
         self.holding, self.hold, self._valid_ticks = True, hold, 0
         self.policy.clear_chunk()
-        self.history, self._plan, self._tail = None, None, None
+        self.history, self._plan, self._tail, self._bridge = None, None, None, None
         if lost_pose:
             self.command = None
             if self.filter is not None:
@@ -446,7 +485,7 @@ class StreamingController:
         self.command = start
         self.history = ObservationHistory(self.meta.obs_horizon, self.meta.uses_image)
         self.policy.clear_chunk()
-        self._tick_index, self._plan, self._tail = 0, None, None
+        self._tick_index, self._plan, self._tail, self._bridge = 0, None, None, None
         self.holding, self.hold = False, None
         self.stats.rearms += not self._first_start
         self._first_start = False

@@ -43,6 +43,8 @@ class PolicyNodeConfig:
             rearm_ticks, chunk_start, crossfade_actions, plan_ahead: the streaming
             controller's (ControlConfig's fields, defaults and documentation; control()
             passes them on by name).
+        late_plan: ControlConfig's, but "continue" here: a chunk boundary whose plan is
+            late streams the finished chunk's flow on rather than hold up the tick.
         timing: "deadline" (ticks at absolute steady-clock deadlines, messages handled in
             between in the same thread) or "timer" (an rclpy timer; always on sim time,
             where /clock drives the ticks).
@@ -105,6 +107,7 @@ class PolicyNodeConfig:
     chunk_start: str = ControlConfig.chunk_start
     crossfade_actions: int = ControlConfig.crossfade_actions
     plan_ahead: float = ControlConfig.plan_ahead
+    late_plan: str = "continue"
     timing: str = "deadline"
     spin_wait: float = SPIN_WAIT
     realtime_priority: int = 20

@@ -47,6 +47,7 @@ from sfp_ros.core.checkpoint import CheckpointError
 from sfp_ros.ros.conversions import (depth_to_array, image_to_array, positions_by_name,
                                      stamp_seconds, trajectory_message)
 from sfp_ros.nodes.policy_config import EXEC_METHODS, PolicyNodeConfig, check_checkpoint_matches
+from sfp_ros.nodes.message_wait import MessageWait
 from sfp_ros.policy.io import LoadedPolicy, load_policy, read_meta
 from sfp_ros.robot import topics
 from sfp_ros.robot.camera import CameraInput
@@ -477,7 +478,8 @@ class PolicyNode(LifecycleNode):
             s = controller.stats
             values.update({"hold_ticks": str(s.hold_ticks), "holds": str(s.holds),
                            "braking_setpoints": str(s.braking), "rearms": str(s.rearms),
-                           "safety_clipped": str(s.clipped)})
+                           "safety_clipped": str(s.clipped),
+                           "late_plan_ticks": str(s.late_plan_ticks)})
             values.update({f"hold.{k}": str(v) for k, v in s.reasons.items()})
             values.update({f"holds.{k}": str(v) for k, v in s.started.items()})
             values.update({f"rejected.{k}": str(v) for k, v in s.rejected.items()})
@@ -504,10 +506,6 @@ class CameraStream:
     delay_ms: deque = field(default_factory=lambda: deque(maxlen=300))
 
 
-def _spin_once(executor, timeout: float) -> None:
-    executor.spin_once(timeout_sec=timeout)
-
-
 def main(argv: list[str] | None = None) -> int:
     # our own SIGINT / SIGTERM handling: the executor finishes the callback it is in, then
     # the node shuts down (rclpy's handler invalidates the context under a running callback)
@@ -526,7 +524,7 @@ def main(argv: list[str] | None = None) -> int:
                 code = 1
             elif node.trigger_activate() != TransitionCallbackReturn.SUCCESS:
                 code = 1
-        idle = partial(_spin_once, executor)
+        idle = MessageWait(node, executor, lambda: node._subs)
         while code == 0 and not stop and rclpy.ok():
             if node.loop is not None:  # active on the deadline loop: ticks between messages
                 node.loop.turn(idle)

@@ -137,6 +137,7 @@ class Policy(nn.Module):
         raise NotImplementedError
 
     defer_steps = False  # True: the control loop calls prefetch() between its ticks
+    lead = 0  # actions of its horizon a chunk spends before its first command (SFP's lead)
 
     def prefetch(self) -> bool:
         """Work the next ticks would do that can run now, between ticks (SFP with

@@ -1,0 +1,89 @@
+"""Waiting for a node's messages between control ticks, with one wait set kept across waits.
+
+rclpy's spin_once(timeout) builds a wait set in Python on every call, and a timer for its
+timeout: 0.13 ms of policy_node's 1 ms period at 1 kHz, on every wait, though most waits at
+1 kHz see no message (joint states come at 100-1000 Hz, frames at 30). MessageWait waits on
+the node's own entities in a wait set it keeps. A message for one of the subscriptions it is
+given goes to that subscription's callback directly; anything else ready (a request, a
+response, a timer) is handed to the executor (spin_once(0): its wait set, its rules).
+
+A callback that becomes ready less than DISPATCH_RESERVE before the end of the wait (the
+next tick's deadline) runs after that tick instead: a camera frame's callbacks take ~0.5 ms,
+half a 1 kHz period. A wait of 0 (the deadline loop's one idle call between two ticks that
+ran late) always runs one, so messages are never starved.
+
+Waitables (QoS event handlers) and guard conditions are not waited on (a wait would consume
+a guard's trigger before the executor saw it); they are handled on the next hand-over, and
+no wait is longer than the deadline loop's IDLE_CHUNK.
+"""
+from __future__ import annotations
+
+import time
+from typing import Callable, Sequence
+
+from rclpy.executors import Executor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.subscription import Subscription
+
+DISPATCH_RESERVE = 3e-4  # s
+HANDED_OVER = ("timer", "client", "service")
+
+
+class MessageWait:
+    """wait(timeout): until a message, request, response or timer of ``node`` is ready or
+    ``timeout`` s have passed; then its callback runs (see DISPATCH_RESERVE). ``direct()``:
+    the subscriptions of ``node`` whose callback takes the message alone, taken here (asked
+    again whenever the node's entities change)."""
+
+    def __init__(self, node: Node, executor: Executor,
+                 direct: Callable[[], Sequence[Subscription]] = tuple) -> None:
+        self._node, self._executor, self._lookup = node, executor, direct
+        self._direct: tuple[Subscription, ...] = ()
+        self._entities: tuple | None = None
+        self._wait_set = None
+
+    def _current(self):
+        """The wait set, rebuilt when the node's entities changed (configure, cleanup)."""
+        node = self._node
+        entities = (tuple(node.subscriptions), tuple(node.timers), tuple(node.clients),
+                    tuple(node.services))
+        if entities != self._entities:
+            self._entities, self._direct = entities, tuple(self._lookup())
+            subscriptions, timers, clients, services = (len(e) for e in entities)
+            self._wait_set = _rclpy.WaitSet(subscriptions, 0, timers, clients, services, 0,
+                                            node.context.handle)
+        return self._wait_set
+
+    def __call__(self, timeout: float) -> None:
+        end = time.monotonic() + timeout
+        wait_set = self._current()
+        subscriptions, timers, clients, services = self._entities
+        wait_set.clear_entities()
+        for sub in subscriptions:
+            wait_set.add_subscription(sub.handle)
+        for timer in timers:
+            wait_set.add_timer(timer.handle)
+        for client in clients:
+            wait_set.add_client(client.handle)
+        for service in services:
+            wait_set.add_service(service.handle)
+        wait_set.wait(max(0, int(timeout * 1e9)))
+        ready = set(wait_set.get_ready_entities("subscription"))
+        other = any(wait_set.get_ready_entities(kind) for kind in HANDED_OVER)
+        for sub in self._direct:
+            if sub.handle.pointer in ready:
+                if self._late(timeout, end):
+                    return
+                ready.discard(sub.handle.pointer)
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is not None:
+                    sub.callback(taken[0])
+                    timeout = 1.0  # one ran: a wait of 0 may stop here too
+        if (ready or other) and not self._late(timeout, end):
+            self._executor.spin_once(timeout_sec=0.0)
+
+    @staticmethod
+    def _late(timeout: float, end: float) -> bool:
+        """Too close to the deadline for a callback (a wait of 0 always gets one)."""
+        return timeout > 0 and end - time.monotonic() < DISPATCH_RESERVE
