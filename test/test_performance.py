@@ -72,3 +72,22 @@ def test_the_training_section_times_each_phase_of_a_real_image_step(monkeypatch)
                "batch_size": 64, "steps": 2, "data": "Push-T"}
     text = "\n".join(_training({"training": section}))
     assert "| sfp_action | 1 thread |" in text and "torchrun, 2 processes" in text
+
+
+def test_repeated_node_runs_and_the_camera_boundaries_render():
+    from sfp_ros.benchmark.markdown import _camera_ticks, _nodes
+    run = {"rate_hz": 1000.0, "setpoints": 9990, "published_fraction": 0.999, "missed": 10,
+           "missed_fraction": 0.001, "jitter_ms_p50": 0.05, "jitter_ms_p99": 0.5,
+           "interval_ms_max": 4.2, "bridge_reflexes": "0",
+           "node": {"tick_ms_p50": "0.4", "tick_ms_p99": "0.7", "missed_ticks": "12",
+                    "tick_late_ms_p99": "0.6"}}
+    row = {**run, "runs": [{"published_fraction": 0.999, "interval_ms_max": 4.2},
+                           {"published_fraction": 0.991, "interval_ms_max": 7.5}]}
+    text = "\n".join(_nodes({"nodes": [row]}))
+    assert "| 99.90%, 4.2 ms; 99.10%, 7.5 ms |" in text and "median of its runs" in text
+    assert "| one run |" in "\n".join(_nodes({"nodes": [run]}))
+    ticks = {"late_plan": "continue", "boundaries": 12, "late_plan_ticks": 40,
+             "boundary_tick": {"p50": 0.4, "p99": 1.2, "max": 1.3}, "tick": {"p99": 0.5},
+             "missed": 3}
+    assert "| continue | 12 | 40 | 0.400 | 1.200 | 1.300 | 0.500 | 3 |" in \
+        "\n".join(_camera_ticks([ticks]))

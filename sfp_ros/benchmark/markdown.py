@@ -59,7 +59,25 @@ def _ticks(results: dict[str, Any]) -> list[str]:
             f"{row['rate_hz']:g} Hz {row['tick']['p99'] / floor:.1f}x"
             for row in results["ticks"]), ""]
     lines.append("")
+    if "camera_ticks" in results:
+        lines += _camera_ticks(results["camera_ticks"])
     return lines
+
+
+def _camera_ticks(rows: list[dict[str, Any]]) -> list[str]:
+    lines = ["### The camera checkpoint at 1 kHz: a chunk boundary while its plan runs", "",
+             "policy_node's default checkpoint, a frame every 33 ms; the next chunk's two "
+             "frames are encoded on the planner thread from plan_ahead before the boundary. "
+             "late_plan wait: the boundary tick waits for that plan; continue (policy_node's "
+             "default): the finished chunk's flow streams on until it is ready.", "",
+             "| late_plan | boundaries | ticks streamed while a plan ran | boundary tick p50 "
+             "| p99 | max | tick p99 | missed ticks |", "|---|---|---|---|---|---|---|---|"]
+    for row in rows:
+        b = row["boundary_tick"]
+        lines.append(f"| {row['late_plan']} | {row['boundaries']} | "
+                     f"{row['late_plan_ticks']} | {_f(b['p50'])} | {_f(b['p99'])} | "
+                     f"{_f(b['max'])} | {_f(row['tick']['p99'])} | {row['missed']} |")
+    return lines + [""]
 
 
 def _after_publish(row: dict[str, Any]) -> str:
@@ -82,7 +100,8 @@ def _nodes(results: dict[str, Any]) -> list[str]:
               f"granted), {conf.get('timing')} timing.", "",
               "| rate | setpoints | published | missed | jitter p50 | jitter p99 | "
               "longest interval | node tick p50 | p99 | node missed | node late p99 | "
-              "reflexes |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "reflexes | every run: published, longest interval |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in results["nodes"]:
         n = row["node"]
         lines.append(
@@ -91,9 +110,20 @@ def _nodes(results: dict[str, Any]) -> list[str]:
             f"({100 * row['missed_fraction']:.3f}%) | {_f(row['jitter_ms_p50'])} | "
             f"{_f(row['jitter_ms_p99'])} | {_f(row['interval_ms_max'], 1)} | "
             f"{n.get('tick_ms_p50')} | {n.get('tick_ms_p99')} | {n.get('missed_ticks')} | "
-            f"{n.get('tick_late_ms_p99')} | {row['bridge_reflexes']} |")
+            f"{n.get('tick_late_ms_p99')} | {row['bridge_reflexes']} | {_runs(row)} |")
+    if any("runs" in row for row in results["nodes"]):
+        lines += ["", "Each row is the median of its runs by the share published (a 2-core "
+                  "VM's worst second differs from run to run); the last column lists every "
+                  "run."]
     lines.append("")
     return lines
+
+
+def _runs(row: dict[str, Any]) -> str:
+    if "runs" not in row:  # a run from before the repeats
+        return "one run"
+    return "; ".join(f"{100 * r['published_fraction']:.2f}%, {r['interval_ms_max']:.1f} ms"
+                     for r in row["runs"])
 
 
 def _boundaries(results: dict[str, Any]) -> list[str]:

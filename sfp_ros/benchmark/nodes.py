@@ -77,6 +77,26 @@ def node_run(probe: TopicProbe, logs: Path, rate: float, seconds: float,
     return out
 
 
+NODE_REPEATS = 3  # runs a rate: a 2-core VM's worst second differs from run to run
+
+
+def repeated(probe: TopicProbe, logs: Path, rate: float, seconds: float, repeats: int
+             ) -> dict[str, Any]:
+    """node_run ``repeats`` times: the median run (by share of ticks published) and, in
+    "runs", what each run published, its longest interval and the node's missed ticks."""
+    runs = []
+    for _ in range(repeats):
+        run = node_run(probe, logs, rate, seconds)
+        for stream in ("positions", "arm", "arm_stamps"):
+            run.pop(stream)
+        runs.append(run)
+    ranked = sorted(runs, key=lambda r: r["published_fraction"])
+    return {**ranked[len(ranked) // 2],
+            "runs": [{"published_fraction": r["published_fraction"],
+                      "interval_ms_max": r["interval_ms_max"],
+                      "node_missed_ticks": r["node"].get("missed_ticks")} for r in runs]}
+
+
 def _activate_once_heard(probe: TopicProbe) -> None:
     """Configure policy_node, wait until the probe has discovered its setpoint publisher
     (a reliable stream loses what is published before the reader is matched), activate."""

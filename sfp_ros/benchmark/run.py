@@ -34,6 +34,8 @@ def run(sections: tuple[str, ...], quick: bool, logs: Path) -> dict[str, Any]:
         from sfp_ros.benchmark.ticks import controller_ticks
         results["ticks"] = [controller_ticks(rate, seconds * max(scale, 0.2)) for rate, seconds
                             in ((10.0, 20.0), (100.0, 20.0), (500.0, 10.0), (1000.0, 10.0))]
+        results["camera_ticks"] = [controller_ticks(1000.0, 10.0 * max(scale, 0.3), True, mode)
+                                   for mode in ("wait", "continue")]
     if "interfaces" in sections:
         from sfp_ros.benchmark.interfaces import interface_runs
         results["interfaces"] = interface_runs(logs / "interfaces", 3 if quick else 20)
@@ -55,13 +57,11 @@ def run(sections: tuple[str, ...], quick: bool, logs: Path) -> dict[str, Any]:
         try:
             if "startup" in sections:
                 results["startup"] = nodes.startup_runs(probe, logs, 2 if quick else 5)
-            if "nodes" in sections:  # 10 000 ticks at each rate
-                runs = [nodes.node_run(probe, logs, rate, 10000 / rate * scale)
-                        for rate in (100.0, 500.0, 1000.0)]
-                for r in runs:
-                    for stream in ("positions", "arm", "arm_stamps"):
-                        r.pop(stream)
-                results["nodes"] = runs
+            if "nodes" in sections:  # 10 000 ticks at each rate, NODE_REPEATS runs each
+                results["nodes"] = [
+                    nodes.repeated(probe, logs, rate, 10000 / rate * scale,
+                                   1 if quick else nodes.NODE_REPEATS)
+                    for rate in (100.0, 500.0, 1000.0)]
                 results["nodes_config"] = nodes.nodes_configuration()
             if "boundaries" in sections:
                 results["boundaries"] = {

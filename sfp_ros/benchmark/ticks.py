@@ -1,6 +1,9 @@
 """Section `ticks`: the streaming controller's tick (ROS-free) at 10 Hz - 1 kHz, paced by
 policy_node's deadline loop; chunk-boundary ticks apart, the safety filter's share, and the
-work policy_node does after publishing (prefetch: above 100 Hz, SFP's next Euler step)."""
+work policy_node does after publishing (prefetch: above 100 Hz, SFP's next Euler step).
+Then the camera checkpoint policy_node runs by default, at 1 kHz: its next chunk's plan (two
+frames encoded) takes longer than plan_ahead on the worker, and each late_plan decides what
+the boundary tick does meanwhile."""
 from __future__ import annotations
 
 import time
@@ -13,20 +16,29 @@ from sfp_ros.benchmark.common import FEATURES, ms, shipped
 from sfp_ros.robot.fr3 import ARM_DOF
 
 
-def controller_ticks(rate: float, seconds: float) -> dict[str, Any]:
+def controller_ticks(rate: float, seconds: float, camera: bool = False,
+                     late_plan: str = "wait") -> dict[str, Any]:
     """The node's per-tick work without DDS, paced by the node's deadline loop (so the
     planner thread and the sleeps between ticks are as in policy_node), on an arm that
-    follows every setpoint."""
+    follows every setpoint; camera: the shipped camera checkpoint, a new frame every 33 ms."""
     from sfp_ros.control.deadline import DeadlineLoop
     from sfp_ros.control.streaming import ControlConfig, StreamingController
     from sfp_ros.control.deadline import SPIN_WAIT
     from sfp_ros.robot.fr3 import FINGER_MAX, FR3ObservationRule, START_POSE, default_limits
-    loaded = shipped()
+    from sfp_ros.robot.observation_rule import IMAGE
+    loaded = shipped_camera() if camera else shipped()
     meta = loaded.meta
-    config = ControlConfig(control_rate=rate, substeps=meta.substeps(rate), prefetch=True)
-    controller = StreamingController(loaded.policy, meta,
-                                     FR3ObservationRule(meta.observed_features, None), config,
-                                     default_limits())
+    config = ControlConfig(control_rate=rate, substeps=meta.substeps(rate), prefetch=True,
+                           late_plan=late_plan)
+    rule = FR3ObservationRule(meta.observed_features, meta.image_size, meta.image_channels,
+                              None, meta.camera_names)
+    controller = StreamingController(loaded.policy, meta, rule, config, default_limits())
+    frame = None
+    if camera:
+        height, width = meta.image_size
+        frame = np.random.default_rng(0).integers(0, 256, (height, width, meta.image_channels),
+                                                  dtype=np.uint8)
+    frame_every = max(1, round(rate / 30.0))
     controller.reset(0)
     controller.filter = timed = _TimedFilter(controller.filter)
     per_chunk = loaded.policy.config.t_chunk * config.substeps
@@ -37,7 +49,11 @@ def controller_ticks(rate: float, seconds: float) -> dict[str, Any]:
         i = state["i"]
         now = 100.0 + i / rate
         controller.update("joint_states", state["q"].copy(), now, now)
-        controller.update("features", FEATURES, now, now)
+        if frame is not None:
+            if i % frame_every == 0:
+                controller.update(IMAGE, frame, now, now)
+        else:
+            controller.update("features", FEATURES, now, now)
         with torch.inference_mode():
             result = controller.tick(now)
         if result.setpoint is None:
@@ -63,7 +79,16 @@ def controller_ticks(rate: float, seconds: float) -> dict[str, Any]:
             "filter": ms(timed.seconds[skip:]), "clipped": controller.stats.clipped,
             "prefetch": ms(prefetched or [0.0]), "prefetch_share": len(prefetched) / len(ticks),
             "lead_ticks": config.lead_ticks, "missed": loop.stats.missed,
-            "late": ms(list(loop.stats.lateness))}
+            "late": ms(list(loop.stats.lateness)), "camera": camera, "late_plan": late_plan,
+            "late_plan_ticks": controller.stats.late_plan_ticks,
+            "boundaries": len(boundary) - 1}
+
+
+def shipped_camera():
+    """The camera checkpoint policy_node runs by default."""
+    from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
+    from sfp_ros.policy.io import load_policy
+    return load_policy(SHIPPED_CHECKPOINT)
 
 
 class _TimedFilter:
