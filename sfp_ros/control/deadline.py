@@ -6,8 +6,8 @@ clock, whatever happened before; a tick that cannot start before its successor i
 skipped and counted as missed (never run late twice), so the stream keeps its time grid.
 
 The loop runs in the caller's thread and hands its idle time to `idle(timeout)` (policy_node
-passes its executor's spin_once, so messages are handled between ticks in the same thread:
-no second Python thread competes for the GIL with the tick). A sleep or wait wakes 0.1-0.8
+passes its MessageWait, so messages are handled between ticks in the same thread: no second
+Python thread competes for the GIL with the tick). A sleep or wait wakes 0.1-0.8
 ms late on a loaded or virtual machine, so the last `spin` seconds before a deadline are
 busy-waited (a small share of a core at 100 Hz, most of one at 1 kHz). idle(0) is still
 called once between two ticks whose gap is all spin window, so messages are never starved.
