@@ -11,8 +11,10 @@ def test_timing_counts_each_period_a_gap_covers_and_the_jitter():
     stamps = list(np.arange(100) * 0.01)
     del stamps[50:52]  # two ticks lost: one 30 ms interval
     stamps[10] += 0.0004  # one late tick: jitter 0.4 ms on two intervals
-    t = timing(np.array(stamps), 0.01, expected=100)
+    t = timing(np.array(stamps), 0.01)
     assert t["missed"] == 2 and t["setpoints"] == 98
+    # of the ticks between the first setpoint and the last: however long the listener
+    # listened around them (a sleep that overran read 100.8% published)
     assert t["published_fraction"] == pytest.approx(0.98)
     assert t["interval_ms_max"] == pytest.approx(30.0)
     assert t["jitter_ms_p50"] == pytest.approx(0.0, abs=1e-9)

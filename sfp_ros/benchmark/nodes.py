@@ -63,7 +63,7 @@ def node_run(probe: TopicProbe, logs: Path, rate: float, seconds: float,
     finally:
         codes = _stop_nodes(procs)
     stamps = np.array([s.stamp for s in stream])
-    out = {"rate_hz": rate, **_stream_timing(stamps, rate, seconds),
+    out = {"rate_hz": rate, **_stream_timing(stamps, rate),
            "node": {k: diag.get(k) for k in ("tick_ms_p50", "tick_ms_p99", "tick_ms_max",
                                              "compute_ms_p50", "compute_ms_p99",
                                              "missed_ticks", "late_plan_ticks", "tick_late_ms_p99",
@@ -128,9 +128,9 @@ def nodes_configuration() -> dict[str, Any]:
             "realtime_priority": policy["realtime_priority"], "timing": policy["timing"]}
 
 
-def _stream_timing(stamps: np.ndarray, rate: float, seconds: float) -> dict[str, Any]:
+def _stream_timing(stamps: np.ndarray, rate: float) -> dict[str, Any]:
     from sfp_ros.evaluation.stream_metrics import timing
-    return timing(stamps, 1.0 / rate, expected=int(round(seconds * rate)))
+    return timing(stamps, 1.0 / rate)
 
 
 def boundary_runs(probe: TopicProbe, logs: Path, seconds: float,

@@ -10,10 +10,11 @@ from sfp_ros.robot.fr3 import DDDQ_MAX, DDQ_MAX, DQ_MAX
 from sim_bridge.core.reflex import INTERFACE_KINDS, ReflexMonitor
 
 
-def timing(stamps: np.ndarray, period: float, expected: int | None = None) -> dict[str, float]:
+def timing(stamps: np.ndarray, period: float) -> dict[str, float]:
     """Publish stamps (s) of consecutive setpoints at a nominal period: a missed tick is an
     interval over 1.5 periods (counted once per period it covers); jitter is
-    |interval - period|."""
+    |interval - period|; published_fraction: setpoints over the ticks from the first to the
+    last (not over the time the listener listened, which a late wake-up stretches)."""
     stamps = np.sort(np.asarray(stamps, dtype=np.float64))
     intervals = np.diff(stamps)
     if intervals.size == 0:
@@ -25,9 +26,8 @@ def timing(stamps: np.ndarray, period: float, expected: int | None = None) -> di
            "missed_fraction": missed / max(1, stamps.size + missed),
            "jitter_ms_p50": float(np.percentile(jitter, 50)),
            "jitter_ms_p99": float(np.percentile(jitter, 99)),
-           "interval_ms_max": float(intervals.max() * 1e3)}
-    if expected is not None:
-        out["published_fraction"] = stamps.size / expected
+           "interval_ms_max": float(intervals.max() * 1e3),
+           "published_fraction": stamps.size / (round((stamps[-1] - stamps[0]) / period) + 1)}
     return out
 
 
