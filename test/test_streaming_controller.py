@@ -434,5 +434,14 @@ def test_a_late_plan_is_bridged_by_the_finished_chunks_flow_for_up_to_one_demo_s
     assert np.abs(late_q[100:] - on_time[100:]).max() > 0  # the chunk began 5 ticks later
     _, capped = _late_plan_run(loaded, release_at=None)
     assert capped.sum() == 9 and capped[80:89].all(), np.nonzero(capped)  # then it waited
+    # a chunk method's plan is a trajectory timed from its boundary: it always waits
+    from sfp_ros.policy.base import ChunkPolicy
+    assert loaded.policy.late_start and not ChunkPolicy.late_start
+    loaded.policy.late_start = False
+    try:
+        _, timed = _late_plan_run(loaded, release_at=None)
+    finally:
+        del loaded.policy.late_start
+    assert timed.sum() == 0
     with pytest.raises(ValueError, match="late_plan"):
         ControlConfig(late_plan="skip")

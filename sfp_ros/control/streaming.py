@@ -82,6 +82,9 @@ class ControlConfig:
             waits. A tick never waits on a planner that needs less than plan_ahead plus one
             demo step, but the stream depends on the planner's timing, so "wait" (the
             default here) keeps an evaluation reproducible; policy_node runs "continue".
+            SFP only (Policy.late_start): a chunk method's plan is a trajectory timed from
+            its boundary, which a late start runs late (over DDS at 100 Hz DP-DDPM then
+            missed 363 ticks instead of 865, but moved the arm 1.5x rougher).
     """
 
     control_rate: float = 10.0
@@ -236,7 +239,7 @@ class StreamingController:
                              f"{longest} for this policy, got {config.crossfade_actions}")
         self._crossfade_ticks = config.crossfade_actions * config.substeps
         self._late_limit = 0  # ticks a chunk boundary may wait for a late plan (late_plan)
-        if config.late_plan == "continue" and self._lead:
+        if config.late_plan == "continue" and self._lead and policy.late_start:
             c = policy.config
             past = (c.t_pred - c.t_chunk - policy.lead) * config.substeps  # the flow's tail
             if config.chunk_start == "crossfade":

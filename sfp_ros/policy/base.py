@@ -138,6 +138,9 @@ class Policy(nn.Module):
 
     defer_steps = False  # True: the control loop calls prefetch() between its ticks
     lead = 0  # actions of its horizon a chunk spends before its first command (SFP's lead)
+    # whether a chunk may begin some ticks after its boundary, while the finished one goes on
+    # (late_plan): a chunk method's plan is a timed trajectory that would then run late
+    late_start = False
 
     def prefetch(self) -> bool:
         """Work the next ticks would do that can run now, between ticks (SFP with

@@ -27,6 +27,8 @@ DEFAULTS = {"sigma0": 0.4, "k": 10.0, "latent": False, "sigma1": 0.1, "substeps"
 
 
 class StreamingFlowPolicy(Policy):
+    late_start = True  # a chunk starts where the stream is (measured state or last command)
+
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         unknown = set(self.config.params) - set(DEFAULTS)
