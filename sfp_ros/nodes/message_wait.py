@@ -8,9 +8,11 @@ given goes to that subscription's callback directly; anything else ready (a requ
 response, a timer) is handed to the executor (spin_once(0): its wait set, its rules).
 
 A callback that becomes ready less than DISPATCH_RESERVE before the end of the wait (the
-next tick's deadline) runs after that tick instead: a camera frame's callbacks take ~0.5 ms,
-half a 1 kHz period. A wait of 0 (the deadline loop's one idle call between two ticks that
-ran late) always runs one, so messages are never starved.
+next tick's deadline) runs after that tick instead, and the wait sleeps out its time (a
+return at once would have the loop call again and again on a ready entity: CPU a SCHED_FIFO
+thread must not burn, or the kernel throttles it for 50 ms): a camera frame's callbacks
+take ~0.5 ms, half a 1 kHz period. A wait of 0 (the deadline loop's one idle call between
+two ticks that ran late) always runs one, so messages are never starved.
 
 Waitables (QoS event handlers) and guard conditions are not waited on (a wait would consume
 a guard's trigger before the executor saw it); they are handled on the next hand-over, and
@@ -74,14 +76,20 @@ class MessageWait:
         for sub in self._direct:
             if sub.handle.pointer in ready:
                 if self._late(timeout, end):
-                    return
+                    return self._sleep_until(end)
                 ready.discard(sub.handle.pointer)
                 taken = sub.handle.take_message(sub.msg_type, sub.raw)
                 if taken is not None:
                     sub.callback(taken[0])
                     timeout = 1.0  # one ran: a wait of 0 may stop here too
-        if (ready or other) and not self._late(timeout, end):
+        if ready or other:
+            if self._late(timeout, end):
+                return self._sleep_until(end)
             self._executor.spin_once(timeout_sec=0.0)
+
+    @staticmethod
+    def _sleep_until(end: float) -> None:
+        time.sleep(max(0.0, end - time.monotonic()))
 
     @staticmethod
     def _late(timeout: float, end: float) -> bool:
