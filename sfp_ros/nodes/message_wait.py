@@ -8,11 +8,12 @@ given goes to that subscription's callback directly; anything else ready (a requ
 response, a timer) is handed to the executor (spin_once(0): its wait set, its rules).
 
 A callback that becomes ready less than DISPATCH_RESERVE before the end of the wait (the
-next tick's deadline) runs after that tick instead, and the wait sleeps out its time (a
-return at once would have the loop call again and again on a ready entity: CPU a SCHED_FIFO
-thread must not burn, or the kernel throttles it for 50 ms): a camera frame's callbacks
-take ~0.5 ms, half a 1 kHz period. A wait of 0 (the deadline loop's one idle call between
-two ticks that ran late) always runs one, so messages are never starved.
+next tick's deadline) runs after that tick instead: a camera frame's callbacks take
+~0.5 ms, half a 1 kHz period. Meanwhile the wait sleeps to WAKE_MARGIN before its end and
+the loop polls the rest (returning at once on the ready entity would have the loop poll
+the whole reserve: CPU a SCHED_FIFO thread must not burn, or the kernel throttles it for
+50 ms; sleeping to the end wakes the tick late). A wait of 0 (the deadline loop's one
+idle call between two ticks that ran late) always runs one, so messages are never starved.
 
 Waitables (QoS event handlers) and guard conditions are not waited on (a wait would consume
 a guard's trigger before the executor saw it); they are handled on the next hand-over, and
@@ -29,6 +30,7 @@ from rclpy.node import Node
 from rclpy.subscription import Subscription
 
 DISPATCH_RESERVE = 3e-4  # s
+WAKE_MARGIN = 1.5e-4  # s: a sleep here wakes ~0.1 ms late at the median
 HANDED_OVER = ("timer", "client", "service")
 
 
@@ -89,7 +91,9 @@ class MessageWait:
 
     @staticmethod
     def _sleep_until(end: float) -> None:
-        time.sleep(max(0.0, end - time.monotonic()))
+        left = end - WAKE_MARGIN - time.monotonic()
+        if left > 0:
+            time.sleep(left)
 
     @staticmethod
     def _late(timeout: float, end: float) -> bool:
