@@ -53,6 +53,13 @@ def shipped():
     return load_policy(PRIVILEGED_CHECKPOINT)
 
 
+def shipped_camera():
+    """The camera checkpoint policy_node runs by default."""
+    from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
+    from sfp_ros.policy.io import load_policy
+    return load_policy(SHIPPED_CHECKPOINT)
+
+
 def busy(seconds: float) -> None:
     """Busy-wait (the CPU stays on this thread; caches age as they would between ticks)."""
     end = time.perf_counter() + seconds

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from sfp_ros.benchmark.common import FEATURES, ms, shipped
+from sfp_ros.benchmark.common import FEATURES, ms, shipped, shipped_camera
 from sfp_ros.robot.fr3 import ARM_DOF
 
 
@@ -82,13 +82,6 @@ def controller_ticks(rate: float, seconds: float, camera: bool = False,
             "late": ms(list(loop.stats.lateness)), "camera": camera, "late_plan": late_plan,
             "late_plan_ticks": controller.stats.late_plan_ticks,
             "boundaries": len(boundary) - 1}
-
-
-def shipped_camera():
-    """The camera checkpoint policy_node runs by default."""
-    from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
-    from sfp_ros.policy.io import load_policy
-    return load_policy(SHIPPED_CHECKPOINT)
 
 
 class _TimedFilter:

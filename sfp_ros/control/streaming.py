@@ -170,6 +170,11 @@ class ControlStats:
     rejected: dict[str, int] = field(default_factory=dict)  # unusable readings by input
 
 
+def _row(action: torch.Tensor) -> np.ndarray:
+    """A policy's (1, D) output as the float64 setpoint the filter takes."""
+    return action[0].double().cpu().numpy()
+
+
 def _fade_out(tick: int, span: int) -> float:
     """Half cosine from 1 (tick 0) to 0 (tick span): no slope at either end."""
     return 0.5 * (1.0 + math.cos(math.pi * tick / span))
@@ -384,7 +389,7 @@ class StreamingController:
         if self._plan_late():  # the boundary's tick count stays where it is meanwhile
             self._late_left -= 1
             self.stats.late_plan_ticks += 1
-            action = self._bridge()[0].double().cpu().numpy()
+            action = _row(self._bridge())
         else:
             i, lead = self._tick_index, self._lead
             if i == 0 or (i + lead) % self.config.substeps == 0:  # a demo step's observation
@@ -436,12 +441,12 @@ class StreamingController:
                 policy.begin_planned(plan, start)
             else:
                 policy.begin_chunk(*self.history.tensors(policy.device), start)
-        action = policy.next_action()[0].double().cpu().numpy()
+        action = _row(policy.next_action())
         self._chunk_tick += 1
         if self._offset is not None:
             action = action + _fade_out(self._chunk_tick, self._steps_per_chunk) * self._offset
         if self._tail is not None:
-            old = self._tail()[0].double().cpu().numpy()
+            old = _row(self._tail())
             fade = _fade_out(self._chunk_tick, self._crossfade_ticks + 1)
             action = fade * old + (1.0 - fade) * action
             if self._chunk_tick == self._crossfade_ticks:

@@ -75,17 +75,18 @@ class MessageWait:
         wait_set.wait(max(0, int(timeout * 1e9)))
         ready = set(wait_set.get_ready_entities("subscription"))
         other = any(wait_set.get_ready_entities(kind) for kind in HANDED_OVER)
+        owed = timeout <= 0  # a wait of 0 runs one callback, however late
         for sub in self._direct:
             if sub.handle.pointer in ready:
-                if self._late(timeout, end):
+                if not owed and end - time.monotonic() < DISPATCH_RESERVE:
                     return self._sleep_until(end)
                 ready.discard(sub.handle.pointer)
                 taken = sub.handle.take_message(sub.msg_type, sub.raw)
                 if taken is not None:
                     sub.callback(taken[0])
-                    timeout = 1.0  # one ran: a wait of 0 may stop here too
+                    owed = False
         if ready or other:
-            if self._late(timeout, end):
+            if not owed and end - time.monotonic() < DISPATCH_RESERVE:
                 return self._sleep_until(end)
             self._executor.spin_once(timeout_sec=0.0)
 
@@ -94,8 +95,3 @@ class MessageWait:
         left = end - WAKE_MARGIN - time.monotonic()
         if left > 0:
             time.sleep(left)
-
-    @staticmethod
-    def _late(timeout: float, end: float) -> bool:
-        """Too close to the deadline for a callback (a wait of 0 always gets one)."""
-        return timeout > 0 and end - time.monotonic() < DISPATCH_RESERVE
