@@ -1,6 +1,7 @@
 """Push-T on the real expert demonstrations (Diffusion Policy's zarr store) and the paper's
 protocol: the data reads through the one dataset path, the evaluation draws the paper's test
 starts and scores them as Diffusion Policy does, and a short training beats chance."""
+import json
 import os
 from pathlib import Path
 
@@ -189,3 +190,31 @@ def test_the_table_puts_the_sfp_authors_score_beside_diffusion_policys_and_merge
     assert "(seeds 500-549), at most 200 steps, PD gains k_p 500" in text
     ddpm_line = next(line for line in text.splitlines() if line.startswith("| state | dp_ddpm"))
     assert "| 92.1 / 93.1 | 92.9 / 94.4 | - |" in ddpm_line  # not run on their protocol
+
+
+@needs_data
+def test_the_learning_curve_scores_every_checkpoint_against_its_epoch(tmp_path):
+    """Issue 26 item 3: every snapshot of a run scored by the table's own (cached)
+    evaluation, at epoch = steps x batch / windows, in a table and a plot."""
+    from sfp_ros.evaluation.pusht_table import evaluated, write_curves
+    out = tmp_path / "runs" / "state" / "sfp_state"
+    train(TrainConfig(data=str(STORE), out=str(out), variant="sfp_state", episodes=8,
+                      val_episodes=2, steps=20, save_every=10, batch_size=32, hidden_dim=32,
+                      tensorboard=False))
+    from sfp_ros.policy.io import load_policy
+    windows = load_policy(out / "policy.safetensors").meta.training["train_windows"]
+    assert 100 < windows < 5000  # 6 demonstrations' windows
+    rows = [{"protocol": "diffusion_policy", "observation": "state", "variant": "sfp_state",
+             "target": "state", "folder": str(out)}]
+    write_curves(rows, 1, tmp_path / "docs" / "pusht_curve")
+    made = json.loads((tmp_path / "docs" / "pusht_curve.json").read_text())
+    points = made["state"]["sfp_state"]
+    assert [p["step"] for p in points] == [10, 20]
+    assert points[1]["epoch"] == pytest.approx(20 * 32 / windows)
+    assert points[0]["epoch"] == pytest.approx(points[1]["epoch"] / 2)
+    final = evaluated(out / "policy.safetensors", "sfp_state",
+                      pusher.PROTOCOLS["diffusion_policy"], 1, {})
+    assert points[1]["score"] == final["score_mean"]  # the table's cached evaluation
+    text = (tmp_path / "docs" / "pusht_curve_state.md").read_text()
+    assert "| 20 |" in text and "95.1 / 96.0" in text
+    assert (tmp_path / "docs" / "pusht_curve_state.png").stat().st_size > 10_000

@@ -13,8 +13,10 @@ mean of the last ones is the stricter of the two), then latency measured for eve
 one pass at the end, one after another in this process (side by side). --merge keeps the
 rows of --out's json this run does not make (another protocol's, rows trained before), so
 both protocols' rows sit in one table, the SFP authors' score as a column beside Diffusion
-Policy's. Each checkpoint's evaluation is cached
-beside it (eval_<name>_....json): a re-run only adds.
+Policy's. --curve image also scores every snapshot of the image rows and writes their
+learning curve (<out>_curve_image.md / .png, <out>_curve.json: score against epochs,
+sfp_ros.evaluation.pusht_curve).
+Each checkpoint's evaluation is cached beside it (eval_<name>_....json): a re-run only adds.
 """
 from __future__ import annotations
 
@@ -28,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from sfp_ros.evaluation import pusht_curve
 from sfp_ros.evaluation.evaluate import EvalRun, evaluate_checkpoint
 from sfp_ros.policy.io import load_policy
 from sfp_ros.policy.train import TrainConfig
@@ -209,6 +212,30 @@ def markdown(rows: list[dict], snapshots: int, episodes: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+def write_curves(rows: list[dict], episodes: int, out: Path) -> None:
+    """Per observation kind, every row's score at each of its checkpoints against epochs."""
+    made: dict[str, dict] = {}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    for kind in dict.fromkeys(r["observation"] for r in rows):
+        curves, paper = {}, {}
+        for r in (r for r in rows if r["observation"] == kind):
+            protocol, spec = pusher.PROTOCOLS[r["protocol"]], variant(r["variant"])
+            curves[r["variant"]] = pusht_curve.curve(
+                Path(r["folder"]), lambda path, r=r, spec=spec, protocol=protocol: evaluated(
+                    path, r["variant"], protocol, episodes, spec.exec_params))
+            column = 2 if kind == "image" else (0 if r["target"] == "state" else 1)
+            paper[r["variant"]] = PAPER.get(r["variant"], ("", "", ""))[column]
+        made[kind] = curves
+        pusht_curve.plot(curves, {n: float(v.split(" /")[0]) / 100 for n, v in paper.items()
+                                  if v}, 0.8, out.with_name(f"{out.name}_{kind}.png"),
+                         f"Push-T, {kind} observation: score against epochs")
+        text = (f"Push-T learning curve, {kind} observation ({_protocol(rows[0])} protocol, "
+                f"{episodes} test episodes a checkpoint; score x100, its 95% interval): "
+                f"\n\n![]({out.name}_{kind}.png)\n\n" + pusht_curve.markdown(curves, paper))
+        out.with_name(f"{out.name}_{kind}.md").write_text(text)
+    out.with_suffix(".json").write_text(json.dumps(made, indent=1))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -224,6 +251,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("docs/pusht"))
     parser.add_argument("--merge", action="store_true",
                         help="keep the rows of --out's json that this run does not make")
+    parser.add_argument("--curve", nargs="*", default=[], metavar="OBSERVATION",
+                        help="score every snapshot of these observations' rows: the learning "
+                        "curve, <out>_curve_<observation>.md/.png and <out>_curve.json")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     rows = []
@@ -238,6 +268,9 @@ def main(argv: list[str] | None = None) -> int:
                             args.episodes))
             print(f"[pusht_table] {kind}/{name}: score {rows[-1]['score_mean_of_last']:.3f} "
                   f"/ {rows[-1]['score_best']:.3f} ({time.perf_counter() - start:.0f} s)")
+    if args.curve:
+        write_curves([r for r in rows if r["observation"] in args.curve], args.episodes,
+                     args.out.with_name(args.out.name + "_curve"))
     for r in rows:  # one pass, one process: latencies side by side
         r.update(latency(r, args.latency_episodes))
     made = args.out.with_suffix(".json")
