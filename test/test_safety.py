@@ -93,6 +93,31 @@ def test_outputs_keep_every_hard_limit_from_any_start_for_any_targets(
     _assert_invariants(q, rate, limits)
 
 
+@settings(max_examples=30, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(rate=st.floats(10.0, 1000.0),
+       kind=st.sampled_from(["garbage", "steps", "hold_start", "bang_bang", "walk"]),
+       seed=st.integers(0, 2 ** 32 - 1))
+def test_the_reach_kept_from_a_feasible_tick_gives_the_walls_recomputed_from_the_state(
+        rate, kind, seed):
+    """The fast path keeps the stopping reach of the state it moved to for the next tick's
+    walls (two reach evaluations a feasible tick instead of four): the outputs are
+    bit-identical to a filter that recomputes the walls from its state every tick."""
+    rng = np.random.default_rng(seed)
+    limits = _limits(CASES)
+    start = rng.uniform(limits.q_min, limits.q_max)
+    targets = _targets(rng, kind, start, STEPS)
+    kept, fresh = SafetyFilter(limits, 1.0 / rate), SafetyFilter(limits, 1.0 / rate)
+    for f in (kept, fresh):
+        f.reset(np.concatenate([start, [1.0]]))
+    for i, target in enumerate(targets):
+        fresh._reach = None  # recomputed from (q, v, a), as before the fast path kept it
+        setpoint = np.concatenate([target, [0.5]])
+        braking = i > STEPS - 20  # the last ticks brake: the hold's path
+        a, b = (kept.brake(), fresh.brake()) if braking else (kept(setpoint), fresh(setpoint))
+        assert np.array_equal(a.setpoint, b.setpoint) and a.clipped == b.clipped, i
+
+
 @pytest.mark.parametrize("rate", [10.0, 100.0, 1000.0])
 @pytest.mark.parametrize("margin,scale", [(0.1, 0.5), (0.05, 0.8)])  # fr3_real / sim yaml
 def test_a_start_inside_the_margin_band_glides_back_without_a_jump(rate, margin, scale):

@@ -101,7 +101,11 @@ def reach_high(q: np.ndarray, v: np.ndarray, a: np.ndarray, A: np.ndarray,
 
 def reach_low(q: np.ndarray, v: np.ndarray, a: np.ndarray, A: np.ndarray,
               J: np.ndarray) -> np.ndarray:
-    return -reach_high(-q, -v, -a, A, J)
+    """Lowest position reached when downward motion brakes: -reach_high(-q, -v, -a),
+    written out (it runs every tick)."""
+    peak = np.maximum(np.minimum(a, 0.0) ** 2 / (2 * J) - v, 0.0)
+    ramp = np.maximum(A - a, 0.0) / J
+    return q - peak * ramp - peak ** 2 / (2 * A)
 
 
 class SafetyFilter:
@@ -133,6 +137,7 @@ class SafetyFilter:
         self._gripper = float(np.clip(setpoint[n], 0.0, 1.0))
         self._stop: np.ndarray | None = None
         self._last_target: np.ndarray | None = None  # for the target stream's velocity
+        self._reach: tuple[np.ndarray, np.ndarray] | None = None  # (high, low) of this state
         # a start inside the margin band (or beyond a hard limit) walls the joint at its start
         self._wall_hi = np.maximum(self._hi, self._q)
         self._wall_lo = np.minimum(self._lo, self._q)
@@ -176,15 +181,17 @@ class SafetyFilter:
             raise RuntimeError("SafetyFilter.reset() must be called first")
         n = self.limits.dof
         clipped = []
-        target = np.clip(setpoint[:n], self._lo, self._hi)
+        # np.minimum / np.maximum, not np.clip: at 1 kHz the filter is half of a tick
+        target = np.minimum(np.maximum(setpoint[:n], self._lo), self._hi)
         if np.any(target != setpoint[:n]):
             clipped.append("position")
         self._stop = None
         previous, self._last_target = self._last_target, target
-        target_velocity = np.zeros(n) if previous is None else (target - previous) / self.dt
-        if self._step(target, target_velocity):
-            clipped.append("dynamics")
-        gripper = float(np.clip(setpoint[n], 0.0, 1.0))
+        if not self._exact(target):
+            target_velocity = np.zeros(n) if previous is None else (target - previous) / self.dt
+            if self._step(target, target_velocity):
+                clipped.append("dynamics")
+        gripper = min(max(float(setpoint[n]), 0.0), 1.0)
         if abs(gripper - setpoint[n]) > GRIPPER_TOLERANCE:
             clipped.append("gripper")
         self._gripper = gripper
@@ -199,16 +206,42 @@ class SafetyFilter:
             stop = np.where(v >= 0, reach_high(q, v, a, A, J), reach_low(q, v, a, A, J))
             self._stop = np.clip(stop, self._wall_lo, self._wall_hi)
             self._last_target = None
-        self._step(self._stop, np.zeros(self.limits.dof))
+        if not self._exact(self._stop):
+            self._step(self._stop, np.zeros(self.limits.dof))
         return FilterResult(setpoint=self.setpoint, clipped="")
+
+    def _shrink_walls(self) -> None:
+        """Walls shrink to where the joint can stop, never below the band."""
+        reach = self._reach
+        if reach is None:
+            q, v, a, A, J = self._q, self._v, self._a, self._A, self._J
+            reach = reach_high(q, v, a, A, J), reach_low(q, v, a, A, J)
+        self._reach = None
+        self._wall_hi = np.maximum(self._hi, np.minimum(self._wall_hi, reach[0]))
+        self._wall_lo = np.minimum(self._lo, np.maximum(self._wall_lo, reach[1]))
+
+    def _exact(self, target: np.ndarray) -> bool:
+        """Most ticks: move to the target itself if that meets every certificate (checked
+        directly, as `_step` would bound it); its stopping reach is kept for the next tick's
+        walls, so a feasible tick costs two reach evaluations, not four."""
+        self._shrink_walls()
+        q, v, a, dt, A, J, V = self._q, self._v, self._a, self.dt, self._A, self._J, self._V
+        exact = ((target - q) / dt - v) / dt
+        v1 = v + exact * dt
+        if not (np.all((np.abs(exact - a) <= J * dt) & (np.abs(exact) <= A))
+                and np.all(v1 + np.maximum(exact, 0.0) ** 2 / (2 * J) <= V)
+                and np.all(v1 - np.minimum(exact, 0.0) ** 2 / (2 * J) >= -V)):
+            return False
+        high, low = reach_high(target, v1, exact, A, J), reach_low(target, v1, exact, A, J)
+        if not (np.all(high <= self._wall_hi) and np.all(low >= self._wall_lo)):
+            return False
+        self._q, self._v, self._a, self._reach = target.copy(), v1, exact, (high, low)
+        return True
 
     def _step(self, target: np.ndarray, target_velocity: np.ndarray) -> bool:
         """Advance (q, v, a) towards target (moving at target_velocity); True if the target
-        could not be met exactly."""
+        could not be met exactly. Walls: `_shrink_walls` ran this tick."""
         q, v, a, dt, A, J, V = self._q, self._v, self._a, self.dt, self._A, self._J, self._V
-        # walls shrink to where the joint can stop, never below the band
-        self._wall_hi = np.maximum(self._hi, np.minimum(self._wall_hi, reach_high(q, v, a, A, J)))
-        self._wall_lo = np.minimum(self._lo, np.maximum(self._wall_lo, reach_low(q, v, a, A, J)))
 
         def high(a1):
             v1 = v + a1 * dt
@@ -222,12 +255,6 @@ class SafetyFilter:
         a_max = np.minimum(box_hi, _peak_velocity_inverse(V - v, dt, J))
         a_min = np.maximum(box_lo, -_peak_velocity_inverse(V + v, dt, J))
         exact = ((target - q) / dt - v) / dt
-        # most ticks: the target itself meets every certificate (the bounds below would
-        # only be searched for what this checks directly)
-        if np.all((exact >= a_min) & (exact <= a_max)) and \
-                np.all(high(exact) <= self._wall_hi) and np.all(low(exact) >= self._wall_lo):
-            self._q, self._v, self._a = target.copy(), v + exact * dt, exact
-            return False
         a_max = _largest_below(high, self._wall_hi, box_lo, a_max)
         a_min = -_largest_below(lambda x: -low(-x), -self._wall_lo, -box_hi, -a_min)
         conflict = a_min > a_max  # cannot happen from a certified state; brake if it does
