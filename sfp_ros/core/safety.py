@@ -94,18 +94,22 @@ def reach_high(q: np.ndarray, v: np.ndarray, a: np.ndarray, A: np.ndarray,
     The acceleration falls from a to -A in (a + A) / J; the velocity meanwhile peaks at
     v + max(a, 0)^2 / 2J at most; then the joint decelerates at A.
     """
-    peak = np.maximum(v + np.maximum(a, 0.0) ** 2 / (2 * J), 0.0)
-    ramp = np.maximum(a + A, 0.0) / J
-    return q + peak * ramp + peak ** 2 / (2 * A)
+    return q + _braking_distance(v + np.maximum(a, 0.0) ** 2 / (2 * J), a + A, A, J)
 
 
 def reach_low(q: np.ndarray, v: np.ndarray, a: np.ndarray, A: np.ndarray,
               J: np.ndarray) -> np.ndarray:
     """Lowest position reached when downward motion brakes: -reach_high(-q, -v, -a),
     written out (it runs every tick)."""
-    peak = np.maximum(np.minimum(a, 0.0) ** 2 / (2 * J) - v, 0.0)
-    ramp = np.maximum(A - a, 0.0) / J
-    return q - peak * ramp - peak ** 2 / (2 * A)
+    return q - _braking_distance(np.minimum(a, 0.0) ** 2 / (2 * J) - v, A - a, A, J)
+
+
+def _braking_distance(peak: np.ndarray, ramp: np.ndarray, A: np.ndarray,
+                      J: np.ndarray) -> np.ndarray:
+    """How far a joint goes braking from velocity peak (clipped at rest) while its
+    acceleration ramps down by ``ramp`` at J, then at deceleration A."""
+    peak = np.maximum(peak, 0.0)
+    return peak * (np.maximum(ramp, 0.0) / J) + peak ** 2 / (2 * A)
 
 
 class SafetyFilter:
@@ -183,7 +187,7 @@ class SafetyFilter:
         clipped = []
         # np.minimum / np.maximum, not np.clip: at 1 kHz the filter is half of a tick
         target = np.minimum(np.maximum(setpoint[:n], self._lo), self._hi)
-        if np.any(target != setpoint[:n]):
+        if (target != setpoint[:n]).any():
             clipped.append("position")
         self._stop = None
         previous, self._last_target = self._last_target, target
@@ -223,17 +227,20 @@ class SafetyFilter:
     def _exact(self, target: np.ndarray) -> bool:
         """Most ticks: move to the target itself if that meets every certificate (checked
         directly, as `_step` would bound it); its stopping reach is kept for the next tick's
-        walls, so a feasible tick costs two reach evaluations, not four."""
+        walls, so a feasible tick costs two reach evaluations, not four. The velocity
+        certificates' peaks are the reaches' own (bit-identical to reach_high / reach_low)."""
         self._shrink_walls()
         q, v, a, dt, A, J, V = self._q, self._v, self._a, self.dt, self._A, self._J, self._V
         exact = ((target - q) / dt - v) / dt
         v1 = v + exact * dt
-        if not (np.all((np.abs(exact - a) <= J * dt) & (np.abs(exact) <= A))
-                and np.all(v1 + np.maximum(exact, 0.0) ** 2 / (2 * J) <= V)
-                and np.all(v1 - np.minimum(exact, 0.0) ** 2 / (2 * J) >= -V)):
+        up = v1 + np.maximum(exact, 0.0) ** 2 / (2 * J)  # peak velocity braking upwards
+        down = np.minimum(exact, 0.0) ** 2 / (2 * J) - v1  # and downwards
+        if not ((np.abs(exact - a) <= J * dt) & (np.abs(exact) <= A) & (up <= V)
+                & (down <= V)).all():
             return False
-        high, low = reach_high(target, v1, exact, A, J), reach_low(target, v1, exact, A, J)
-        if not (np.all(high <= self._wall_hi) and np.all(low >= self._wall_lo)):
+        high = target + _braking_distance(up, exact + A, A, J)
+        low = target - _braking_distance(down, A - exact, A, J)
+        if not ((high <= self._wall_hi) & (low >= self._wall_lo)).all():
             return False
         self._q, self._v, self._a, self._reach = target.copy(), v1, exact, (high, low)
         return True
