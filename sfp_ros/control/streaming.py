@@ -171,8 +171,9 @@ class ControlStats:
 
 
 def _row(action: torch.Tensor) -> np.ndarray:
-    """A policy's (1, D) output as the float64 setpoint the filter takes."""
-    return action[0].double().cpu().numpy()
+    """A policy's (1, D) output as the float64 setpoint the filter takes (widened in numpy:
+    half the cost of three tensor ops, every tick)."""
+    return action.cpu().numpy()[0].astype(np.float64)
 
 
 def _fade_out(tick: int, span: int) -> float:

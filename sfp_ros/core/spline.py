@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from typing import Callable
 
+import torch
 from torch import Tensor
 
 MAX_EULER_SUBSTEPS = 10  # Euler steps per demo action at most (100 Hz at a 10 Hz demo rate)
@@ -47,14 +48,15 @@ class SplineStream:
         self._points: list[Tensor] = [start]  # p_n-1 (once known), p_n, p_n+1, p_n+2
         self._segments = steps  # segments not yet begun
         self._tick = ticks  # ticks done in the current segment (none begun yet)
-        self._coefficients: tuple[Tensor, Tensor, Tensor, Tensor] | None = None
+        self._s = torch.arange(1, ticks + 1, dtype=torch.float64) / ticks
+        self._values: Tensor | None = None  # the current segment's ticks (ticks, B, D)
 
     def _segment(self) -> None:
         """The next segment's cubic c0 + c1 s + c2 s^2 + c3 s^3, s in [0, 1]."""
         if self._segments == 0:
             raise RuntimeError("the stream's Euler steps are used up")
         points = self._points
-        if self._coefficients is None:  # the first: extend the start linearly backwards
+        if self._values is None:  # the first: extend the start linearly backwards
             points.append(self._next())
             points.insert(0, 2 * points[0] - points[1])
         else:
@@ -67,8 +69,11 @@ class SplineStream:
             else:
                 points.append(self._next() if self._left else 2 * points[2] - points[1])
         p0, p1, p2, p3 = points
-        self._coefficients = ((p0 + 4 * p1 + p2) / 6, (p2 - p0) / 2, (p0 + p2) / 2 - p1,
-                              (p3 - p0) / 6 + (p1 - p2) / 2)
+        c0, c1, c2, c3 = ((p0 + 4 * p1 + p2) / 6, (p2 - p0) / 2, (p0 + p2) / 2 - p1,
+                          (p3 - p0) / 6 + (p1 - p2) / 2)
+        # the segment's ticks at once (s = 1/ticks .. 1): six ops a segment, not a tick
+        s = self._s.to(device=p0.device, dtype=p0.dtype).reshape(-1, *([1] * p0.dim()))
+        self._values = c0 + s * (c1 + s * (c2 + s * c3))
         self._segments -= 1
         self._tick = 0
 
@@ -93,8 +98,6 @@ class SplineStream:
                 self._due = True
             elif self._tick == self._phase:
                 self._ahead = self._next()
-        c0, c1, c2, c3 = self._coefficients
         if self._tick == self._ticks and self._segments == 0:
             return self._points[2]  # the last Euler step, exactly
-        s = self._tick / self._ticks
-        return c0 + s * (c1 + s * (c2 + s * c3))
+        return self._values[self._tick - 1]
