@@ -128,6 +128,9 @@ class FR3ObservationRule:
         self.cameras = tuple(cameras) if image_shape else ()
         self.names = ("joint_states",) + (("features",) if features_dim else ()) + \
             image_inputs(self.cameras)
+        # joint_states arrive at up to 1 kHz: their bounds are computed once
+        self._arm_lo = self.spec.q_min - POSITION_TOLERANCE
+        self._arm_hi = self.spec.q_max + POSITION_TOLERANCE
 
     def check(self, name: str, value: np.ndarray, previous: np.ndarray | None,
               dt: float) -> str:
@@ -139,8 +142,7 @@ class FR3ObservationRule:
             if value.shape != (n + 1,) or not np.isfinite(value).all():
                 raise ValueError(f"joint_states must be {n + 1} finite positions, got {value}")
             arm = value[:n]
-            outside = (arm < spec.q_min - POSITION_TOLERANCE) | \
-                (arm > spec.q_max + POSITION_TOLERANCE)
+            outside = (arm < self._arm_lo) | (arm > self._arm_hi)
             if outside.any():
                 i = int(np.argmax(outside))
                 raise ValueError(f"{spec.arm_joints[i]} at {arm[i]:.4f} rad is outside its "
@@ -151,7 +153,7 @@ class FR3ObservationRule:
             if previous is not None:  # a stamp that did not advance allows no motion
                 step = np.abs(arm - previous[:n])
                 allowed = spec.dq_max * max(dt, 0.0) + JUMP_SLACK
-                if np.any(step > allowed):
+                if (step > allowed).any():
                     i = int(np.argmax(step - allowed))
                     return (f"joint_states jumped: {spec.arm_joints[i]} moved {step[i]:.3f} "
                             f"rad in {dt * 1e3:.0f} ms (robot reset or moved externally)")
