@@ -207,6 +207,7 @@ def _check_setpoints(setpoints, rate=RATE):
     """Finite, inside the limits, and no velocity above the filter's limit between
     consecutive setpoints of one stream (a gap of > 1.5 periods starts a new one)."""
     limits = default_limits()
+    setpoints = list(setpoints)  # the probe's thread appends while this reads (CI run 18)
     stamps = np.array([s for _, s, _ in setpoints])
     if not stamps.any():  # trajectory_stamp zero: the arrival times mark the ticks
         stamps = np.array([t for t, _, _ in setpoints])
