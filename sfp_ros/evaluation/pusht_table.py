@@ -51,11 +51,7 @@ PAPER = {  # Table 1: avg of 5 best / max, state obs state imitation, action imi
 
 def checkpoints(folder: Path, last: int) -> list[Path]:
     """The final policy and the newest snapshots before it: ``last`` files, oldest first."""
-    final = folder / "policy.safetensors"
-    if not final.exists():
-        raise FileNotFoundError(f"{final}: not trained (scripts/benchmark_pusht.sh trains it)")
-    snapshots = sorted((folder / "snapshots").glob("step_*.safetensors"))
-    return (snapshots + [final])[-last:]
+    return pusht_curve.every_checkpoint(folder)[-last:]
 
 
 def test_run(protocol: pusher.Protocol, episodes: int) -> EvalRun:
@@ -132,6 +128,12 @@ def latency(row: dict, episodes: int) -> dict:
             "forwards_per_chunk": summary["forwards_per_chunk"]}
 
 
+def paper_score(r: dict) -> str:
+    """The paper's Table 1 entry for a row ('' where it has none)."""
+    column = 2 if r["observation"] == "image" else (0 if r["target"] == "state" else 1)
+    return PAPER.get(r["variant"], ("", "", ""))[column]
+
+
 def _protocol(r: dict) -> str:
     return r.get("protocol", "diffusion_policy")  # rows made before the second protocol
 
@@ -161,15 +163,13 @@ def _table(rows: list[dict], others: dict[tuple[str, str], dict], other_name: st
              "vs DP-DDPM100 | per action mean (ms) | forwards / chunk | train (s) |",
              "|" + "---|" * (11 + bool(others))]
     for r in rows:
-        paper = PAPER.get(r["variant"], ("", "", ""))
-        column = 2 if r["observation"] == "image" else (0 if r["target"] == "state" else 1)
         lo, hi = r["final_score_ci95"]
         ratio = r["first_action_ms_p50"] / ddpm[r["observation"]] \
             if r["observation"] in ddpm else float("nan")
         other = f" {_score(others.get((r['observation'], r['variant'])))} |" if others else ""
         lines.append(
             f"| {r['observation']} | {r['variant']} | {r['target']} | {_score(r)} | "
-            f"{paper[column] or '-'} |{other} {100 * lo:.1f}-{100 * hi:.1f}, "
+            f"{paper_score(r) or '-'} |{other} {100 * lo:.1f}-{100 * hi:.1f}, "
             f"{r['final_success_rate']:.0%} | {r['first_action_ms_p50']:.2f} | "
             f"{ratio:.3f} | {r['action_ms_mean']:.2f} | {r['forwards_per_chunk']} | "
             f"{r['train_seconds']:.0f} |")
@@ -218,18 +218,18 @@ def write_curves(rows: list[dict], episodes: int, out: Path) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     for kind in dict.fromkeys(r["observation"] for r in rows):
         curves, paper = {}, {}
-        for r in (r for r in rows if r["observation"] == kind):
+        of_kind = [r for r in rows if r["observation"] == kind]
+        for r in of_kind:
             protocol, spec = pusher.PROTOCOLS[r["protocol"]], variant(r["variant"])
             curves[r["variant"]] = pusht_curve.curve(
                 Path(r["folder"]), lambda path, r=r, spec=spec, protocol=protocol: evaluated(
                     path, r["variant"], protocol, episodes, spec.exec_params))
-            column = 2 if kind == "image" else (0 if r["target"] == "state" else 1)
-            paper[r["variant"]] = PAPER.get(r["variant"], ("", "", ""))[column]
+            paper[r["variant"]] = paper_score(r)
         made[kind] = curves
         pusht_curve.plot(curves, {n: float(v.split(" /")[0]) / 100 for n, v in paper.items()
                                   if v}, 0.8, out.with_name(f"{out.name}_{kind}.png"),
                          f"Push-T, {kind} observation: score against epochs")
-        text = (f"Push-T learning curve, {kind} observation ({_protocol(rows[0])} protocol, "
+        text = (f"Push-T learning curve, {kind} observation ({_protocol(of_kind[0])} protocol, "
                 f"{episodes} test episodes a checkpoint; score x100, its 95% interval): "
                 f"\n\n![]({out.name}_{kind}.png)\n\n" + pusht_curve.markdown(curves, paper))
         out.with_name(f"{out.name}_{kind}.md").write_text(text)
