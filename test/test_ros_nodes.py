@@ -321,6 +321,31 @@ def test_policy_node_builds_the_evaluations_image_inputs_bit_for_bit():
         result.stdout[-2000:] + result.stderr[-3000:]
 
 
+PARTICIPANT_LEFT = """
+import os, rclpy
+from sfp_ros.nodes.policy_node import PolicyNode
+rclpy.init()
+node = PolicyNode()
+node.destroy_node()
+names = [open(f"/proc/self/task/{t}/comm").read().strip() for t in os.listdir("/proc/self/task")]
+print("receive threads left:", sorted(n for n in names if n.startswith("dds.udp")))
+rclpy.try_shutdown()
+"""
+
+
+def test_policy_node_destroyed_ends_its_dds_participant():
+    """rclpy's LifecycleNode.destroy_node leaves the lifecycle state machine, which holds the
+    rcl node: the node's DDS participant then lived on to the process's exit handlers, where
+    Fast DDS freed it under its own running threads (policy_node aborted on SIGINT with
+    `malloc_consolidate(): unaligned fastbin chunk detected`, exit -6, in 2 of 10 stops).
+    Destroyed, the node takes its participant, and the participant's receive threads, along."""
+    import subprocess
+    import sys
+    result = subprocess.run([sys.executable, "-c", PARTICIPANT_LEFT], capture_output=True,
+                            text=True, timeout=120)
+    assert "receive threads left: []" in result.stdout, result.stdout + result.stderr[-2000:]
+
+
 def test_bridge_exits_cleanly_on_sigint_at_any_moment(tmp_path):
     """sim_bridge printed `RCLError: Failed to publish: publisher's context is invalid` when
     SIGINT arrived inside its publish loop: five interrupts at random moments, exit 0, no

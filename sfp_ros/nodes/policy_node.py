@@ -282,6 +282,13 @@ class PolicyNode(LifecycleNode):
         self._release()
         return TransitionCallbackReturn.SUCCESS
 
+    def destroy_node(self) -> None:
+        """Also the lifecycle state machine, which rclpy's LifecycleNode leaves: it holds the
+        rcl node, so the DDS participant outlived the node to the exit handlers, where Fast
+        DDS freed it under its running threads (an abort, exit -6, on one SIGINT in five)."""
+        super().destroy_node()
+        self._state_machine.destroy_when_not_in_use()
+
     @property
     def active(self) -> bool:
         return self.timer is not None or self.loop is not None
