@@ -64,6 +64,17 @@ def test_messages_go_to_their_callbacks_and_requests_to_the_executor(nodes):
     assert got == [2.5, 3.0]
     wait(0.0)
     assert got == [2.5, 3.0, 4.0]
+
+    # waits that all end inside the reserve (1 kHz with a 0.2-0.5 ms tick): a message is put
+    # off once, then runs; they starved before (joint states 250 ms stale at 1 kHz)
+    for value in (5.0, 6.0, 7.0):
+        pub.publish(Float64(data=value))
+    time.sleep(0.5)
+    runs = []
+    for _ in range(6):
+        wait(DISPATCH_RESERVE / 3)
+        runs.append(len(got))
+    assert runs == [3, 4, 4, 5, 5, 6], runs  # put off, run, put off, run ...
     start = time.monotonic()
     wait(0.2)  # nothing is ready: it waits the time out
     assert time.monotonic() - start >= 0.15

@@ -15,9 +15,10 @@ called once between two ticks whose gap is all spin window, so messages are neve
 from __future__ import annotations
 
 import time
-from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable
+
+from sfp_ros.control.recent import RecentValues
 
 IDLE_CHUNK = 0.05  # s: idle() is never asked to wait longer, so stop() is seen promptly
 SPIN_WAIT = 0.0005  # s busy-waited before each deadline (policy_node's spin_wait default)
@@ -32,7 +33,7 @@ class DeadlineStats:
 
     ticks: int = 0
     missed: int = 0
-    lateness: deque = field(default_factory=lambda: deque(maxlen=10000))
+    lateness: RecentValues = field(default_factory=lambda: RecentValues(10000))
 
 
 class DeadlineLoop:

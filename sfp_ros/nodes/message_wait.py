@@ -12,8 +12,11 @@ next tick's deadline) runs after that tick instead: a camera frame's callbacks t
 ~0.5 ms, half a 1 kHz period. Meanwhile the wait sleeps to WAKE_MARGIN before its end and
 the loop polls the rest (returning at once on the ready entity would have the loop poll
 the whole reserve: CPU a SCHED_FIFO thread must not burn, or the kernel throttles it for
-50 ms; sleeping to the end wakes the tick late). A wait of 0 (the deadline loop's one
-idle call between two ticks that ran late) always runs one, so messages are never starved.
+50 ms; sleeping to the end wakes the tick late). A callback is put off once: the next wait
+runs one, however short, as does a wait of 0 (the deadline loop's one idle call between two
+ticks that ran late). At 1 kHz a tick of 0.2-0.5 ms leaves every wait shorter than the
+reserve, and putting callbacks off again and again starved the inputs (joint states 250 ms
+stale, so the node held).
 
 Waitables (QoS event handlers) and guard conditions are not waited on (a wait would consume
 a guard's trigger before the executor saw it); they are handled on the next hand-over, and
@@ -46,6 +49,7 @@ class MessageWait:
         self._direct: tuple[Subscription, ...] = ()
         self._entities: tuple | None = None
         self._wait_set = None
+        self._owed = False  # a callback was put off: the next wait runs one
 
     def _current(self):
         """The wait set, rebuilt when the node's entities changed (configure, cleanup)."""
@@ -75,11 +79,12 @@ class MessageWait:
         wait_set.wait(max(0, int(timeout * 1e9)))
         ready = set(wait_set.get_ready_entities("subscription"))
         other = any(wait_set.get_ready_entities(kind) for kind in HANDED_OVER)
-        owed = timeout <= 0  # a wait of 0 runs one callback, however late
+        owed = self._owed or timeout <= 0  # one callback runs, however late
+        self._owed = False
         for sub in self._direct:
             if sub.handle.pointer in ready:
                 if not owed and end - time.monotonic() < DISPATCH_RESERVE:
-                    return self._sleep_until(end)
+                    return self._put_off(end)
                 ready.discard(sub.handle.pointer)
                 taken = sub.handle.take_message(sub.msg_type, sub.raw)
                 if taken is not None:
@@ -87,8 +92,12 @@ class MessageWait:
                     owed = False
         if ready or other:
             if not owed and end - time.monotonic() < DISPATCH_RESERVE:
-                return self._sleep_until(end)
+                return self._put_off(end)
             self._executor.spin_once(timeout_sec=0.0)
+
+    def _put_off(self, end: float) -> None:
+        self._owed = True
+        self._sleep_until(end)
 
     @staticmethod
     def _sleep_until(end: float) -> None:

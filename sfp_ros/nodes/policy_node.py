@@ -22,7 +22,6 @@ import os
 import signal
 import sys
 import time
-from collections import deque
 from dataclasses import dataclass, field
 from functools import partial
 
@@ -42,6 +41,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from sfp_ros.control.deadline import PLANNER_SWITCH_INTERVAL, DeadlineLoop
 from sfp_ros.control.hold import Hold
+from sfp_ros.control.recent import RecentValues
 from sfp_ros.control.streaming import StreamingController
 from sfp_ros.core.checkpoint import CheckpointError
 from sfp_ros.ros.conversions import (depth_to_array, image_to_array, positions_by_name,
@@ -72,9 +72,9 @@ class PolicyNode(LifecycleNode):
         self.loop: DeadlineLoop | None = None  # ... or the deadline loop main() drives
         self._subs, self._pubs = [], []
         self._cameras: dict[str, CameraStream] = {}  # by input name ("image", "image_wrist")
-        self._tick_ms: deque[float] = deque(maxlen=1000)  # tick start -> published
-        self._compute_ms: deque[float] = deque(maxlen=1000)  # the controller's share
-        self._prefetch_ms: deque[float] = deque(maxlen=1000)  # work done after a publish
+        self._tick_ms = RecentValues(1000)  # tick start -> published
+        self._compute_ms = RecentValues(1000)  # the controller's share
+        self._prefetch_ms = RecentValues(1000)  # work done after a publish
         self._published = 0
         self._first_setpoint_ms = np.nan
         self._last_error = ("", -np.inf)
@@ -451,9 +451,8 @@ class PolicyNode(LifecycleNode):
         if stalled:  # on sim time the timer waits for /clock
             status.level = DiagnosticStatus.WARN
             status.message = "control timer stalled (is /clock running?)"
-        ticks = np.array(list(self._tick_ms) or [0.0])
-        compute = np.array(list(self._compute_ms) or [0.0])
-        prefetch = np.array(list(self._prefetch_ms) or [0.0])
+        ticks, compute = self._tick_ms.summary(), self._compute_ms.summary()
+        prefetch = self._prefetch_ms.summary()
         values = {"state": "active" if active else ("inactive" if controller else
                                                     "unconfigured"),
                   "stalled": str(stalled),
@@ -462,25 +461,23 @@ class PolicyNode(LifecycleNode):
                   "hold_detail": hold.detail if hold else "",
                   "setpoints_published": str(self._published),
                   "first_setpoint_ms": f"{self._first_setpoint_ms:.1f}",
-                  "tick_ms_p50": f"{np.percentile(ticks, 50):.3f}",
-                  "tick_ms_p99": f"{np.percentile(ticks, 99):.3f}",
-                  "tick_ms_max": f"{ticks.max():.3f}",
-                  "compute_ms_p50": f"{np.percentile(compute, 50):.3f}",
-                  "compute_ms_p99": f"{np.percentile(compute, 99):.3f}",
-                  "prefetch_ms_p50": f"{np.percentile(prefetch, 50):.3f}",
-                  "prefetch_ms_p99": f"{np.percentile(prefetch, 99):.3f}"}
-        if self.loop is not None:  # lateness of tick starts against their deadlines
-            late = np.array(list(self.loop.stats.lateness) or [0.0]) * 1e3
+                  "tick_ms_p50": f"{ticks[0]:.3f}", "tick_ms_p99": f"{ticks[1]:.3f}",
+                  "tick_ms_max": f"{ticks[2]:.3f}",
+                  "compute_ms_p50": f"{compute[0]:.3f}", "compute_ms_p99": f"{compute[1]:.3f}",
+                  "prefetch_ms_p50": f"{prefetch[0]:.3f}",
+                  "prefetch_ms_p99": f"{prefetch[1]:.3f}"}
+        if self.loop is not None:  # lateness (s) of tick starts against their deadlines
+            late = [1e3 * v for v in self.loop.stats.lateness.summary()]
             values.update({"timing": "deadline loop",
                            "missed_ticks": str(self.loop.stats.missed),
-                           "tick_late_ms_p50": f"{np.percentile(late, 50):.3f}",
-                           "tick_late_ms_p99": f"{np.percentile(late, 99):.3f}",
-                           "tick_late_ms_max": f"{late.max():.3f}"})
+                           "tick_late_ms_p50": f"{late[0]:.3f}",
+                           "tick_late_ms_p99": f"{late[1]:.3f}",
+                           "tick_late_ms_max": f"{late[2]:.3f}"})
         if controller is not None:
             for input_name, camera in self._cameras.items():  # image_age_ms_*, image_wrist_...
-                delay = np.array(list(camera.delay_ms) or [np.nan])
-                values.update({f"{input_name}_age_ms_p50": f"{np.percentile(delay, 50):.1f}",
-                               f"{input_name}_age_ms_max": f"{delay.max():.1f}"})
+                delay, _, largest = camera.delay_ms.summary(empty=np.nan)
+                values.update({f"{input_name}_age_ms_p50": f"{delay:.1f}",
+                               f"{input_name}_age_ms_max": f"{largest:.1f}"})
         if controller is not None:
             s = controller.stats
             values.update({"hold_ticks": str(s.hold_ticks), "holds": str(s.holds),
@@ -510,7 +507,7 @@ class CameraStream:
     topic: str = ""
     lens: tuple | None = None
     error: str = ""
-    delay_ms: deque = field(default_factory=lambda: deque(maxlen=300))
+    delay_ms: RecentValues = field(default_factory=lambda: RecentValues(300))
 
 
 def main(argv: list[str] | None = None) -> int:
