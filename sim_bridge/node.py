@@ -17,7 +17,6 @@ from __future__ import annotations
 import signal
 import sys
 import time
-from collections import deque
 from functools import partial
 from dataclasses import dataclass, fields
 
@@ -35,6 +34,7 @@ from std_msgs.msg import Bool, Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
+from sfp_ros.control.recent import RecentValues
 from sfp_ros.ros.conversions import array_to_image, duration_to_seconds, stamp_seconds
 from sfp_ros.robot import topics
 from sfp_ros.robot.fr3 import ARM_DOF, FR3
@@ -172,7 +172,7 @@ class SimBridge(Node):
         self.env.on_exposure = self._on_exposure
         self.frames_published = 0
         self.frames_late = 0  # rendered after their publication time
-        self._frame_delay_ms: deque[float] = deque(maxlen=300)  # exposure -> published
+        self._frame_delay_ms = RecentValues(300)  # exposure -> published
         self.core = BridgeCore(self.env, CoreConfig(
             **{f.name: getattr(c, f.name) for f in fields(CoreConfig)}))
         self._reset_requested = False
@@ -531,15 +531,15 @@ class SimBridge(Node):
         values["gripper_actions"] = str(self.gripper_actions)
         if self.render is not None:
             render_ms = np.array(self.render.render_s[-100:] or [0.0]) * 1e3
-            delay = np.array(list(self._frame_delay_ms) or [0.0])
+            delay, _, largest = self._frame_delay_ms.summary()
             values.update({"frames_rendered": str(self.render.rendered),
                            "frames_dropped": str(self.render.dropped),
                            "frames_published": str(self.frames_published),
                            "frames_late": str(self.frames_late),
                            "render_ms_p50": f"{np.median(render_ms):.1f}",
                            "render_ms_max": f"{render_ms.max():.1f}",
-                           "frame_delay_ms_p50": f"{np.percentile(delay, 50):.1f}",
-                           "frame_delay_ms_max": f"{delay.max():.1f}"})
+                           "frame_delay_ms_p50": f"{delay:.1f}",
+                           "frame_delay_ms_max": f"{largest:.1f}"})
         values.update({f"gripper.{k}": str(v) for k, v in self.core.gripper_results.items()})
         values.update({f"rejected.{k}": str(v) for k, v in self.core.rejected.items()})
         values.update({f"reflex.{k}": str(v) for k, v in self.core.reflexes.counts.items()})
