@@ -2,7 +2,8 @@
 # - creates (or reuses) the virtual environment .venv and installs requirements.txt into it,
 #   skipping the install when requirements.txt has not changed since the last one;
 # - builds the ament_python package with colcon into install/ and sources install/setup.sh;
-# - limits DDS discovery to this machine and picks a random ROS_DOMAIN_ID per run.
+# - limits DDS discovery to this machine and picks a ROS_DOMAIN_ID per run that no
+#   other run is using.
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 VENV=${SFP_VENV:-$ROOT/.venv}
 PYTHON=${PYTHON:-python3}
@@ -38,8 +39,12 @@ case ":${AMENT_PREFIX_PATH:-}:" in
   *) export AMENT_PREFIX_PATH="$ROOT/install/sfp_ros${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" ;;
 esac
 
-# DDS must never leave this machine; a random domain keeps parallel runs apart.
+# DDS must never leave this machine; a domain of its own keeps parallel runs apart.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$(( RANDOM % 100 + 1 ))}
+# a domain no other run uses now (sfp_ros/ros/domain.py listens ~1 s), random if that fails
+if [ -z "${ROS_DOMAIN_ID:-}" ]; then
+  ROS_DOMAIN_ID=$(python -m sfp_ros.ros.domain) || ROS_DOMAIN_ID=$(( RANDOM % 100 + 1 ))
+fi
+export ROS_DOMAIN_ID
 export MUJOCO_GL=${MUJOCO_GL:-egl}
 export PYTHONUNBUFFERED=1
