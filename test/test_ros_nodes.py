@@ -371,8 +371,10 @@ def test_dds_evaluation_of_the_shipped_checkpoint(tmp_path):
     out = tmp_path / "dds.json"
     assert evaluate(["--task", "reach", "--checkpoint", str(SHIPPED_CHECKPOINT),
                      "--transport", "dds", "--episodes", "5", "--seed", "20100",
-                     "--out", str(out), "--logs", str(tmp_path / "logs")]) == 0
+                     "--label", "shipped", "--out", str(out),
+                     "--logs", str(tmp_path / "logs")]) == 0
     summary = json.loads(out.read_text())[0]
+    assert summary["variant"] == "shipped over DDS"  # --label names the row
     assert summary["transport"] == "dds" and summary["exit_codes"] == {
         "policy_node": 0, "sim_bridge": 0}
     assert summary["successes"] >= 4, summary["failures"]

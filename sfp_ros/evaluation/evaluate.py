@@ -218,6 +218,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=Path, help="folder of trained variants")
     parser.add_argument("--checkpoint", type=Path,
                         help="evaluate this one policy file instead of --runs' variants")
+    parser.add_argument("--label", help="the row name of --checkpoint in the summary and "
+                        "tables (default: its variant, e.g. sfp_state)")
     parser.add_argument("--transport", choices=("ros-free", "dds"), default="ros-free",
                         help="ros-free: the controller in this process; dds: the installed "
                              "sim_bridge and policy_node processes")
@@ -251,6 +253,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if (args.runs is None) == (args.checkpoint is None):
         parser.error("give --runs (variants) or --checkpoint (one file)")
+    if args.label and args.checkpoint is None:
+        parser.error("--label names a --checkpoint's row (--runs rows are their variants)")
     run = EvalRun(
         task=args.task, episodes=args.episodes, seed=args.seed, control_rate=args.control_rate,
         camera_frame=parse_size(args.camera_size, "--camera-size") if args.camera_size
@@ -264,7 +268,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     if args.checkpoint is not None:
-        jobs = [(read_meta(args.checkpoint).variant, args.checkpoint, {})]
+        jobs = [(args.label or read_meta(args.checkpoint).variant, args.checkpoint, {})]
     else:
         jobs = []
         for name in args.variants:
