@@ -30,22 +30,12 @@ from sfp_ros.robot.fr3 import ARM_DOF
 from sfp_ros.ros import launcher
 
 RATE = 30.0  # operator inputs per second (a SpaceMouse streams at ~30-60 Hz)
-GAIN = 3.0  # 1/s: the operator closes the distance to the goal at this rate
+GAIN = 1.5  # 1/s: the operator closes the distance to the goal at this rate
 REACHED = 0.01  # m: close enough for the operator to stop and keep the episode
-# m: over the cube and down around its middle the hand goes this close before the fingers
-# close (at REACHED the operator closed them 6-10 mm higher than the expert: on the cube's
-# top, and a policy trained on that dropped it on the way up at 100 Hz, 3 of 3 seeds)
-GRASPED = 0.003
-GRASP_HEIGHT = 0.005  # m over the cube's centre: where the fingertips meet the table
 TURNED = 0.05  # rad: the hand turned to the cube's faces closely enough
 EPISODE_S = 15.0  # s an operator tries before giving up (kept as a failure)
-# m/s and rad/s at full deflection, and teleop's linear_speed / angular_speed here: a hand
-# guiding the arm moves it this fast too (at 0.1 m/s a pick_lift demonstration took 8.4 s of
-# the task's 10 s, and the policies trained on it timed out)
-SPEED = 0.2
-TURN = 1.0
-NUDGE = 0.02  # m/s: the least a person pushes with while the TCP is off its goal (above
-# teleop's deadband, 0.05 of a full deflection)
+TELEOP_SPEED = 0.1  # m/s at full deflection (teleop's linear_speed)
+TELEOP_TURN = 0.5  # rad/s at full deflection (teleop's angular_speed)
 GUIDING_DAMPING = 100.0  # N s/m and N m s/rad (the bridge's guiding_damping)
 ABOVE, LIFT = 0.12, 0.22  # m over the cube: where the hand comes down from, where it lifts to
 GRASP_S = 1.0  # s the operator holds still while the fingers close
@@ -96,8 +86,8 @@ class Operator:
         velocity = np.concatenate([velocity, np.zeros(6 - len(velocity))])
         if self.mode == "teleop":
             msg = self.Twist()
-            linear = np.clip(velocity[:3] / SPEED, -1.0, 1.0)
-            angular = np.clip(velocity[3:] / TURN, -1.0, 1.0)
+            linear = np.clip(velocity[:3] / TELEOP_SPEED, -1.0, 1.0)
+            angular = np.clip(velocity[3:] / TELEOP_TURN, -1.0, 1.0)
             msg.linear.x, msg.linear.y, msg.linear.z = map(float, linear)
             msg.angular.x, msg.angular.y, msg.angular.z = map(float, angular)
             self.twist.publish(msg)
@@ -118,9 +108,9 @@ class Operator:
             self.gripper.publish(self.Float64(data=0.0 if close else 1.0))
 
     def _steer(self, position: np.ndarray, yaw: float | None, until: float,
-               done=None, reached: float = REACHED) -> bool:
-        """Move the TCP to ``position`` (and a downward hand turned to ``yaw``) until within
-        ``reached`` (or ``done()``), at most until the monotonic time ``until``."""
+               done=None) -> bool:
+        """Move the TCP to ``position`` (and a downward hand turned to ``yaw``) until close
+        (or ``done()``), at most until the monotonic time ``until``."""
         from pinocchio import log3
         from sfp_ros.robot.kinematics import down_rotation
         while time.monotonic() < until:
@@ -128,14 +118,10 @@ class Operator:
             error = position - pose.translation
             turn = np.zeros(3) if yaw is None else log3(down_rotation(yaw) @ pose.rotation.T)
             if (done is not None and done()) or (
-                    np.linalg.norm(error) < reached and np.linalg.norm(turn) < TURNED):
+                    np.linalg.norm(error) < REACHED and np.linalg.norm(turn) < TURNED):
                 return True
-            velocity = GAIN * error
-            speed = np.linalg.norm(velocity)
-            if 0.0 < speed < NUDGE:
-                velocity *= NUDGE / speed
-            self._push(np.concatenate([np.clip(velocity, -SPEED, SPEED),
-                                       np.clip(GAIN * turn, -TURN, TURN)]))
+            self._push(np.concatenate([np.clip(GAIN * error, -TELEOP_SPEED, TELEOP_SPEED),
+                                       np.clip(GAIN * turn, -TELEOP_TURN, TELEOP_TURN)]))
             time.sleep(1.0 / RATE)
         return False
 
@@ -147,9 +133,9 @@ class Operator:
         cube = self.goal[:3].copy()
         yaw = float(np.arctan2(self.goal[4], self.goal[3]) / 4.0)  # 4-fold symmetric
         self._gripper(close=False)  # open, whatever the last episode left
-        if not self._steer(cube + [0.0, 0.0, ABOVE], yaw, end, reached=GRASPED):
+        if not self._steer(cube + [0.0, 0.0, ABOVE], yaw, end):
             return False
-        if not self._steer(cube + [0.0, 0.0, GRASP_HEIGHT], yaw, end, reached=GRASPED):
+        if not self._steer(cube, yaw, end):
             return False
         self._push(np.zeros(6))
         self._gripper(close=True)
@@ -203,9 +189,7 @@ def rehearse(task: str, episodes: int, out: Path, mode: str, logs: Path, seed: i
                                                    "mode": mode, "operator": "scripted"},
                                 log=logs / "recorder.log")]
     if mode == "teleop":
-        processes.append(launcher.start("teleop", None, {"linear_speed": SPEED,
-                                                         "angular_speed": TURN},
-                                        log=logs / "teleop.log"))
+        processes.append(launcher.start("teleop", None, {}, log=logs / "teleop.log"))
     rclpy.init()
     probe = TopicProbe("sfp_rehearsal")
     results = []
