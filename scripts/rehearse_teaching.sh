@@ -12,8 +12,7 @@ TASK=${TASK:-pick_lift}
 DEMOS=${DEMOS:-100}
 EPISODES=${EPISODES:-50}
 RATES=${RATES:-100 10}
-STEPS=${STEPS:-4000}
-[ "$TASK" = reach ] && STEPS=${REACH_STEPS:-2000}
+STEPS=${STEPS:-$([ "$TASK" = reach ] && echo 2000 || echo 4000)}  # the rehearsals' recipes
 DATA=${DATA:-data/teach/$TASK}
 OUT=${OUT:-out/teach/$TASK}
 exe() { "$ROOT/install/sfp_ros/lib/sfp_ros/$1" "${@:2}"; }

@@ -14,6 +14,7 @@ import time
 
 FIRST, LAST = 1, 101  # higher ids reach the ephemeral port range
 LISTEN = 1.5  # s a domain is listened on (a busy one showed its first node after 0.8 s)
+PROBE = "sfp_domain_probe"  # this listener's node name, never counted as another run's
 
 
 def nodes_on(domain_id: int, listen: float = LISTEN) -> list[str]:
@@ -23,14 +24,14 @@ def nodes_on(domain_id: int, listen: float = LISTEN) -> list[str]:
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     try:
-        node = rclpy.create_node("sfp_domain_probe", context=context,
+        node = rclpy.create_node(PROBE, context=context,
                                  start_parameter_services=False)
         deadline = time.monotonic() + listen
         others: list[str] = []
         while not others and time.monotonic() < deadline:
             time.sleep(0.05)
             others = [f"{ns.rstrip('/')}/{name}" for name, ns in
-                      node.get_node_names_and_namespaces() if name != "sfp_domain_probe"]
+                      node.get_node_names_and_namespaces() if name != PROBE]
         node.destroy_node()
         return others
     finally:
