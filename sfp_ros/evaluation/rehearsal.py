@@ -34,7 +34,7 @@ GAIN = 1.5  # 1/s: the operator closes the distance to the goal at this rate
 REACHED = 0.01  # m: close enough for the operator to stop and keep the episode
 TURNED = 0.05  # rad: the hand turned to the cube's faces closely enough
 EPISODE_S = 15.0  # s an operator tries before giving up (kept as a failure)
-TELEOP_SPEED = 0.15  # m/s at full deflection (teleop's linear_speed; its default is 0.1)
+TELEOP_SPEED = 0.1  # m/s at full deflection (teleop's linear_speed)
 TELEOP_TURN = 0.5  # rad/s at full deflection (teleop's angular_speed)
 GUIDING_DAMPING = 100.0  # N s/m and N m s/rad (the bridge's guiding_damping)
 ABOVE, LIFT = 0.12, 0.22  # m over the cube: where the hand comes down from, where it lifts to
@@ -198,8 +198,7 @@ def rehearse(task: str, episodes: int, out: Path, mode: str, logs: Path, seed: i
                                                    "mode": mode, "operator": "scripted"},
                                 log=logs / "recorder.log")]
     if mode == "teleop":
-        processes.append(launcher.start("teleop", None, {"linear_speed": TELEOP_SPEED},
-                                        log=logs / "teleop.log"))
+        processes.append(launcher.start("teleop", None, {}, log=logs / "teleop.log"))
     rclpy.init()
     probe = TopicProbe("sfp_rehearsal")
     results = []
