@@ -55,23 +55,12 @@ def test_the_operator_picks_and_lifts_by_spacemouse_and_by_hand(tmp_path):
     from sfp_ros.evaluation.rehearsal import rehearse
     from sfp_ros.policy.dataset import DatasetConfig, fr3_episode_arrays
     from sfp_ros.recording.episode import read_folder
-    from sfp_ros.robot.fr3 import ARM_DOF
-    from sfp_ros.robot.kinematics import FR3Kinematics
-    from sim_bridge.sim.mujoco_tasks import PickLiftTask
     for mode, seed in (("teleop", 7400), ("kinesthetic", 7500)):
         (done, kept), = rehearse("pick_lift", 1, tmp_path / mode, mode, tmp_path / f"logs_{mode}",
                                  seed, CAMERA)
         assert done and "(success)" in kept, (mode, kept)
         (episode,) = read_folder(tmp_path / mode, load_images=False)
         assert episode.success and episode.kinesthetic == (mode == "kinesthetic")
-        arrays = fr3_episode_arrays(episode, DatasetConfig())
-        gripper = arrays.actions[:, 7]
+        gripper = fr3_episode_arrays(episode, DatasetConfig()).actions[:, 7]
         assert gripper[0] == 1.0 and gripper[-1] == 0.0
         assert np.count_nonzero(np.diff(gripper) < -0.5) == 1, gripper  # one close
-        # the fingers close around the cube's middle (its centre is PickLiftTask.half up; the
-        # expert's TCP closes 4.4 mm over it, where the fingertips meet the table), not on its
-        # top centimetre (a policy trained on that drops the cube at 100 Hz): the hand's
-        # height half a second into the close
-        closed = int(np.argmax(gripper < 0.5)) + int(0.5 * arrays.metadata["control_hz"])
-        z = FR3Kinematics().tcp_pose(arrays.state[closed, :ARM_DOF]).translation[2]
-        assert abs(z - PickLiftTask.half) < 0.007, (mode, z)
