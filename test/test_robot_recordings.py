@@ -39,10 +39,39 @@ def test_a_kinesthetic_recording_whose_gripper_command_comes_later_keeps_its_sta
              STORE.types["std_msgs/msg/Float64"](data=0.0))
     episode = read_episode(write_bag(tmp_path / "bag", Bag(
         setpoints=False, gripper_commands=False, extra=[close])))
-    arrays = fr3_episode_arrays(episode, DatasetConfig(demo_hz=10.0))
+    arrays = fr3_episode_arrays(episode, DatasetConfig(demo_hz=10.0, gripper_rate=None))
     assert len(arrays.obs) == pytest.approx(30, abs=1)  # the whole recording
     gripper = arrays.actions[:, 7]
     assert np.all(gripper[:13] == 1.0) and np.all(gripper[16:] == 0.0), gripper
+
+
+def _pressed(close_at: float) -> list:
+    """A gripper button: open at the start, closed from ``close_at`` s (a step command)."""
+    from robot_bags import STORE
+    Float64 = STORE.types["std_msgs/msg/Float64"]
+    return [("/sfp/gripper_command", "std_msgs/msg/Float64", T0, Float64(data=1.0)),
+            ("/sfp/gripper_command", "std_msgs/msg/Float64", T0 + close_at, Float64(data=0.0))]
+
+
+@pytest.mark.parametrize("kinesthetic", [False, True])
+def test_a_gripper_button_trains_as_the_ramp_the_hand_follows(tmp_path, kinesthetic):
+    """A SpaceMouse button steps the command 1 -> 0 in one step. Main trained on the step:
+    a knot-to-knot jump of 2 in the normalised action, a flow target of 32 where the arm's
+    are below 1.5, so the gripper was ~95% of the loss on 100 recorded picks (0.1% of the
+    knots) and the arm and encoder learned little. The command moves at most as fast as the
+    Franka Hand (0.1 m/s over its 0.08 m stroke: 1.25 a second, the expert's close), from
+    the press on."""
+    episode = read_episode(write_bag(tmp_path / "bag", Bag(
+        setpoints=not kinesthetic, gripper_commands=False, extra=_pressed(1.5))))
+    arrays = fr3_episode_arrays(episode, DatasetConfig(demo_hz=10.0))
+    gripper = arrays.actions[:, 7]
+    t = np.arange(len(gripper)) / 10.0
+    assert np.abs(np.diff(gripper)).max() <= 0.125 + 1e-9, gripper
+    assert np.all(gripper[t < 1.4] == 1.0) and np.all(gripper[t > 2.5] == 0.0), gripper
+    crossing = t[np.argmax(gripper < 0.5)]
+    assert crossing == pytest.approx(1.5 + 0.4, abs=0.15)  # half the stroke in 0.4 s
+    raw = fr3_episode_arrays(episode, DatasetConfig(demo_hz=10.0, gripper_rate=None))
+    assert np.abs(np.diff(raw.actions[:, 7])).max() == 1.0  # the recording kept as it was
 
 
 def test_a_camera_that_starts_late_is_trimmed_to_where_every_stream_is_present(tmp_path):
@@ -103,7 +132,7 @@ def test_without_gripper_commands_the_target_follows_the_fingers_motion(tmp_path
     direction the fingers moved: closing -> 0 until they open again."""
     episode = read_episode(write_bag(tmp_path / "bag", Bag(
         setpoints=False, gripper_commands=False, fingers=_closing_on_a_wide_object)))
-    arrays = fr3_episode_arrays(episode, DatasetConfig(demo_hz=10.0))
+    arrays = fr3_episode_arrays(episode, DatasetConfig(demo_hz=10.0, gripper_rate=None))
     t = np.arange(len(arrays.actions)) / 10.0 + 0.02
     gripper = arrays.actions[:, 7]
     assert np.all(gripper[t < 0.9] == 1.0)

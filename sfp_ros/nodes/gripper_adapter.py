@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from sfp_ros.robot.fr3 import FR3, GRASP_FORCE
+from sfp_ros.robot.fr3 import FR3, GRASP_FORCE, GRIPPER_SPEED
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,7 @@ class GripperAdapter:
     goal per change of /sfp/gripper_command and reports every result."""
 
     def __init__(self, node, actions, namespace: str = FR3.gripper_namespace,
-                 speed: float = 0.1, force: float = GRASP_FORCE,
+                 speed: float = GRIPPER_SPEED, force: float = GRASP_FORCE,
                  epsilon: float = FR3.max_width) -> None:
         from rclpy.action import ActionClient
         from std_msgs.msg import Float64
@@ -115,8 +115,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     rclpy.init(args=argv)
     node = rclpy.create_node("sfp_gripper_adapter")
-    for name, value in (("namespace", "/franka_gripper"), ("speed", 0.1), ("force", GRASP_FORCE),
-                        ("server_timeout", 30.0)):
+    for name, value in (("namespace", "/franka_gripper"), ("speed", GRIPPER_SPEED),
+                        ("force", GRASP_FORCE), ("server_timeout", 30.0)):
         node.declare_parameter(name, value)
     p = {n: node.get_parameter(n).value for n in ("namespace", "speed", "force",
                                                   "server_timeout")}

@@ -22,11 +22,12 @@ from sfp_ros.core.horizons import OBS_HORIZON, T_PRED
 from sfp_ros.recording.arrays import EpisodeArrays
 from sfp_ros.recording.episode import STAMP_SLACK, CameraRecording, Episode, newest_index
 from sfp_ros.robot.camera import fit_image, fit_rgbd, fitted_intrinsics
-from sfp_ros.robot.fr3 import (ARM_DOF, ARM_JOINTS, FINGER_JOINTS, FR3, measured_setpoint,
-                               observation_vector)
+from sfp_ros.robot.fr3 import (ARM_DOF, ARM_JOINTS, FINGER_JOINTS, FR3, GRIPPER_SPEED,
+                               GRIPPER_WIDTH, measured_setpoint, observation_vector)
 from sfp_ros.robot.topics import CAMERA, CameraTopics
 
 TARGETS = ("state", "action")
+HAND_RATE = GRIPPER_SPEED / GRIPPER_WIDTH  # 1.25 / s: the fastest the fingers follow a command
 
 
 AUX_TARGETS = ("", "task_features", "keypoint")
@@ -55,6 +56,10 @@ class DatasetConfig:
             went, from its own joint states: the TCP position and yaw by forward kinematics
             where the gripper first closed, else at the episode's end; any recording has
             it) or "" (none).
+        gripper_rate: the fastest the gripper command may change in the training data, per
+            second (None: as recorded). A button steps it 1 -> 0 in one step, a jump the
+            flow's target turns into a spike that outweighs the arm in the loss; the hand
+            cannot follow faster than its 0.1 m/s anyway (1.25 / s, the expert's close).
     """
 
     obs_horizon: int = OBS_HORIZON
@@ -67,6 +72,7 @@ class DatasetConfig:
     depth: bool = False
     aux_target: str = ""
     cameras: tuple[str, ...] = (CAMERA,)
+    gripper_rate: float | None = HAND_RATE
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "cameras", tuple(self.cameras))
@@ -90,6 +96,9 @@ class DatasetConfig:
                 raise ValueError(f"image_size must be (h, w) >= 8, got {self.image_size}")
         if self.target not in TARGETS:
             raise ValueError(f"target must be one of {TARGETS}, got {self.target!r}")
+        if self.gripper_rate is not None and not self.gripper_rate > 0:
+            raise ValueError(f"gripper_rate must be > 0 (per second) or None, got "
+                             f"{self.gripper_rate}")
 
     @property
     def reads_features(self) -> bool:
@@ -171,6 +180,9 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
     else:
         actions = episode.setpoints[newest_before(episode.setpoint_time, at, "setpoint",
                                                   episode.path)]
+    if config.gripper_rate is not None:
+        actions = actions.copy()
+        actions[:, ARM_DOF] = rate_limited(actions[:, ARM_DOF], config.gripper_rate / demo_hz)
     start = measured_setpoint(arm[0], opening[0])
     previous_command = np.vstack([start, actions[:-1]])  # command before step i
     state = np.column_stack([arm, previous_command[:, ARM_DOF]])
@@ -200,6 +212,16 @@ def fr3_episode_arrays(episode: Episode, config: DatasetConfig) -> EpisodeArrays
                          metadata={**episode.metadata, "control_hz": demo_hz,
                                    "path": str(episode.path), **camera},
                          features=_aux(config, features, arm, actions))
+
+
+def rate_limited(values: np.ndarray, step: float) -> np.ndarray:
+    """``values`` followed at most ``step`` per sample, from the first one on (causal)."""
+    out = np.empty(len(values))
+    current = float(values[0]) if len(values) else 0.0
+    for i, value in enumerate(values):
+        current += float(np.clip(value - current, -step, step))
+        out[i] = current
+    return out
 
 
 def _aux(config: DatasetConfig, features: np.ndarray | None, arm: np.ndarray,

@@ -33,7 +33,7 @@ from sfp_ros.core.horizons import OBS_HORIZON, T_CHUNK, T_PRED
 from sfp_ros.core.normalizer import MinMaxNormalizer
 from sfp_ros.policy.auxiliary import FeatureAuxiliary
 from sfp_ros.policy.base import Policy, PolicyConfig
-from sfp_ros.policy.dataset import (AUX_TARGETS, DatasetConfig, WindowDataset,
+from sfp_ros.policy.dataset import (AUX_TARGETS, HAND_RATE, DatasetConfig, WindowDataset,
                                     fr3_episode_arrays)
 from sfp_ros.recording.arrays import EpisodeArrays, read_array_folder
 from sfp_ros.policy.encoders import EncoderConfig
@@ -66,6 +66,9 @@ class TrainConfig:
             camera's frames too, each camera its own encoder).
         demo_hz: resample recordings without episode metadata (rosbag2 from the robot)
             to this control rate (Hz).
+        gripper_rate: the fastest the recorded gripper command may change, per second
+            (default: the Franka Hand's, 1.25; None: as recorded). A button's step is a
+            ramp the fingers can follow (sfp_ros.policy.dataset.DatasetConfig).
         image_size: network input "WxH" (e.g. "96x96"): recorded frames are fitted to it
             by the pipeline policy_node applies to the camera (None: the recorded size).
         image_shift: random-shift augmentation of the images, pixels (0: none).
@@ -112,6 +115,7 @@ class TrainConfig:
     depth: bool = False
     cameras: str = CAMERA
     demo_hz: float | None = None
+    gripper_rate: float | None = HAND_RATE
     image_size: str | None = None
     image_shift: int = 0
     aux_weight: float = 0.0
@@ -545,6 +549,7 @@ def dataset_config(config: TrainConfig) -> DatasetConfig:
     return DatasetConfig(obs_horizon=config.obs_horizon, t_pred=config.t_pred,
                          target=variant(config.variant).target, image=config.image,
                          features=features, demo_hz=config.demo_hz,
+                         gripper_rate=config.gripper_rate,
                          image_size=config.input_size(), depth=config.depth,
                          cameras=config.camera_names(),
                          aux_target=config.aux_target if config.aux_weight > 0 else "")

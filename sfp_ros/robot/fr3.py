@@ -41,6 +41,7 @@ DDDQ_MAX = np.full(ARM_DOF, 5000.0)
 FINGER_MAX = 0.04  # m per finger, width = 2 * finger position
 GRIPPER_WIDTH = 2 * FINGER_MAX  # m, the Franka Hand's stroke
 GRASP_FORCE = 70.0  # N, franka_gripper's grasp goal (the gripper's continuous force)
+GRIPPER_SPEED = 0.1  # m/s, the finger speed sfp_ros asks franka_gripper's actions for
 
 START_POSE = np.array([0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4])
 
