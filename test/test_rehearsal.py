@@ -63,4 +63,5 @@ def test_the_operator_picks_and_lifts_by_spacemouse_and_by_hand(tmp_path):
         assert episode.success and episode.kinesthetic == (mode == "kinesthetic")
         gripper = fr3_episode_arrays(episode, DatasetConfig()).actions[:, 7]
         assert gripper[0] == 1.0 and gripper[-1] == 0.0
-        assert np.count_nonzero(np.diff(gripper) < -0.5) == 1, gripper  # one close
+        closes = (gripper[1:] < 0.5) & (gripper[:-1] >= 0.5)
+        assert np.count_nonzero(closes) == 1, gripper  # one close, ramped as the hand moves

@@ -37,7 +37,7 @@ def test_a_rosbag2_recording_is_read_and_resampled_by_stamp_to_the_demo_rate(tmp
     with pytest.raises(ValueError, match="demo_hz"):  # no episode metadata: the rate is asked
         fr3_episode_arrays(episodes[0], DatasetConfig(features=False))
     arrays = fr3_episode_arrays(episodes[0], DatasetConfig(features=False, image=True,
-                                                           demo_hz=10.0))
+                                                           demo_hz=10.0, gripper_rate=None))
     at = episodes[0].setpoint_time  # trajectories at 10 Hz = the steps (stamp 0: log time)
     assert np.allclose(at[:3] - T0, [0.023, 0.123, 0.223], atol=1e-6)
     # joints: the newest state stamped at or before each step, matched by name
