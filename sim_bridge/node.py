@@ -77,6 +77,7 @@ class BridgeConfig:
     reset_settle_time: float = CoreConfig.reset_settle_time
     abort_on_reflex: bool = CoreConfig.abort_on_reflex
     guiding_damping: float = CoreConfig.guiding_damping
+    interpolate_from_desired_state: bool = CoreConfig.interpolate_from_desired_state
     trajectory_topic: str = FR3.setpoint_topic
     forward_topic: str = FR3.forward_topic
     gripper_topic: str = FR3.gripper_topic

@@ -117,3 +117,24 @@ def test_hand_guiding_moves_the_arm_along_the_hand_and_refuses_commands(core):
     run(core, 0.5)
     assert np.abs(core.observation.joint_positions[:7] - here).max() < 2e-3  # held
     assert core.command("forward", here, core.time()) == ""  # commands move it again
+
+
+@pytest.mark.parametrize("from_desired", [False, True])
+def test_interpolate_from_desired_state_starts_a_trajectory_at_the_reference(from_desired):
+    """The JTC's interpolate_from_desired_state: false (default) restarts the reference at
+    the measured joints on every trajectory, true goes on from the reference it followed."""
+    from sim_bridge.sim.controllers import Trajectory
+    env = FR3Env(EnvConfig(task="reach", control_hz=100.0, camera=None, render=False))
+    core = BridgeCore(env, CoreConfig(seed=3, reset_settle_time=0.0,
+                                      interpolate_from_desired_state=from_desired))
+    run(core, 0.05)
+    start = core.observation.joint_positions[:7].copy()
+    far = start + np.r_[0.2, np.zeros(6)]
+    assert core.command("trajectory", Trajectory(0.0, np.array([1.0]), far[None]),
+                        core.time()) == ""
+    run(core, 0.3)  # the arm lags its reference
+    t = core.time()
+    reference, measured = core.arm.at(t), core.observation.joint_positions[:7].copy()
+    assert abs(reference[0] - measured[0]) > 1e-3
+    assert core.command("trajectory", Trajectory(0.0, np.array([1.0]), far[None]), t) == ""
+    assert np.allclose(core.arm.at(t), reference if from_desired else measured)

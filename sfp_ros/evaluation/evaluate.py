@@ -105,6 +105,7 @@ class EvalRun:
     camera_frame / lens / timing: render another camera unit (h, w; fx, fy, cx, cy) or time
         the camera otherwise (None: as recorded, the D435 model).
     chunk_start: how a chunk joins the stream (ros-free only).
+    interpolate_from_desired_state: the simulated JTC's parameter (both transports).
     video, video_size, video_dir: film the first ``video`` episodes into video_dir.
     allow_seed_overlap: evaluate on training seeds (not a result).
     """
@@ -117,6 +118,7 @@ class EvalRun:
     lens: tuple[float, float, float, float] | None = None
     timing: CameraTiming | None = None
     chunk_start: str = ControlConfig.chunk_start
+    interpolate_from_desired_state: bool = False
     video: int = 0
     video_size: int = 240
     video_dir: Path | None = None
@@ -143,10 +145,11 @@ def evaluate_checkpoint(path: Path, name: str, run: EvalRun,
     check_evaluable(meta, task, path, run.seeds, run.allow_seed_overlap)
     hz = run.control_rate or meta.demo_hz
     features = meta.observed_features
-    env = make_task_env(task, hz, features, run.camera(meta))
+    jtc = run.interpolate_from_desired_state
+    env = make_task_env(task, hz, features, run.camera(meta), jtc)
     # state policies render only the filmed episodes, in an env of their own
     film_env = env if meta.uses_image or not video else make_task_env(
-        task, hz, features, run.camera(meta, filming=True))
+        task, hz, features, run.camera(meta, filming=True), jtc)
     control = ControlConfig(control_rate=hz, substeps=meta.substeps(hz),
                             chunk_start=run.chunk_start)
     results = []
@@ -164,7 +167,8 @@ def evaluate_checkpoint(path: Path, name: str, run: EvalRun,
     summary = summarize(results, loaded.policy.forwards_per_chunk())
     summary.update(task=task, variant=name, checkpoint=str(path), control_hz=hz,
                    observation=observation_kind(meta), train_seconds=meta.train_seconds,
-                   chunk_start=run.chunk_start)
+                   chunk_start=run.chunk_start,
+                   interpolate_from_desired_state=run.interpolate_from_desired_state)
     return summary
 
 
@@ -185,7 +189,8 @@ def evaluate_over_dds(path: Path, name: str, run: EvalRun, logs: Path,
         task, path, episodes, seed, logs, control_rate=hz,
         bridge_params={"camera_rate": timing.rate, "camera_latency": timing.latency,
                        # the checkpoint's cameras rendered (the wrist camera when it has one)
-                       "cameras": ",".join(meta.camera_names or ("camera",))},
+                       "cameras": ",".join(meta.camera_names or ("camera",)),
+                       "interpolate_from_desired_state": run.interpolate_from_desired_state},
         policy_params=exec_params, on_episode=lambda i, r: tqdm.write(r.line(i)))
     summary = summarize_dds(results, diagnostics, codes)
     node = diagnostics.get(topics.POLICY_STATUS, {})  # what the node ran, as it says
@@ -195,7 +200,8 @@ def evaluate_over_dds(path: Path, name: str, run: EvalRun, logs: Path,
         "camera": {"rate": timing.rate, "latency": timing.latency},
         "task": task, "variant": f"{name} over DDS", "transport": "dds",
         "checkpoint": str(path), "control_hz": hz, "observation": observation_kind(meta),
-        "train_seconds": meta.train_seconds})
+        "train_seconds": meta.train_seconds,
+        "interpolate_from_desired_state": run.interpolate_from_desired_state})
     return summary
 
 
@@ -247,6 +253,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--chunk-start", choices=CHUNK_STARTS,
                         default=ControlConfig.chunk_start, help="how a chunk joins the "
                         "stream (policy_node's chunk_start; ros-free only)")
+    parser.add_argument("--interpolate-from-desired-state", action="store_true",
+                        help="the simulated JTC starts each trajectory from its reference, "
+                        "not the measured joints (the JTC parameter; default false)")
     parser.add_argument("--logs", type=Path, help="node logs of --transport dds")
     parser.add_argument("--allow-seed-overlap", action="store_true",
                         help="evaluate on seeds the checkpoint was trained on (not a result)")
@@ -263,6 +272,7 @@ def main(argv: list[str] | None = None) -> int:
         else None,
         timing=CameraTiming(args.camera_rate, args.camera_latency),
         chunk_start=args.chunk_start, video=args.video, video_size=args.video_size,
+        interpolate_from_desired_state=args.interpolate_from_desired_state,
         video_dir=(args.runs or args.checkpoint.parent) / "videos",
         allow_seed_overlap=args.allow_seed_overlap)
     torch.set_num_threads(args.threads)

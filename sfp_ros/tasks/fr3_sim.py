@@ -22,10 +22,11 @@ class FR3TaskEnv:
             the controller at its publication time (the D435 timing model), stamped at its
             exposure, through the pipeline policy_node applies to its topics (CameraInput,
             one per camera).
+        interpolate_from_desired_state: the JTC's parameter (sim_bridge.core.rules).
     """
 
     def __init__(self, task: str, control_hz: float, features_dim: int | None,
-                 camera: CameraSetup) -> None:
+                 camera: CameraSetup, interpolate_from_desired_state: bool = False) -> None:
         image_shape = camera.image
         self.image_shape = tuple(image_shape) if image_shape else None
         self.depth = camera.depth and image_shape is not None
@@ -35,7 +36,8 @@ class FR3TaskEnv:
                               lens=camera.lens) if size else None
         self.cameras = camera.cameras if image_shape else ("camera",)
         self.env = FR3Env(EnvConfig(task=task, control_hz=control_hz, camera=render,
-                                    cameras=self.cameras, camera_timing=camera.timing))
+                                    cameras=self.cameras, camera_timing=camera.timing,
+                                    interpolate_from_desired_state=interpolate_from_desired_state))
         self.control_hz = control_hz
         self.max_steps = int(self.env.task.timeout_s * control_hz)
         self.use_image = image_shape is not None

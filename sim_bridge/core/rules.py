@@ -53,6 +53,11 @@ class CoreConfig:
             libfranka checks apply, sim_bridge.core.reflex.INTERFACE_KINDS).
         guiding_damping: N s/m (and N m s/rad) of the hand-guided arm: a hand's force f
             moves the TCP at f / damping, as the arm under gravity compensation gives way.
+        interpolate_from_desired_state: the JTC parameter: each new trajectory starts from
+            the reference it was following, not the measured joints. The default (false)
+            resets the reference to the measured pose at every trajectory, a jolt of the
+            servo's tracking lag 10-100 times a second, in which a grasped cube walks out of
+            the fingers (docs/benchmark.md, "a grasp under a streaming JTC").
     """
 
     seed: int = 0
@@ -63,6 +68,7 @@ class CoreConfig:
     abort_on_reflex: bool = False
     trajectory_interface: str = "effort"
     guiding_damping: float = 100.0
+    interpolate_from_desired_state: bool = False
 
 
 @dataclass(frozen=True)
@@ -151,8 +157,9 @@ class BridgeCore:
         if kind == "trajectory":
             stamp = command.stamp - ros_offset if command.stamp else 0.0
             try:
-                self.arm.follow(replace(command, stamp=stamp),
-                                self.observation.joint_positions[:ARM_DOF], t,
+                start = self.arm.at(t) if self.config.interpolate_from_desired_state \
+                    else self.observation.joint_positions[:ARM_DOF]
+                self.arm.follow(replace(command, stamp=stamp), start, t,
                                 None if received is None else received - ros_offset)
             except ValueError as error:
                 return self.reject(Rejection.EXPIRED, f"rejected trajectory: {error}")

@@ -5,8 +5,9 @@ JointTrajectoryController (ros2_controllers jazzy, joint_trajectory_controller.c
   - time_from_start strictly increasing; a non-zero header.stamp is the start time and a
     trajectory whose stamp + last time_from_start is already past is rejected; stamp 0 = start
     on receipt;
-  - each new trajectory starts from the measured state (interpolate_from_desired_state false)
-    and, with positions only, is interpolated linearly; after the last point it holds it.
+  - each new trajectory starts from the measured state (interpolate_from_desired_state
+    false, the default) or from the reference it was following (true), and, with positions
+    only, is interpolated linearly; after the last point it holds it.
 ForwardCommandController (position interface): every command is written straight through,
 no interpolation, so a 10 Hz stream reaches the 1 kHz servo loop as steps.
 """
@@ -72,9 +73,10 @@ class ArmReference:
         self._q = np.asarray(q, dtype=np.float64)[None].copy()
         self.controller = "none"
 
-    def follow(self, trajectory: Trajectory, measured: np.ndarray, now: float,
+    def follow(self, trajectory: Trajectory, start_q: np.ndarray, now: float,
                received: float | None = None) -> None:
-        """JTC: from the measured state at the start time through the points. Raises
+        """JTC: from ``start_q`` (the measured state, or the reference being followed: see
+        interpolate_from_desired_state) at the start time through the points. Raises
         ValueError for a trajectory that had ended when it was ``received`` (default now):
         the JTC judges it in its topic callback, then samples it in its update, holding the
         last point of one that has ended since."""
@@ -92,7 +94,7 @@ class ArmReference:
             self._t, self._q = np.array([first]), trajectory.positions[-1:].copy()
         else:
             self._t = np.concatenate([[first], times[keep]])
-            self._q = np.vstack([measured[None], trajectory.positions[keep]])
+            self._q = np.vstack([start_q[None], trajectory.positions[keep]])
         self.controller = "joint_trajectory"
 
     def write(self, q: np.ndarray) -> None:

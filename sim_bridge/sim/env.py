@@ -37,6 +37,8 @@ class EnvConfig:
         cameras: the cameras that expose together, by realsense-ros name ("camera": the
             external one, configured by ``camera``; "wrist": the hand's, the same size).
         camera_timing: the camera's rate and exposure -> publication latency.
+        interpolate_from_desired_state: the JTC's parameter (sim_bridge.core.rules.CoreConfig):
+            each step's trajectory starts from the reference, not the measured joints.
         render: render each exposure at once and publish it through the schedule (False:
             the caller renders exposures, as the ROS bridge does on its own thread, through
             on_exposure and schedule).
@@ -48,6 +50,7 @@ class EnvConfig:
     camera: CameraConfig | None = None
     cameras: tuple[str, ...] = ("camera",)
     camera_timing: CameraTiming = CameraTiming()
+    interpolate_from_desired_state: bool = False
     render: bool = True
 
     def __post_init__(self) -> None:
@@ -166,8 +169,9 @@ class FR3Env:
         measured joints (the JTC's rule), the fingers ramping from their current command."""
         target = self.check_setpoint(setpoint)
         t0, period = self.data.time, 1.0 / self.config.control_hz
-        self._arm.follow(Trajectory(0.0, np.array([period]), target[None, :ARM_DOF]),
-                         self.data.qpos[self._arm_qpos], t0)
+        start = self._arm.at(t0) if self.config.interpolate_from_desired_state \
+            else self.data.qpos[self._arm_qpos]
+        self._arm.follow(Trajectory(0.0, np.array([period]), target[None, :ARM_DOF]), start, t0)
         self._gripper.retarget(t0, float(target[ARM_DOF]), period)
         dt = 1.0 / self.config.physics_hz
         for i in range(1, self.physics_steps + 1):
