@@ -55,13 +55,24 @@ def test_the_operator_picks_and_lifts_by_spacemouse_and_by_hand(tmp_path):
     from sfp_ros.evaluation.rehearsal import rehearse
     from sfp_ros.policy.dataset import DatasetConfig, fr3_episode_arrays
     from sfp_ros.recording.episode import read_folder
+    from sfp_ros.robot.fr3 import ARM_DOF
+    from sfp_ros.robot.kinematics import FR3Kinematics
+    from sim_bridge.sim.mujoco_tasks import PickLiftTask
     for mode, seed in (("teleop", 7400), ("kinesthetic", 7500)):
         (done, kept), = rehearse("pick_lift", 1, tmp_path / mode, mode, tmp_path / f"logs_{mode}",
                                  seed, CAMERA)
         assert done and "(success)" in kept, (mode, kept)
         (episode,) = read_folder(tmp_path / mode, load_images=False)
         assert episode.success and episode.kinesthetic == (mode == "kinesthetic")
-        gripper = fr3_episode_arrays(episode, DatasetConfig()).actions[:, 7]
+        arrays = fr3_episode_arrays(episode, DatasetConfig())
+        gripper = arrays.actions[:, 7]
         assert gripper[0] == 1.0 and gripper[-1] == 0.0
         closes = (gripper[1:] < 0.5) & (gripper[:-1] >= 0.5)
         assert np.count_nonzero(closes) == 1, gripper  # one close, ramped as the hand moves
+        # the fingers close around the cube's middle (its centre is PickLiftTask.half up; the
+        # expert's TCP closes 4.4 mm over it, where the fingertips meet the table), not on its
+        # top centimetre: the hand's height half a second after the button
+        pressed = fr3_episode_arrays(episode, DatasetConfig(gripper_rate=None)).actions[:, 7]
+        closed = int(np.argmax(pressed < 0.5)) + int(0.5 * arrays.metadata["control_hz"])
+        z = FR3Kinematics().tcp_pose(arrays.state[closed, :ARM_DOF]).translation[2]
+        assert abs(z - PickLiftTask.half) < 0.007, (mode, z)

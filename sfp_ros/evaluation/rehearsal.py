@@ -38,6 +38,13 @@ TELEOP_SPEED = 0.1  # m/s at full deflection (teleop's linear_speed)
 TELEOP_TURN = 0.5  # rad/s at full deflection (teleop's angular_speed)
 GUIDING_DAMPING = 100.0  # N s/m and N m s/rad (the bridge's guiding_damping)
 ABOVE, LIFT = 0.12, 0.22  # m over the cube: where the hand comes down from, where it lifts to
+# The descent aims DIP below the cube's centre and stops CLOSE over it, so the hand is still
+# moving at GAIN * (DIP + CLOSE) when it stops: no slow tail into a tolerance that closed the
+# fingers on the cube's top (1 cm short of the centre), and no higher gain (that overshot
+# through teleop's ~0.2 s lag and made jerky demonstrations). The fingertips reach 2.5 cm
+# below the TCP, so they meet the table at a TCP 4-5 mm over the centre (where the expert
+# closes); CLOSE stays above that, and through teleop the arm runs on down to it.
+DIP, CLOSE = 0.01, 0.006  # m
 GRASP_S = 1.0  # s the operator holds still while the fingers close
 TASKS = ("reach", "pick_lift")
 
@@ -129,13 +136,15 @@ class Operator:
         return self._steer(self.goal[:3], None, end)
 
     def _pick(self, end: float) -> bool:
-        """Turn to the cube's nearest face pair over it, come down, close, lift."""
+        """Turn to the cube's nearest face pair over it, come down to its middle, close,
+        lift."""
         cube = self.goal[:3].copy()
         yaw = float(np.arctan2(self.goal[4], self.goal[3]) / 4.0)  # 4-fold symmetric
         self._gripper(close=False)  # open, whatever the last episode left
         if not self._steer(cube + [0.0, 0.0, ABOVE], yaw, end):
             return False
-        if not self._steer(cube, yaw, end):
+        if not self._steer(cube - [0.0, 0.0, DIP], yaw, end,
+                           lambda: self._tcp().translation[2] < cube[2] + CLOSE):
             return False
         self._push(np.zeros(6))
         self._gripper(close=True)
