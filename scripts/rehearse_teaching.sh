@@ -15,6 +15,10 @@ RATES=${RATES:-100 10}
 STEPS=${STEPS:-$([ "$TASK" = reach ] && echo 2000 || echo 4000)}  # the rehearsals' recipes
 DATA=${DATA:-data/teach/$TASK}
 OUT=${OUT:-out/teach/$TASK}
+# the bridge's JTC goes on from its reference (interpolate_from_desired_state): under the
+# JTC's default a grasped cube slides out of the fingers at 100 Hz (docs/benchmark.md)
+FROM_DESIRED=${FROM_DESIRED:-true}
+JTC=(); [ "$FROM_DESIRED" = true ] && JTC=(--interpolate-from-desired-state)
 exe() { "$ROOT/install/sfp_ros/lib/sfp_ros/$1" "${@:2}"; }
 export OMP_NUM_THREADS=1
 mkdir -p "$OUT"
@@ -37,7 +41,7 @@ for rate in $RATES; do
   for name in teleop kinesthetic collect; do
     [ -f "$OUT/dds_${name}_${rate}hz.json" ] || exe evaluate --task "$TASK" \
       --checkpoint "$OUT/$name/policy.safetensors" --transport dds --control-rate "$rate" \
-      --episodes "$EPISODES" --seed 10000 --out "$OUT/dds_${name}_${rate}hz.json" \
+      --episodes "$EPISODES" --seed 10000 --out "$OUT/dds_${name}_${rate}hz.json" "${JTC[@]}" \
       --label "sfp_state, $name data" --logs "$OUT/logs_eval_${name}_${rate}hz"
   done
 done
