@@ -65,7 +65,9 @@ def test_the_training_section_times_each_phase_of_a_real_image_step(monkeypatch)
     ms = row["ms"]
     assert all(ms[k] > 0 for k in ("data", "encoder", "forward", "backward"))
     assert row["step_ms"] == ms["data"] + ms["forward"] + ms["backward"]
-    assert ms["encoder"] < ms["forward"] and 100 < row["windows"] < 2000
+    # no timing comparison: encoder (timed alone) < forward read 159.7 > 156.1 ms in a
+    # fresh-clone CI run of session 19; the benchmark reports the ratio, a test cannot
+    assert 100 < row["windows"] < 2000
     section = {"rows": [{"variant": "sfp_action", "one_thread": row, "two_threads": row,
                          "torchrun_2": {"steps_per_s": row["steps_per_s"]},
                          "windows": row["windows"], "speedup_torchrun_2": 1.0}],
