@@ -157,10 +157,10 @@ class BridgeCore:
         if kind == "trajectory":
             stamp = command.stamp - ros_offset if command.stamp else 0.0
             try:
-                start = self.arm.at(t) if self.config.interpolate_from_desired_state \
-                    else self.observation.joint_positions[:ARM_DOF]
-                self.arm.follow(replace(command, stamp=stamp), start, t,
-                                None if received is None else received - ros_offset)
+                self.arm.follow(replace(command, stamp=stamp),
+                                self.observation.joint_positions[:ARM_DOF], t,
+                                None if received is None else received - ros_offset,
+                                self.config.interpolate_from_desired_state)
             except ValueError as error:
                 return self.reject(Rejection.EXPIRED, f"rejected trajectory: {error}")
         else:

@@ -73,13 +73,14 @@ class ArmReference:
         self._q = np.asarray(q, dtype=np.float64)[None].copy()
         self.controller = "none"
 
-    def follow(self, trajectory: Trajectory, start_q: np.ndarray, now: float,
-               received: float | None = None) -> None:
-        """JTC: from ``start_q`` (the measured state, or the reference being followed: see
-        interpolate_from_desired_state) at the start time through the points. Raises
+    def follow(self, trajectory: Trajectory, measured: np.ndarray, now: float,
+               received: float | None = None, from_desired: bool = False) -> None:
+        """JTC: from the measured state (from_desired: the reference it was following, the
+        JTC's interpolate_from_desired_state) at the start time through the points. Raises
         ValueError for a trajectory that had ended when it was ``received`` (default now):
         the JTC judges it in its topic callback, then samples it in its update, holding the
         last point of one that has ended since."""
+        start_q = self.at(now) if from_desired else measured
         received = now if received is None else received
         start = received if trajectory.stamp == 0 else trajectory.stamp
         if start + trajectory.duration < received:

@@ -169,9 +169,9 @@ class FR3Env:
         measured joints (the JTC's rule), the fingers ramping from their current command."""
         target = self.check_setpoint(setpoint)
         t0, period = self.data.time, 1.0 / self.config.control_hz
-        start = self._arm.at(t0) if self.config.interpolate_from_desired_state \
-            else self.data.qpos[self._arm_qpos]
-        self._arm.follow(Trajectory(0.0, np.array([period]), target[None, :ARM_DOF]), start, t0)
+        self._arm.follow(Trajectory(0.0, np.array([period]), target[None, :ARM_DOF]),
+                         self.data.qpos[self._arm_qpos], t0,
+                         from_desired=self.config.interpolate_from_desired_state)
         self._gripper.retarget(t0, float(target[ARM_DOF]), period)
         dt = 1.0 / self.config.physics_hz
         for i in range(1, self.physics_steps + 1):
