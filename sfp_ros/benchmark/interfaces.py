@@ -7,35 +7,49 @@ controller, and the table reads what the arm did (/joint_states acceleration and
 what the hand feels) and what the FR3 would have refused (the bridge's libfranka-style
 checks at the 1 kHz servo on what the hardware executes: on the position interface the
 reference's acceleration and jerk, on the effort interface only positions and measured
-velocities).
+velocities). Each JTC row runs once per start rule (interpolate_from_desired_state): a new
+trajectory starts from the measured joints (false) or from the reference it was following.
 """
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 SEED = 97_000  # no training, evaluation or other benchmark run uses 97000-97099
-# (output, the bridge's trajectory_interface, control rate Hz)
-ROWS = (("joint_trajectory", "effort", 10.0), ("joint_trajectory", "effort", 100.0),
-        ("joint_trajectory", "position", 10.0), ("joint_trajectory", "position", 100.0),
-        ("forward_command", "position", 1000.0))
+
+
+class Row(NamedTuple):
+    """policy_node's output, the bridge's trajectory_interface, the control rate (Hz) and the
+    JTC's interpolate_from_desired_state."""
+
+    output: str
+    interface: str
+    rate_hz: float
+    from_desired: bool = False
+
+
+ROWS = tuple(Row("joint_trajectory", interface, rate, from_desired)
+             for interface in ("effort", "position") for from_desired in (False, True)
+             for rate in (10.0, 100.0)) + (Row("forward_command", "position", 1000.0),)
 
 
 def interface_runs(logs: Path, episodes: int,
-                   rows: tuple[tuple[str, str, float], ...] = ROWS) -> list[dict[str, Any]]:
+                   rows: tuple[Row, ...] = ROWS) -> list[dict[str, Any]]:
     from sfp_ros.checkpoints import SHIPPED_CHECKPOINT
     from sfp_ros.evaluation.dds import run_dds_episodes, summarize_dds
     from sfp_ros.robot import topics
     out = []
-    for output, interface, rate in rows:
-        tag = f"{output}_{interface}_{rate:g}hz"
+    for output, interface, rate, from_desired in rows:
+        tag = f"{output}_{interface}_{rate:g}hz{'_from_desired' if from_desired else ''}"
         results, diagnostics, codes, _ = run_dds_episodes(
             "reach", SHIPPED_CHECKPOINT, episodes, SEED, logs / tag, control_rate=rate,
-            bridge_params={"trajectory_interface": interface},
+            bridge_params={"trajectory_interface": interface,
+                           "interpolate_from_desired_state": from_desired},
             policy_params={"output": output})
         summary = summarize_dds(results, diagnostics, codes)
         bridge = diagnostics.get(topics.BRIDGE_STATUS, {})
         out.append({"output": output, "interface": interface, "rate_hz": rate,
+                    "from_desired": from_desired,
                     "reflex_kinds": {k[len("reflex."):]: int(v) for k, v in bridge.items()
                                      if k.startswith("reflex.") and int(v)},
                     **{k: summary[k] for k in (

@@ -210,26 +210,34 @@ def _interfaces(results: dict[str, Any]) -> list[str]:
              "libfranka checks at the 1 kHz servo on what the hardware executes (the position "
              "interface: the reference's velocity, acceleration and jerk; the effort "
              "interface: positions and measured velocities).", "",
-             "| output | interface | rate | success | 95% CI | completion (s) | longest gap "
-             "(ms) | ticks missed | setpoint jerk p99 | arm acc. p99 | arm jerk p99 | "
-             "would-be reflexes | holds |", "|" + "---|" * 13]
+             "| output | interface | trajectory starts at | rate | success | 95% CI | "
+             "completion (s) | longest gap (ms) | ticks missed | setpoint jerk p99 | "
+             "arm acc. p99 | arm jerk p99 | would-be reflexes | holds |", "|" + "---|" * 14]
     for r in rows:
         low, high = r["success_ci95"]
         kinds = ", ".join(f"{k.split('_')[0]} {v}"
                           for k, v in sorted(r["reflex_kinds"].items()))
         lines.append(
-            f"| {r['output']} | {r['interface']} | {r['rate_hz']:g} Hz | "
+            f"| {r['output']} | {r['interface']} | {_start(r)} | {r['rate_hz']:g} Hz | "
             f"{r['successes']}/{r['episodes']} | {low:.2f}-{high:.2f} | "
             f"{_f(r['completion_s_mean'], 2)} | {_f(r['interval_ms_max'], 0)} | "
             f"{r['missed_ticks']} | {_f(r['setpoint_jerk_p99'], 1)} | "
             f"{_f(r['arm_acceleration_p99'], 2)} | {_f(r['arm_jerk_p99'], 0)} | "
             f"{r['would_be_reflexes']}{f' ({kinds})' if kinds else ''} | {r['holds']} |")
-    lines += ["", "The bridge's arm is one PD-tracked model on both interfaces (the JTC starts "
-              "each trajectory from the measured state, as with interpolate_from_desired_state "
-              "false): it emulates the position interface's checks, not the FR3's tighter "
-              "position tracking, so those rows overstate the velocity count, not the "
-              "acceleration and jerk corners of a linearly interpolated reference.", ""]
+    lines += ["", "Trajectory starts at: where the JTC starts each new trajectory, the measured "
+              "joints (interpolate_from_desired_state false) or the reference it was following "
+              "(true). The bridge's arm is one PD-tracked model on both interfaces: it emulates "
+              "the position interface's checks, not the FR3's tighter position tracking, so "
+              "those rows overstate the velocity count, not the acceleration and jerk corners "
+              "of a linearly interpolated reference.", ""]
     return lines
+
+
+def _start(row: dict[str, Any]) -> str:
+    """Where a JTC row's trajectories start (rows from before the column: measured)."""
+    if row["output"] != "joint_trajectory":
+        return "-"
+    return "the reference" if row.get("from_desired", False) else "the measured joints"
 
 
 def _bridge(results: dict[str, Any]) -> list[str]:
