@@ -58,7 +58,10 @@
         - fr3_joint6
         - fr3_joint7
       allow_partial_joints_goal: false        # the policy always sends all seven joints
-      interpolate_from_desired_state: false   # each trajectory starts from the measured state
+      # each trajectory starts from the reference it was following, not the measured state
+      # (the JTC's default, false): a restart at the measured joints jolts the arm by its
+      # tracking lag at every setpoint (README "Which interface at which rate")
+      interpolate_from_desired_state: true
       cmd_timeout: 0.0                        # hold the last point (policy_node holds itself)
       gains:  # franka_fr3_moveit_config/config/fr3_ros_controllers.yaml
         fr3_joint1: { p: 600., d: 30., i: 0., i_clamp: 1. }

@@ -34,10 +34,11 @@ sim_bridge:
                               # as the robot does (counted either way)
     guiding_damping: 100.0    # N s/m of the hand-guided arm (/sim/guiding on): a hand's force
                               # on /sim/hand_wrench moves the TCP at force / damping
-    interpolate_from_desired_state: false  # the JTC's parameter (config/fr3_controllers.yaml):
-                              # true starts each trajectory from the reference it followed, not
-                              # the measured joints; a grasp lifted at 100 Hz holds only then
-                              # (docs/benchmark.md "A grasp under a streaming JTC")
+    interpolate_from_desired_state: true  # the JTC's parameter, as config/fr3_controllers.yaml
+                              # sets it: each trajectory starts from the reference it followed;
+                              # false (the JTC's default) restarts it at the measured joints, a
+                              # jolt each tick, and a grasp lifted at 100 Hz slips out
+                              # (docs/performance.md "Which command interface at which rate")
     trajectory_topic: /fr3_arm_controller/joint_trajectory
     forward_topic: /fr3_position_controller/commands
     gripper_topic: /sfp/gripper_command

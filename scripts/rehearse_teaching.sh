@@ -15,10 +15,12 @@ RATES=${RATES:-100 10}
 STEPS=${STEPS:-$([ "$TASK" = reach ] && echo 2000 || echo 4000)}  # the rehearsals' recipes
 DATA=${DATA:-data/teach/$TASK}
 OUT=${OUT:-out/teach/$TASK}
-# the bridge's JTC goes on from its reference (interpolate_from_desired_state): under the
-# JTC's default a grasped cube slides out of the fingers at 100 Hz (docs/benchmark.md)
+# the bridge's JTC goes on from its reference (interpolate_from_desired_state, config/sim.yaml);
+# FROM_DESIRED=false scores under the JTC's own default, where a grasped cube slides out of
+# the fingers at 100 Hz (docs/benchmark.md)
 FROM_DESIRED=${FROM_DESIRED:-true}
-JTC=(); [ "$FROM_DESIRED" = true ] && JTC=(--interpolate-from-desired-state)
+JTC=(--interpolate-from-desired-state)
+[ "$FROM_DESIRED" = true ] || JTC=(--no-interpolate-from-desired-state)
 exe() { "$ROOT/install/sfp_ros/lib/sfp_ros/$1" "${@:2}"; }
 export OMP_NUM_THREADS=1
 mkdir -p "$OUT"

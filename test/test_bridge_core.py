@@ -121,8 +121,9 @@ def test_hand_guiding_moves_the_arm_along_the_hand_and_refuses_commands(core):
 
 @pytest.mark.parametrize("from_desired", [False, True])
 def test_interpolate_from_desired_state_starts_a_trajectory_at_the_reference(from_desired):
-    """The JTC's interpolate_from_desired_state: false (default) restarts the reference at
-    the measured joints on every trajectory, true goes on from the reference it followed."""
+    """The JTC's interpolate_from_desired_state: false (the JTC's default) restarts the
+    reference at the measured joints on every trajectory, true (ours) goes on from the
+    reference it followed."""
     from sim_bridge.sim.controllers import Trajectory
     env = FR3Env(EnvConfig(task="reach", control_hz=100.0, camera=None, render=False))
     core = BridgeCore(env, CoreConfig(seed=3, reset_settle_time=0.0,

@@ -1,7 +1,8 @@
-"""A grasp under a streaming JTC (the simulator's physics, ROS-free): with the default
-interpolate_from_desired_state false every trajectory restarts the reference at the measured
-joints, a jolt of the tracking lag at each tick, and at 100 Hz the scripted expert's cube
-walks out of the fingers as it lifts (1/10 seeds lifted); from the reference it stays."""
+"""A grasp under a streaming JTC (the simulator's physics, ROS-free): with the JTC's own
+default, interpolate_from_desired_state false, every trajectory restarts the reference at the
+measured joints, a jolt of the tracking lag at each tick, and at 100 Hz the scripted expert's
+cube walks out of the fingers as it lifts (1/10 seeds lifted); from the reference (ours,
+config/fr3_controllers.yaml) it stays."""
 import numpy as np
 import pytest
 

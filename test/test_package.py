@@ -121,6 +121,26 @@ def test_a_bare_policy_node_runs_as_the_shipped_parameter_file_configures_it():
     assert set(sim["sim_bridge"]["ros__parameters"]) == set(asdict(BridgeConfig()))
 
 
+def test_the_simulated_jtc_starts_its_trajectories_where_the_robots_does():
+    """config/fr3_controllers.yaml sets the robot's JTC to go on from its reference; the
+    bridge's file, its node and core, the ROS-free env and evaluate run the same rule, so a
+    result measured in any of them is one the robot's controller would give."""
+    import yaml
+    from sfp_ros.evaluation.evaluate import EvalRun
+    from sim_bridge.core.rules import CoreConfig
+    from sim_bridge.node import BridgeConfig
+    from sim_bridge.sim.env import EnvConfig
+    text = (ROOT / "config" / "fr3_controllers.yaml").read_text()
+    blocks = [yaml.safe_load("/**:" + b)["/**"] for b in text.split("\n/**:")[1:]]  # one per node
+    arm = [b["fr3_arm_controller"] for b in blocks if "fr3_arm_controller" in b]
+    rule = arm[-1]["ros__parameters"]["interpolate_from_desired_state"]
+    sim = yaml.safe_load((ROOT / "config" / "sim.yaml").read_text())
+    assert rule is True  # the smooth one (docs/performance.md "Which command interface")
+    assert sim["sim_bridge"]["ros__parameters"]["interpolate_from_desired_state"] is rule
+    configs = (BridgeConfig(), CoreConfig(), EnvConfig(), EvalRun("reach"))
+    assert [c.interpolate_from_desired_state for c in configs] == [rule] * 4
+
+
 def test_nodes_import_only_what_an_sfp_checkpoint_and_their_role_need():
     """policy_node took 8 s from exec to active, most of it importing diffusers (through the
     policy registry) and the recorder's mcap / rosbags (for topic names); neither is needed

@@ -31,7 +31,8 @@ from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 from sfp_ros.evaluation.intervals import bootstrap_interval, wilson_interval
 from sfp_ros.evaluation.rollout import EpisodeResult, run_policy_episode
 from sfp_ros.policy.variants import VARIANTS, variant
-from sfp_ros.tasks import CameraSetup, make_task_env
+from sfp_ros.tasks import FR3_TASKS, CameraSetup, make_task_env
+from sim_bridge.sim.controllers import JTC_FROM_DESIRED
 from sfp_ros.robot.camera_timing import CameraTiming
 
 
@@ -105,7 +106,8 @@ class EvalRun:
     camera_frame / lens / timing: render another camera unit (h, w; fx, fy, cx, cy) or time
         the camera otherwise (None: as recorded, the D435 model).
     chunk_start: how a chunk joins the stream (ros-free only).
-    interpolate_from_desired_state: the simulated JTC's parameter (both transports).
+    interpolate_from_desired_state: the simulated JTC's parameter (both transports; FR3
+        tasks only).
     video, video_size, video_dir: film the first ``video`` episodes into video_dir.
     allow_seed_overlap: evaluate on training seeds (not a result).
     """
@@ -118,11 +120,16 @@ class EvalRun:
     lens: tuple[float, float, float, float] | None = None
     timing: CameraTiming | None = None
     chunk_start: str = ControlConfig.chunk_start
-    interpolate_from_desired_state: bool = False
+    interpolate_from_desired_state: bool = JTC_FROM_DESIRED
     video: int = 0
     video_size: int = 240
     video_dir: Path | None = None
     allow_seed_overlap: bool = False
+
+    @property
+    def jtc_start(self) -> bool | None:
+        """interpolate_from_desired_state where the task has a JTC (the FR3's), else None."""
+        return self.interpolate_from_desired_state if self.task in FR3_TASKS else None
 
     @property
     def seeds(self) -> range:
@@ -145,7 +152,7 @@ def evaluate_checkpoint(path: Path, name: str, run: EvalRun,
     check_evaluable(meta, task, path, run.seeds, run.allow_seed_overlap)
     hz = run.control_rate or meta.demo_hz
     features = meta.observed_features
-    jtc = run.interpolate_from_desired_state
+    jtc = run.jtc_start
     env = make_task_env(task, hz, features, run.camera(meta), jtc)
     # state policies render only the filmed episodes, in an env of their own
     film_env = env if meta.uses_image or not video else make_task_env(
@@ -168,7 +175,7 @@ def evaluate_checkpoint(path: Path, name: str, run: EvalRun,
     summary.update(task=task, variant=name, checkpoint=str(path), control_hz=hz,
                    observation=observation_kind(meta), train_seconds=meta.train_seconds,
                    chunk_start=run.chunk_start,
-                   interpolate_from_desired_state=run.interpolate_from_desired_state)
+                   interpolate_from_desired_state=run.jtc_start)
     return summary
 
 
@@ -201,7 +208,7 @@ def evaluate_over_dds(path: Path, name: str, run: EvalRun, logs: Path,
         "task": task, "variant": f"{name} over DDS", "transport": "dds",
         "checkpoint": str(path), "control_hz": hz, "observation": observation_kind(meta),
         "train_seconds": meta.train_seconds,
-        "interpolate_from_desired_state": run.interpolate_from_desired_state})
+        "interpolate_from_desired_state": run.jtc_start})
     return summary
 
 
@@ -253,9 +260,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--chunk-start", choices=CHUNK_STARTS,
                         default=ControlConfig.chunk_start, help="how a chunk joins the "
                         "stream (policy_node's chunk_start; ros-free only)")
-    parser.add_argument("--interpolate-from-desired-state", action="store_true",
+    parser.add_argument("--interpolate-from-desired-state", action=argparse.BooleanOptionalAction,
+                        default=JTC_FROM_DESIRED,
                         help="the simulated JTC starts each trajectory from its reference, "
-                        "not the measured joints (the JTC parameter; default false)")
+                        "not the measured joints (the JTC parameter, as "
+                        "config/fr3_controllers.yaml sets it; --no-...: the JTC's default)")
     parser.add_argument("--logs", type=Path, help="node logs of --transport dds")
     parser.add_argument("--allow-seed-overlap", action="store_true",
                         help="evaluate on seeds the checkpoint was trained on (not a result)")

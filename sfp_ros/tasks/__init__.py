@@ -14,18 +14,21 @@ PUSHT_TASKS = tuple(pusher.TASKS)  # "pusht", "pusht_sfp": one per protocol
 
 def make_task_env(name: str, control_hz: float, features_dim: int | None = None,
                   camera: CameraSetup | None = None,
-                  interpolate_from_desired_state: bool = False) -> TaskEnv:
+                  interpolate_from_desired_state: bool | None = None) -> TaskEnv:
     """The env for ``name``: an FR3 task of sim_bridge, or "pusht" / "pusht_sfp" (Push-T on
     Diffusion Policy's protocol or the SFP authors'; needs gym-pusht).
     control_hz above the policy's demo rate runs Euler sub-steps; camera: what the policy's
     camera input is and how the env films it (default: no camera);
-    interpolate_from_desired_state: the FR3 JTC's parameter (sim_bridge.core.rules)."""
+    interpolate_from_desired_state: the FR3 JTC's parameter (sim_bridge.core.rules; None:
+    the bridge's default)."""
     camera = camera or CameraSetup()
     if name in FR3_TASKS:
         from sfp_ros.tasks.fr3_sim import FR3TaskEnv
+        if interpolate_from_desired_state is None:
+            return FR3TaskEnv(name, control_hz, features_dim, camera)
         return FR3TaskEnv(name, control_hz, features_dim, camera,
                           interpolate_from_desired_state)
-    if interpolate_from_desired_state:
+    if interpolate_from_desired_state is not None:
         raise ValueError(f"{name} has no JTC (interpolate_from_desired_state is the FR3's)")
     if name in PUSHT_TASKS:
         from sfp_ros.tasks.pusht import PushTTaskEnv

@@ -8,6 +8,7 @@ from sfp_ros.robot.camera import CameraInput
 from sfp_ros.robot.fr3 import ARM_DOF, FR3ObservationRule, default_limits
 from sfp_ros.robot.observation_rule import image_inputs
 from sfp_ros.tasks.task_env import CameraSetup, Reading, StepResult
+from sim_bridge.sim.controllers import JTC_FROM_DESIRED
 from sim_bridge.sim.env import EnvConfig, FR3Env, Observation
 from sim_bridge.sim.realsense import CameraConfig
 
@@ -26,7 +27,8 @@ class FR3TaskEnv:
     """
 
     def __init__(self, task: str, control_hz: float, features_dim: int | None,
-                 camera: CameraSetup, interpolate_from_desired_state: bool = False) -> None:
+                 camera: CameraSetup,
+                 interpolate_from_desired_state: bool = JTC_FROM_DESIRED) -> None:
         image_shape = camera.image
         self.image_shape = tuple(image_shape) if image_shape else None
         self.depth = camera.depth and image_shape is not None

@@ -16,7 +16,7 @@ from typing import Any, Callable
 import numpy as np
 
 from sfp_ros.robot.fr3 import ARM_DOF, GRIPPER_WIDTH, Q_MAX, Q_MIN
-from sim_bridge.sim.controllers import ArmReference, GripperRamp
+from sim_bridge.sim.controllers import JTC_FROM_DESIRED, ArmReference, GripperRamp
 from sim_bridge.sim.env import FR3Env
 from sim_bridge.core.reflex import INTERFACE_KINDS, ReflexMonitor
 from sim_bridge.core.robot_mode import RobotMode
@@ -54,10 +54,11 @@ class CoreConfig:
         guiding_damping: N s/m (and N m s/rad) of the hand-guided arm: a hand's force f
             moves the TCP at f / damping, as the arm under gravity compensation gives way.
         interpolate_from_desired_state: the JTC parameter: each new trajectory starts from
-            the reference it was following, not the measured joints. The default (false)
-            resets the reference to the measured pose at every trajectory, a jolt of the
-            servo's tracking lag 10-100 times a second, in which a grasped cube walks out of
-            the fingers (docs/benchmark.md, "a grasp under a streaming JTC").
+            the reference it was following (true, config/fr3_controllers.yaml's), not the
+            measured joints. false (the JTC's own default) resets the reference to the
+            measured pose at every trajectory, a jolt of the servo's tracking lag 10-100
+            times a second, in which a grasped cube walks out of the fingers
+            (docs/benchmark.md, "a grasp under a streaming JTC").
     """
 
     seed: int = 0
@@ -68,7 +69,7 @@ class CoreConfig:
     abort_on_reflex: bool = False
     trajectory_interface: str = "effort"
     guiding_damping: float = 100.0
-    interpolate_from_desired_state: bool = False
+    interpolate_from_desired_state: bool = JTC_FROM_DESIRED
 
 
 @dataclass(frozen=True)

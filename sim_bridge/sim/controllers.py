@@ -6,8 +6,9 @@ JointTrajectoryController (ros2_controllers jazzy, joint_trajectory_controller.c
     trajectory whose stamp + last time_from_start is already past is rejected; stamp 0 = start
     on receipt;
   - each new trajectory starts from the measured state (interpolate_from_desired_state
-    false, the default) or from the reference it was following (true), and, with positions
-    only, is interpolated linearly; after the last point it holds it.
+    false, the JTC's default) or from the reference it was following (true, ours:
+    JTC_FROM_DESIRED), and, with positions only, is interpolated linearly; after the last
+    point it holds it.
 ForwardCommandController (position interface): every command is written straight through,
 no interpolation, so a 10 Hz stream reaches the 1 kHz servo loop as steps.
 """
@@ -18,6 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from sfp_ros.robot.fr3 import ARM_JOINTS, Q_MAX, Q_MIN
+
+# interpolate_from_desired_state as config/fr3_controllers.yaml sets it on the robot: the
+# measured-state restart jolts the arm by its tracking lag at every trajectory (18x the arm's
+# acceleration p99 at 10 Hz, 2.6x at 100 Hz; a grasped cube slides out at 100 Hz:
+# docs/performance.md, docs/benchmark.md)
+JTC_FROM_DESIRED = True
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ import numpy as np
 
 from sim_bridge.sim.realsense import CameraConfig, CameraFrame, CameraRig, rig_configs
 from sfp_ros.robot.camera_timing import CameraTiming, FrameSchedule
-from sim_bridge.sim.controllers import ArmReference, GripperRamp, Trajectory
+from sim_bridge.sim.controllers import JTC_FROM_DESIRED, ArmReference, GripperRamp, Trajectory
 from sfp_ros.robot.fr3 import (ARM_DOF, ARM_JOINTS, FINGER_JOINTS, FINGER_MAX, Q_MAX, Q_MIN,
                                START_POSE, gripper_opening)
 from sim_bridge.sim.scene import scene_assets, scene_xml
@@ -50,7 +50,7 @@ class EnvConfig:
     camera: CameraConfig | None = None
     cameras: tuple[str, ...] = ("camera",)
     camera_timing: CameraTiming = CameraTiming()
-    interpolate_from_desired_state: bool = False
+    interpolate_from_desired_state: bool = JTC_FROM_DESIRED
     render: bool = True
 
     def __post_init__(self) -> None:
@@ -165,8 +165,9 @@ class FR3Env:
         return setpoint
 
     def step(self, setpoint: np.ndarray) -> Observation:
-        """Track setpoint (8,) for one control period: a one-point trajectory from the
-        measured joints (the JTC's rule), the fingers ramping from their current command."""
+        """Track setpoint (8,) for one control period: a one-point trajectory through the
+        JTC (from its reference or the measured joints: interpolate_from_desired_state), the
+        fingers ramping from their current command."""
         target = self.check_setpoint(setpoint)
         t0, period = self.data.time, 1.0 / self.config.control_hz
         self._arm.follow(Trajectory(0.0, np.array([period]), target[None, :ARM_DOF]),
