@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Issue 25's comparison: a policy trained on recorder data (teleop, kinesthetic) against the
 # same recipe trained on `collect` data, scored over DDS by the installed nodes.
-#   TASK=pick_lift bash scripts/rehearse_teaching.sh     (~1.5 h on 2 CPU cores)
+#   TASK=pick_lift bash scripts/rehearse_teaching.sh     (~2.5 h on 2 CPU cores as written:
+#   recordings 14 min each, trainings ~23 min each, DDS scorings ~8 min each; 1.5 h with the
+#   steps side by side, docs/benchmark.md)
 # Records 100 demonstrations of seeds 0-99 three ways, trains SFP state imitation on camera +
 # joints only (no task features, no simulator-only target) on each, and scores each on 50
 # unseen seeds over DDS at each control rate. Finished steps are skipped on a re-run.
