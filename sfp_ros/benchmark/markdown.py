@@ -234,10 +234,10 @@ def _interfaces(results: dict[str, Any]) -> list[str]:
 
 
 def _start(row: dict[str, Any]) -> str:
-    """Where a JTC row's trajectories start (rows from before the column: measured)."""
+    """Where a JTC row's trajectories start."""
     if row["output"] != "joint_trajectory":
         return "-"
-    return "the reference" if row.get("from_desired", False) else "the measured joints"
+    return "the reference" if row["from_desired"] else "the measured joints"
 
 
 def _bridge(results: dict[str, Any]) -> list[str]:

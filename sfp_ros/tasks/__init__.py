@@ -24,10 +24,10 @@ def make_task_env(name: str, control_hz: float, features_dim: int | None = None,
     camera = camera or CameraSetup()
     if name in FR3_TASKS:
         from sfp_ros.tasks.fr3_sim import FR3TaskEnv
-        if interpolate_from_desired_state is None:
-            return FR3TaskEnv(name, control_hz, features_dim, camera)
+        from sim_bridge.sim.controllers import JTC_FROM_DESIRED
         return FR3TaskEnv(name, control_hz, features_dim, camera,
-                          interpolate_from_desired_state)
+                          JTC_FROM_DESIRED if interpolate_from_desired_state is None
+                          else interpolate_from_desired_state)
     if interpolate_from_desired_state is not None:
         raise ValueError(f"{name} has no JTC (interpolate_from_desired_state is the FR3's)")
     if name in PUSHT_TASKS:
