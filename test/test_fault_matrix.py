@@ -19,7 +19,7 @@ from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from sfp_ros.core.checkpoint import load_checkpoint, save_checkpoint  # noqa: E402
 from sfp_ros.ros import launcher  # noqa: E402
-from sfp_ros.ros.conversions import array_to_image  # noqa: E402
+from sfp_ros.ros.conversions import array_to_image, duration_to_seconds  # noqa: E402
 from sfp_ros.checkpoints import PRIVILEGED_CHECKPOINT, SHIPPED_CHECKPOINT  # noqa: E402
 from sfp_ros.evaluation.probe import TopicProbe  # noqa: E402
 from sfp_ros.robot import topics  # noqa: E402
@@ -39,7 +39,7 @@ FEATURES = [0.45, 0.1, 0.35]
 class FakeFR3(TopicProbe):
     """franka_ros2 + realsense-ros as seen on the topics: joint states at 100 Hz (and colour
     at 15 Hz, with aligned depth of the same stamp when `depth`) of an arm that moves to each
-    setpoint over one setpoint interval, as the JTC does (an arm that jumped to each setpoint
+    setpoint over its time_from_start, as the JTC does (an arm that jumped to each setpoint
     within one 10 ms joint state moved faster than an FR3 can, and the policy rightly held on
     it: 'joint_states jumped'); `mode` / `image_mode` (and `wrist_mode`, the wrist camera's,
     when `wrist`) inject faults. The shared probe records what policy_node sends (setpoints,
@@ -70,10 +70,14 @@ class FakeFR3(TopicProbe):
                 n.create_timer(1 / 15, lambda: self._publish_image("wrist", self.wrist_mode))
 
     def _on_setpoint(self, msg: JointTrajectory) -> None:
+        """Over the point's time_from_start, as the JTC does. Not over the time since the
+        last setpoint: setpoints that reached this busy process together (CI run of stop 38,
+        joint states in bursts) then made the arm jump faster than an FR3 can, and the
+        policy rightly held on it."""
         super()._on_setpoint(msg)
-        now, target = time.monotonic(), self.setpoints[-1].value
-        interval = float(np.clip(now - self._segment[0], 0.005, 0.2))  # setpoints' interval
-        self._segment = (now, interval, self.q[:7].copy(), target)
+        interval = float(np.clip(duration_to_seconds(msg.points[0].time_from_start), 0.005, 0.2))
+        self._follow()
+        self._segment = (time.monotonic(), interval, self.q[:7].copy(), self.setpoints[-1].value)
 
     def _follow(self) -> None:
         """The arm's position now: along the segment from where it was to the setpoint."""
@@ -259,6 +263,8 @@ def _run_case(reliability, robot, log, group, case, expected, apply, hold_key,
     holds = _count(after, f"holds.{hold_key}") - _count(before, f"holds.{hold_key}") \
         if hold_key else 0
     streamed = _count(after, "streamed") - _count(before, "streamed")
+    reasons = {k: _count(after, k) - _count(before, k) for k in after
+               if k.startswith("hold.") and _count(after, k) > _count(before, k)}
     # the log line for people: 'holding: <input's reason> <input>: ...'
     errors = _errors_since(log, offset, f"holding: {hold_key.replace('.', ' ')}") \
         if hold_key else 0
@@ -266,7 +272,7 @@ def _run_case(reliability, robot, log, group, case, expected, apply, hold_key,
            "observed": (f"held {by_reason} ticks ({hold_key})" if hold_key else
                         f"held {held} ticks") + f", then streamed {streamed}",
            "counts": {"hold_ticks": held, "hold_ticks_reason": by_reason, "streamed": streamed,
-                      "errors_logged": errors}}
+                      "errors_logged": errors, "held_by_reason": reasons}}
     reliability.append(row)
     if hold_key:
         assert onset is not None, row  # policy_node reported this hold, typed
@@ -275,7 +281,7 @@ def _run_case(reliability, robot, log, group, case, expected, apply, hold_key,
         assert holds >= 1, row  # a separate hold, counted by its key
         assert 1 <= errors <= duration + 2, row  # one clear, rate-limited error
     else:
-        assert held == 0, row
+        assert held == 0, (row["observed"], reasons)
     assert streamed >= resumed, row  # resumed on valid input
     return row
 
