@@ -11,6 +11,7 @@ OUT=${OUT:-out/bench}
 EPISODES=${EPISODES:-50}
 STEPS=${STEPS:-3000}
 IMAGE_DEMOS=${IMAGE_DEMOS:-400}              # camera demonstrations per task
+# CAMERA_STEPS: training steps of every camera policy (default: reach 5000, others 8000)
 IMAGE_TASKS=${IMAGE_TASKS:-reach pick_lift bimodal}
 TRAIN_VARIANTS="sfp_state sfp_action sfp_k0 sfp_latent dp_ddpm flow_chunk regression"
 EVAL_VARIANTS="sfp_state sfp_action sfp_k0 sfp_latent dp_ddpm dp_ddim flow_chunk regression"
@@ -39,6 +40,7 @@ done
 for task in $IMAGE_TASKS; do
   steps=8000 aux=1.0
   [ "$task" = reach ] && steps=5000  # the shipped recipes
+  steps=${CAMERA_STEPS:-$steps}       # e.g. 4000: the teaching rehearsal's recipe
   [ -d "data/camera/$task" ] || exe collect --task "$task" --episodes "$IMAGE_DEMOS" \
     --width 128 --height 96 --out data/camera
   for v in $IMAGE_TRAIN; do
