@@ -258,13 +258,12 @@ def _run_case(reliability, robot, log, group, case, expected, apply, hold_key,
                >= resumed + (0 if hold_key else duration * RATE), 10.0)
     after = robot.fresh_diag()
     held = _count(after, "hold_ticks") - _count(before, "hold_ticks")
-    by_reason = _count(after, f"hold.{hold_key}") - _count(before, f"hold.{hold_key}") \
-        if hold_key else 0
     holds = _count(after, f"holds.{hold_key}") - _count(before, f"holds.{hold_key}") \
         if hold_key else 0
     streamed = _count(after, "streamed") - _count(before, "streamed")
     reasons = {k: _count(after, k) - _count(before, k) for k in after
                if k.startswith("hold.") and _count(after, k) > _count(before, k)}
+    by_reason = reasons.get(f"hold.{hold_key}", 0) if hold_key else 0
     # the log line for people: 'holding: <input's reason> <input>: ...'
     errors = _errors_since(log, offset, f"holding: {hold_key.replace('.', ' ')}") \
         if hold_key else 0
