@@ -4,6 +4,7 @@ what it publishes. Every row also lands in out/reliability.{json,md} (docs/relia
 """
 from __future__ import annotations
 
+import signal
 import time
 from pathlib import Path
 
@@ -337,6 +338,60 @@ def _input_matrix(tmp_path, reliability, group, cases, inject, streams, params,
 def test_joint_state_faults_hold_name_the_input_and_resume(tmp_path, reliability):
     _input_matrix(tmp_path, reliability, "joint_states", JOINT_CASES, "mode",
                   "streams (matched by name / newest kept)", {})
+
+
+def test_a_stalled_policy_process_restarts_from_rest_and_says_it_stalled(tmp_path,
+                                                                         reliability):
+    """SIGSTOP policy_node mid-motion for 0.6 s (a process stalled in a call or starved of
+    CPU: CI once saw no tick for ~1 s after its bridge was killed). The robot's controller
+    held the last setpoint meanwhile, so the arm stopped there: what follows starts from
+    rest, with no braking at the old velocity, and the log and diagnostics name the stall."""
+    rclpy.init()
+    robot = FakeFR3()
+    log = tmp_path / "policy.log"
+    policy = _start_policy({"control_rate": 100.0}, log)
+    try:
+        _wait_streaming(robot)
+
+        def step() -> float:  # of the newest setpoint (rad)
+            last = [p for _, _, p in list(robot.setpoints)[-2:]]
+            return float(np.abs(last[1] - last[0]).max()) if len(last) == 2 else 0.0
+        assert robot.wait(lambda: step() > 2e-3, 10.0), step()  # into the reach
+        policy.send_signal(signal.SIGSTOP)
+        t_stop = time.time()  # the node's clock: setpoints are stamped on it
+        time.sleep(0.6)
+        policy.send_signal(signal.SIGCONT)
+        robot.wait(lambda: sum(s > t_stop + 0.6 for _, s, _ in list(robot.setpoints)) > 50,
+                   10.0)
+        diag = robot.fresh_diag()
+        points = [(s, p) for _, s, p in list(robot.setpoints)]
+        before = [p for s, p in points if s < t_stop]
+        after = [p for s, p in points if s > t_stop + 0.3]
+        moving = float(np.abs(before[-1] - before[-2]).max())
+        # a setpoint made before the stop may go out after it (stopped between the tick's
+        # filter and its publish): the stream restarts from rest within one setpoint
+        first = min(float(np.abs(after[0] - before[-1]).max()),
+                    float(np.abs(after[1] - after[0]).max()))
+        stalls = [line for line in log.read_text().splitlines() if "loop stalled" in line]
+        row = {"group": "processes", "case": "SIGSTOP policy_node 0.6 s mid-motion (100 Hz)",
+               "expected": "no braking at the old velocity; the stream starts from rest "
+                           "where the arm stopped; the stall is logged",
+               "observed": f"step before {moving:.4f} rad, first step from rest after "
+                           f"{first:.4f} rad, "
+                           f"braking setpoints {diag['braking_setpoints']}, longest tick "
+                           f"gap {diag['longest_tick_gap_ms']} ms",
+               "counts": {"braking": int(diag["braking_setpoints"]),
+                          "stalls": int(diag["stalls"])}}
+        reliability.append(row)
+        assert moving > 2e-3, row  # it was moving when it stopped
+        assert diag["braking_setpoints"] == "0" and first < 1e-3, row
+        assert float(diag["longest_tick_gap_ms"]) > 550 and stalls, (row, stalls)
+        _check_setpoints(robot.setpoints, rate=100.0)
+    finally:
+        code = launcher.stop(policy)
+        robot.close()
+        rclpy.try_shutdown()
+    assert code == 0, log.read_text()
 
 
 def _tiny_camera_policy(root: Path, depth: bool, cameras: str = "camera") -> Path:

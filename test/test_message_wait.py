@@ -78,3 +78,28 @@ def test_messages_go_to_their_callbacks_and_requests_to_the_executor(nodes):
     start = time.monotonic()
     wait(0.2)  # nothing is ready: it waits the time out
     assert time.monotonic() - start >= 0.15
+
+
+def test_it_names_the_callback_that_held_the_loop_up(nodes):
+    """A stalled control loop says where it was: the slow callback, by topic, or the
+    executor's hand-over (here a slow service)."""
+    waiter, other, executor = nodes
+    got = []
+    sub = waiter.create_subscription(Float64, "/message_wait/slow",
+                                     lambda msg: got.append(time.sleep(0.15)), 10)
+    waiter.create_service(Trigger, "/message_wait/slow_trigger",
+                          lambda request, response: time.sleep(0.25) or response)
+    wait = MessageWait(waiter, executor, lambda: [sub])
+    pub = other.create_publisher(Float64, "/message_wait/slow", 10)
+    assert _until(lambda: pub.get_subscription_count() == 1, wait)
+    assert wait.slowest[0] < 0.1, wait.slowest  # waits within their timeouts
+    pub.publish(Float64(data=1.0))
+    assert _until(lambda: got, wait)
+    took, what = wait.slowest
+    assert what == "the /message_wait/slow callback" and 0.15 <= took < 1.0
+    wait.slowest = (0.0, "")
+    client = other.create_client(Trigger, "/message_wait/slow_trigger")
+    assert client.wait_for_service(timeout_sec=20.0)
+    client.call_async(Trigger.Request())
+    assert _until(lambda: wait.slowest[0] >= 0.25, wait)
+    assert wait.slowest[1] == "the executor's callback"

@@ -127,7 +127,8 @@ def test_policy_streams_to_the_bridge_reaches_the_goal_and_holds_when_stale(prob
         # setpoints may follow a hold; they stop once the arm is at rest.
         last_observation = probe.joint_stamps[-1]
         late = [t for t in probe.stamps if t > last_observation + 0.25 + 0.5]
-        assert not late, f"{len(late)} setpoints more than 0.5 s after going stale"
+        assert not late, (f"{len(late)} setpoints more than 0.5 s after going stale",
+                          (tmp_path / "policy.log").read_text())
         # both inputs stop; the 15 Hz camera's last frame is the older one
         assert probe.diagnostics["policy_node"]["hold_reason"] == "stale"
         # a new bridge (new episode at the start pose): resume from where the arm is now

@@ -88,6 +88,57 @@ def test_silence_holds_at_once_brakes_smoothly_and_re_arms_after_valid_ticks(loa
         _check_limits(segment, RATE)
 
 
+def test_a_hold_after_a_stall_does_not_restart_the_stopped_arm(loaded):
+    """Ticks that stop for a while (a stalled process, missed deadlines): the robot's
+    controller ended the last setpoint's point one period after it came and has held it
+    since, so the arm is at rest there. The hold then sends nothing: braking on from the
+    velocity before the stall would start a stopped arm again (CI: policy_node stalled ~1 s
+    when its bridge was killed, then sent braking setpoints)."""
+    controller = _controller(loaded, rearm_ticks=3)
+    arm = Arm(controller)
+    _stream(arm, 10)
+    assert not controller.filter.at_rest  # moving when the ticks stop
+    last = arm.setpoints[-1]
+    arm.t += 1.0  # no tick for a second, no reading either
+    silent = [arm.tick(publish=False) for _ in range(5)]
+    assert all("stale joint_states" in t.reason for t in silent)
+    assert [t.setpoint is None for t in silent] == [True] * 5, "braking after the stall"
+    back = [arm.tick() for _ in range(6)]  # re-arms at rest where the arm stopped
+    assert [t.streaming for t in back[:3]] == [False, False, True]
+    _check_limits([last, last] + arm.segments[-1], RATE)  # from rest where it stopped
+
+
+def test_a_gap_while_braking_ends_the_braking_where_the_arm_stopped(loaded):
+    """The same on the robot's time grid at 100 Hz: braking setpoints, then 0.2 s of ticks
+    the loop skipped; the arm stopped on the last one, so no more are sent. One skipped tick
+    (a 10 ms pause of the reference) is not a stop: braking goes on."""
+    controller = _controller(loaded, rate=100.0)
+    arm = Arm(controller, rate=100.0)
+    _stream(arm, 30)
+    while arm.tick(publish=False).streaming:  # stale after 0.25 s: the hold's first tick
+        pass
+    arm.t += arm.dt  # one skipped tick
+    assert arm.tick(publish=False).setpoint is not None and not controller.filter.at_rest
+    arm.t += 0.2
+    assert arm.tick(publish=False).setpoint is None
+    assert controller.filter.at_rest
+
+
+def test_streaming_after_a_stall_starts_again_from_rest(loaded):
+    """Fresh inputs after a 0.5 s stall (the loop ran nothing, the readings kept coming):
+    the stream goes on from where the arm stopped, accelerating from rest within the limits,
+    not at the velocity it had before the stall."""
+    controller = _controller(loaded, rate=100.0)
+    arm = Arm(controller, rate=100.0)
+    _stream(arm, 30)
+    last = arm.setpoints[-1]
+    assert np.abs(last - arm.setpoints[-2])[:7].max() > 1e-3  # moving
+    arm.t += 0.5
+    after = [arm.tick() for _ in range(20)]
+    assert all(t.streaming for t in after)
+    _check_limits([last, last] + [t.setpoint for t in after], 100.0)
+
+
 def test_camera_frames_have_their_own_stale_timeout(loaded):
     """Frames come at 15-30 Hz: a strict joint-state timeout (0.1 s) does not hold on every
     frame gap; a camera silent past image_stale_timeout (0.3 s) does."""

@@ -40,6 +40,9 @@ from sfp_ros.robot.observation_rule import ObservationRule, is_image_input, join
 
 CHUNK_STARTS = ("crossfade", "blend", "measured")
 LATE_PLANS = ("wait", "continue")
+# s the robot's controller has held the last setpoint (its point lasts one period) from
+# which the arm counts as stopped there: an FR3 servo settles within it
+STOPPED_AFTER = 0.1
 
 
 @dataclass(frozen=True)
@@ -267,6 +270,7 @@ class StreamingController:
         self.hold: Hold | None = Hold(HoldReason.WAITING, "waiting for observations")
         self._valid_ticks, self._first_start = 0, True
         self._last_now = -np.inf
+        self._sent_at = -np.inf  # when the last setpoint went out
         self._tick_index = 0
         self._plan = None
         self._offset: np.ndarray | None = None  # blended chunk start: command - measured
@@ -339,8 +343,12 @@ class StreamingController:
 
     def tick(self, now: float) -> Tick:
         start = time.perf_counter()
+        if now - self._sent_at > 1.0 / self.config.control_rate + STOPPED_AFTER:
+            self._stopped_at_last_setpoint()
         result = self._tick(now)
         self._last_now = now
+        if result.setpoint is not None:
+            self._sent_at = now
         result.compute_s = time.perf_counter() - start
         s = self.stats
         s.ticks += 1
@@ -473,6 +481,14 @@ class StreamingController:
             if self.filter is not None:
                 self.filter.forget()
         return self._brake()
+
+    def _stopped_at_last_setpoint(self) -> None:
+        """After a gap in the ticks (a stalled process, missed deadlines) the robot's
+        controller has held the last setpoint since its point ended: the arm is at rest
+        there. The filter restarts from that rest, so neither braking nor streaming goes on
+        at the velocity from before the gap (a step from rest the arm cannot make)."""
+        if self.filter is not None and self.filter.started and not self.filter.at_rest:
+            self.filter.reset(self.filter.setpoint)
 
     def _brake(self) -> Tick:
         if self.filter is not None and self.filter.started and not self.filter.at_rest:

@@ -21,6 +21,9 @@ stale, so the node held).
 Waitables (QoS event handlers) and guard conditions are not waited on (a wait would consume
 a guard's trigger before the executor saw it); they are handled on the next hand-over, and
 no wait is longer than the deadline loop's IDLE_CHUNK.
+
+``slowest`` names what took longest since it was last cleared (a wait's time beyond its
+timeout, a callback, an executor hand-over), so a stalled control loop can say where.
 """
 from __future__ import annotations
 
@@ -50,6 +53,7 @@ class MessageWait:
         self._entities: tuple | None = None
         self._wait_set = None
         self._owed = False  # a callback was put off: the next wait runs one
+        self.slowest: tuple[float, str] = (0.0, "")  # (s, what): cleared by the caller
 
     def _current(self):
         """The wait set, rebuilt when the node's entities changed (configure, cleanup)."""
@@ -76,7 +80,9 @@ class MessageWait:
             wait_set.add_client(client.handle)
         for service in services:
             wait_set.add_service(service.handle)
+        begun = time.monotonic()
         wait_set.wait(max(0, int(timeout * 1e9)))
+        self._note("the wait for messages", begun, timeout)
         ready = set(wait_set.get_ready_entities("subscription"))
         other = any(wait_set.get_ready_entities(kind) for kind in HANDED_OVER)
         owed = self._owed or timeout <= 0  # one callback runs, however late
@@ -88,12 +94,21 @@ class MessageWait:
                 ready.discard(sub.handle.pointer)
                 taken = sub.handle.take_message(sub.msg_type, sub.raw)
                 if taken is not None:
+                    begun = time.monotonic()
                     sub.callback(taken[0])
+                    self._note(f"the {sub.topic_name} callback", begun)
                     owed = False
         if ready or other:
             if not owed and end - time.monotonic() < DISPATCH_RESERVE:
                 return self._put_off(end)
+            begun = time.monotonic()
             self._executor.spin_once(timeout_sec=0.0)
+            self._note("the executor's callback", begun)
+
+    def _note(self, what: str, begun: float, allowed: float = 0.0) -> None:
+        took = time.monotonic() - begun - allowed
+        if took > self.slowest[0]:
+            self.slowest = (took, what)
 
     def _put_off(self, end: float) -> None:
         self._owed = True

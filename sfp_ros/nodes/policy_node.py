@@ -58,6 +58,7 @@ from sfp_ros.robot.observation_rule import IMAGE, image_inputs
 ERROR_PERIOD = 1.0  # s between repeats of the same error
 EVENT_PERIOD = 0.05  # s at least between diagnostics sent for hold changes (a flapping input)
 MAX_FIFO_SPIN_SHARE = 0.1  # of a core a SCHED_FIFO tick loop may busy-wait (100 Hz: 5%)
+STALL_GAP = 0.1  # s between two ticks (at least 5 periods) logged as a stalled control loop
 
 
 class PolicyNode(LifecycleNode):
@@ -79,6 +80,9 @@ class PolicyNode(LifecycleNode):
         self._first_setpoint_ms = np.nan
         self._last_error = ("", -np.inf)
         self._last_tick = -np.inf
+        self._last_tick_s = 0.0  # how long the last tick took
+        self._stalls, self._longest_gap, self._last_stall_log = 0, 0.0, -np.inf
+        self.message_wait: MessageWait | None = None  # main()'s, to say where a stall was
         self._published_holding: bool | None = None  # in the last diagnostics sent
         self._published_at = -np.inf
         self._guard_change_state()
@@ -389,7 +393,12 @@ class PolicyNode(LifecycleNode):
     # ---- control loop -----------------------------------------------------------------------
     def _tick(self) -> None:
         start = time.perf_counter()
-        self._last_tick = time.monotonic()
+        begun = time.monotonic()
+        gap, self._last_tick = begun - self._last_tick, begun
+        if self.loop is not None and gap > max(STALL_GAP, 5.0 / self.config.control_rate):
+            self._stalled(gap)
+        if self.message_wait is not None:
+            self.message_wait.slowest = (0.0, "")
         tick = self.controller.tick(self._now())
         if tick.setpoint is not None:
             self._publish(tick.setpoint)
@@ -406,6 +415,23 @@ class PolicyNode(LifecycleNode):
         if self.controller.holding != self._published_holding and \
                 time.monotonic() - self._published_at >= EVENT_PERIOD:
             self._publish_diagnostics()  # a hold began or ended: an event to wait on
+        self._last_tick_s = time.monotonic() - begun
+
+    def _stalled(self, gap: float) -> None:
+        """No tick for ``gap`` s: say how long and where the loop was meanwhile (the
+        slowest wait or callback, or the tick before), so a stall can be traced."""
+        self._stalls += 1
+        self._longest_gap = max(self._longest_gap, gap)
+        took, what = self.message_wait.slowest if self.message_wait else (0.0, "")
+        if self._last_tick_s > took:
+            took, what = self._last_tick_s, "the tick before"
+        now = time.monotonic()
+        if now - self._last_stall_log >= ERROR_PERIOD:  # one line a second at most
+            self._last_stall_log = now
+            self.get_logger().warn(
+                f"control loop stalled: no tick for {gap * 1e3:.0f} ms (stall "
+                f"{self._stalls}); slowest meanwhile: {what or 'nothing in this thread'} "
+                f"({took * 1e3:.0f} ms)")
 
     def _report(self, hold: Hold) -> None:
         """For people: one line per distinct hold and at most one a second (waiting and
@@ -468,6 +494,8 @@ class PolicyNode(LifecycleNode):
                   "prefetch_ms_p99": f"{prefetch[1]:.3f}"}
         if self.loop is not None:  # lateness (s) of tick starts against their deadlines
             late = [1e3 * v for v in self.loop.stats.lateness.summary()]
+            values.update({"stalls": str(self._stalls),
+                           "longest_tick_gap_ms": f"{self._longest_gap * 1e3:.1f}"})
             values.update({"timing": "deadline loop",
                            "missed_ticks": str(self.loop.stats.missed),
                            "tick_late_ms_p50": f"{late[0]:.3f}",
@@ -528,7 +556,7 @@ def main(argv: list[str] | None = None) -> int:
                 code = 1
             elif node.trigger_activate() != TransitionCallbackReturn.SUCCESS:
                 code = 1
-        idle = MessageWait(node, executor, lambda: node._subs)
+        idle = node.message_wait = MessageWait(node, executor, lambda: node._subs)
         while code == 0 and not stop and rclpy.ok():
             if node.loop is not None:  # active on the deadline loop: ticks between messages
                 node.loop.turn(idle)
