@@ -31,7 +31,7 @@ class MinMaxNormalizer:
             raise ValueError("normaliser max must be >= min in every dimension")
         self.minimum = minimum.detach().clone()
         self.maximum = maximum.detach().clone()
-        self._cache: dict[tuple, tuple[Tensor, Tensor]] = {}  # per (device, dtype)
+        self._cache: dict[tuple, tuple[Tensor, ...]] = {}  # per (device, dtype)
 
     @classmethod
     def fit(cls, data: Tensor) -> "MinMaxNormalizer":
@@ -43,12 +43,14 @@ class MinMaxNormalizer:
     def dim(self) -> int:
         return self.minimum.shape[0]
 
-    def _scale_offset(self, like: Tensor) -> tuple[Tensor, Tensor]:
-        """Computed once per device and dtype: 8 ops a call cost a streamed step ~30 us."""
+    def _scale_offset(self, like: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """(scale, offset) and the inverse map's, computed once per device and dtype: 8 ops
+        a call cost a streamed step ~30 us; each map is then one fused op (addcmul)."""
         key = (like.device, like.dtype)
         if key not in self._cache:
             with torch.no_grad():
-                self._cache[key] = self._compute_scale_offset(like)
+                scale, offset = self._compute_scale_offset(like)
+                self._cache[key] = (scale, offset, 1.0 / scale, -offset / scale)
         return self._cache[key]
 
     def _compute_scale_offset(self, like: Tensor) -> tuple[Tensor, Tensor]:
@@ -62,13 +64,13 @@ class MinMaxNormalizer:
 
     def normalize(self, x: Tensor) -> Tensor:
         self._check(x)
-        scale, offset = self._scale_offset(x)
-        return x * scale + offset
+        scale, offset, _, _ = self._scale_offset(x)
+        return torch.addcmul(offset, x, scale)
 
     def unnormalize(self, x: Tensor) -> Tensor:
         self._check(x)
-        scale, offset = self._scale_offset(x)
-        return (x - offset) / scale
+        _, _, inverse, inverse_offset = self._scale_offset(x)
+        return torch.addcmul(inverse_offset, x, inverse)
 
     def _check(self, x: Tensor) -> None:
         if x.shape[-1] != self.dim:

@@ -14,7 +14,8 @@ tick ``phase`` of each segment (two streams at once, a chunk and the one it fade
 take different phases so that no tick runs two forwards). A ``deferred`` stream only marks
 that step due on that tick (phase 0: the segment's first) and computes it in prefetch(),
 which a control loop calls after publishing; a step still due when its segment begins is
-computed there.
+computed there. Its next prefetch() builds the next segment's ticks from it, so the tick
+that begins a segment only reads them (at 1 kHz, one tick in ten spent ~0.1 ms on that).
 """
 from __future__ import annotations
 
@@ -50,11 +51,18 @@ class SplineStream:
         self._tick = ticks  # ticks done in the current segment (none begun yet)
         self._s = torch.arange(1, ticks + 1, dtype=torch.float64) / ticks
         self._values: Tensor | None = None  # the current segment's ticks (ticks, B, D)
+        self._prepared: tuple[list[Tensor], Tensor] | None = None  # the next segment's
 
     def _segment(self) -> None:
         """The next segment's cubic c0 + c1 s + c2 s^2 + c3 s^3, s in [0, 1]."""
         if self._segments == 0:
             raise RuntimeError("the stream's Euler steps are used up")
+        if self._prepared is not None:  # by prefetch(), from _ahead
+            (self._points, self._values), self._prepared = self._prepared, None
+            self._ahead = None
+            self._segments -= 1
+            self._tick = 0
+            return
         points = self._points
         if self._values is None:  # the first: extend the start linearly backwards
             points.append(self._next())
@@ -68,25 +76,34 @@ class SplineStream:
                 self._ahead = None
             else:
                 points.append(self._next() if self._left else 2 * points[2] - points[1])
+        self._values = self._ticks_of(points)
+        self._segments -= 1
+        self._tick = 0
+
+    def _ticks_of(self, points: list[Tensor]) -> Tensor:
+        """The segment's ticks at once (s = 1/ticks .. 1): six ops a segment, not a tick."""
         p0, p1, p2, p3 = points
         c0, c1, c2, c3 = ((p0 + 4 * p1 + p2) / 6, (p2 - p0) / 2, (p0 + p2) / 2 - p1,
                           (p3 - p0) / 6 + (p1 - p2) / 2)
-        # the segment's ticks at once (s = 1/ticks .. 1): six ops a segment, not a tick
         s = self._s.to(device=p0.device, dtype=p0.dtype).reshape(-1, *([1] * p0.dim()))
-        self._values = c0 + s * (c1 + s * (c2 + s * c3))
-        self._segments -= 1
-        self._tick = 0
+        return c0 + s * (c1 + s * (c2 + s * c3))
 
     def _next(self) -> Tensor:
         self._left -= 1
         return self._step()
 
     def prefetch(self) -> bool:
-        """Compute the Euler step due (deferred streams); whether there was one."""
-        if not self._due:
+        """Compute the Euler step due (deferred streams), or else the next segment's ticks
+        once that step is known; whether there was anything to do."""
+        if self._due:
+            self._due = False
+            self._ahead = self._next()
+            return True
+        if self._ahead is None or self._prepared is not None or self._values is None \
+                or self._segments == 0:
             return False
-        self._due = False
-        self._ahead = self._next()
+        points = self._points[1:] + [self._ahead]
+        self._prepared = (points, self._ticks_of(points))
         return True
 
     def __call__(self) -> Tensor:

@@ -80,6 +80,7 @@ class PolicyNode(LifecycleNode):
         self._first_setpoint_ms = np.nan
         self._last_error = ("", -np.inf)
         self._last_tick = -np.inf
+        self._system_time = False  # active off sim time: stamps read the system clock
         self._last_tick_s = 0.0  # how long the last tick took
         self._stalls, self._longest_gap, self._last_stall_log = 0, 0.0, -np.inf
         self.message_wait: MessageWait | None = None  # main()'s, to say where a stall was
@@ -242,6 +243,7 @@ class PolicyNode(LifecycleNode):
         realtime = self._set_priority(self.config.realtime_priority)
         period = 1.0 / self.config.control_rate
         sim_time = self.get_parameter("use_sim_time").value
+        self._system_time = not sim_time
         if self.config.timing == "deadline" and not sim_time:
             # spinning keeps the core and its caches warm for the tick, but the kernel
             # throttles a SCHED_FIFO thread that spins much of the time (sched_rt_runtime_us:
@@ -314,6 +316,8 @@ class PolicyNode(LifecycleNode):
 
     # ---- inputs -----------------------------------------------------------------------------
     def _now(self) -> float:
+        if self._system_time:  # ROS time is the system clock: 1 us, not rclpy's 8 us
+            return time.time()
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _hand_over(self, name: str, parse, msg, stamp: float | None) -> None:
@@ -452,7 +456,11 @@ class PolicyNode(LifecycleNode):
         if c.output == "joint_trajectory":
             msg.points[0].positions = setpoint[:ARM_DOF].tolist()
             if c.trajectory_stamp == "now":  # start time on this clock: needs synced clocks
-                msg.header.stamp = self.get_clock().now().to_msg()
+                if self._system_time:
+                    stamp = msg.header.stamp
+                    stamp.sec, stamp.nanosec = divmod(time.time_ns(), 1_000_000_000)
+                else:
+                    msg.header.stamp = self.get_clock().now().to_msg()
         else:
             msg.data = setpoint[:ARM_DOF].tolist()
         self.pub_arm.publish(msg)

@@ -8,6 +8,7 @@ cubic B-spline over them (sfp_ros.core.spline).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Callable, Iterator
 
 import torch
@@ -24,6 +25,14 @@ from sfp_ros.policy.base import Policy
 
 DEFAULTS = {"sigma0": 0.4, "k": 10.0, "latent": False, "sigma1": 0.1, "substeps": 1,
             "lead": 0}
+
+
+@dataclass
+class _Ticks:
+    """Ticks left of the chunk's stream: a plain object, as setting an nn.Module's
+    attribute costs ~10 us, a twentieth of a 1 kHz tick."""
+
+    left: int = 0
 
 
 class StreamingFlowPolicy(Policy):
@@ -60,7 +69,7 @@ class StreamingFlowPolicy(Policy):
             prepare=self.net.prepare_chunk)
         self._stream: SplineStream | None = None
         self._faded: SplineStream | None = None  # the finished chunk's (its continuation)
-        self._ticks_left = 0
+        self._ticks = _Ticks()
         self._chunks = 0
 
     def _horizon(self) -> Iterator[Tensor]:
@@ -79,7 +88,7 @@ class StreamingFlowPolicy(Policy):
 
     def clear_chunk(self) -> None:
         self.integrator.reset()
-        self._stream, self._faded, self._ticks_left = None, None, 0
+        self._stream, self._faded, self._ticks.left = None, None, 0
 
     @torch.no_grad()
     def plan(self, obs_state: Tensor, image: Tensor | None) -> tuple[Tensor, Any]:
@@ -102,14 +111,14 @@ class StreamingFlowPolicy(Policy):
                 (c.t_chunk + self.integrator.config.overlap) * euler,
                 phase=0 if self._chunks % 2 else ticks // 2,  # apart from the faded one
                 deferred=self.defer_steps)
-            self._ticks_left = c.t_chunk * euler * ticks
+            self._ticks.left = c.t_chunk * euler * ticks
 
     def step(self) -> Tensor:
         if self._stream is None:
             return self.integrator.step()
-        if self._ticks_left <= 0:
+        if self._ticks.left <= 0:
             raise RuntimeError("chunk finished; call begin_chunk() with a new observation")
-        self._ticks_left -= 1
+        self._ticks.left -= 1
         return self._stream()
 
     def prefetch(self) -> bool:
@@ -119,7 +128,7 @@ class StreamingFlowPolicy(Policy):
     def chunk_done(self) -> bool:
         if self._stream is None:
             return self.integrator.chunk_done
-        return self._ticks_left <= 0
+        return self._ticks.left <= 0
 
     def tail(self) -> Callable[[], Tensor] | None:
         """The finished chunk's flow integrated on (an Euler step, one forward, every
