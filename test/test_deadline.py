@@ -101,3 +101,27 @@ def test_messages_are_handled_between_ticks_even_when_the_gap_is_all_spin_window
     loop = DeadlineLoop(0.001, tick, spin=0.0005, clock=clock)
     loop.run(idle)
     assert len(idles) >= 49 and loop.stats.missed == 0
+
+
+def test_a_tick_after_an_overrun_reads_the_messages_that_waited_first():
+    """A 250 ms tick at 10 Hz (DP-DDPM planning its chunk): before the overdue tick runs,
+    idle(0) hands the messages that queued meanwhile to their callbacks, or the tick
+    would find its inputs 250 ms old and hold (DP-DDPM held 52 times in 50 pick_lift
+    episodes over DDS for that)."""
+    fake, events = FakeTime(), []
+
+    def idle(timeout):
+        events.append(("idle", timeout))
+        fake.t += timeout
+
+    def tick():
+        events.append(("tick", fake.t))
+        fake.t += 0.25 if loop.stats.ticks == 2 else 0.001
+        if loop.stats.ticks == 4:
+            loop.stop()
+    loop = DeadlineLoop(0.1, tick, clock=fake.clock)
+    loop.run(idle)
+    ticks = [i for i, (kind, _) in enumerate(events) if kind == "tick"]
+    assert loop.stats.missed == 1  # the deadline the long tick covered (10.3)
+    assert events[ticks[2] - 1] == ("idle", 0.0)  # messages first, at once
+    assert events[ticks[2]][1] == pytest.approx(10.45, abs=1e-9)  # then the tick, not later

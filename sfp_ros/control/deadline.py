@@ -10,7 +10,9 @@ passes its MessageWait, so messages are handled between ticks in the same thread
 Python thread competes for the GIL with the tick). A sleep or wait wakes 0.1-0.8
 ms late on a loaded or virtual machine, so the last `spin` seconds before a deadline are
 busy-waited (a small share of a core at 100 Hz, most of one at 1 kHz). idle(0) is still
-called once between two ticks whose gap is all spin window, so messages are never starved.
+called once between two ticks whose gap is all spin window, so messages are never starved,
+and once before a tick that is a period or more late (the tick before overran: a slow plan),
+so it reads what queued meanwhile rather than finding its inputs stale.
 """
 from __future__ import annotations
 
@@ -69,6 +71,10 @@ class DeadlineLoop:
         if wait > 0:
             return False  # busy-wait the last `spin` seconds
         late = -wait
+        if late >= self.period and not self._idled:  # after an overrun: messages first
+            idle(0.0)
+            self._idled = True
+            return False
         if late >= self.period:  # its successor is due already: skip to the grid
             skipped = int(late // self.period)
             self.stats.missed += skipped
