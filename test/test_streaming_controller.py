@@ -398,15 +398,19 @@ def test_prefetch_takes_the_euler_steps_out_of_the_ticks_at_1_khz(loaded, monkey
     """At 1 kHz (100 ticks a demo action, 10 Euler steps) with prefetch() called after each
     tick, as policy_node calls it after publishing, only chunk-boundary ticks run a forward
     (the new spline's first steps); the stream is the one computed inside the ticks."""
+    from sfp_ros.core.spline import SplineStream
     from sfp_ros.core.state_path import NumpyStatePath
-    step, where = NumpyStatePath._step, {"in": None, "forwards": []}
+    step, where = NumpyStatePath._step, {"in": None, "forwards": [], "segments": []}
     monkeypatch.setattr(NumpyStatePath, "_step", lambda self, *args: (
         where["forwards"].append(where["in"]) or step(self, *args)))
+    build = SplineStream._ticks_of  # a spline segment's ticks: ~0.1 ms of torch ops
+    monkeypatch.setattr(SplineStream, "_ticks_of", lambda self, points: (
+        where["segments"].append(where["in"]) or build(self, points)))
     streams, per_chunk = {}, loaded.policy.config.t_chunk * 100
     for prefetch in (False, True):
         controller = _controller(loaded, rate=1000.0, plan_ahead=0.0, prefetch=prefetch)
         arm = Arm(controller, rate=1000.0)
-        where["forwards"], in_ticks = [], []
+        where["forwards"], where["segments"], in_ticks = [], [], []
         for i in range(3 * per_chunk):  # the crossfades of two chunk boundaries
             where["in"] = i
             arm.tick()
@@ -414,7 +418,8 @@ def test_prefetch_takes_the_euler_steps_out_of_the_ticks_at_1_khz(loaded, monkey
                 where["in"] = "prefetch"
                 controller.prefetch()
         in_ticks = [i for i in where["forwards"] if i != "prefetch"]
-        streams[prefetch] = (np.array(arm.setpoints), len(where["forwards"]), in_ticks)
+        streams[prefetch] = (np.array(arm.setpoints), len(where["forwards"]), in_ticks,
+                             [i for i in where["segments"] if i != "prefetch"])
     eager, deferred = streams[False], streams[True]
     np.testing.assert_array_equal(deferred[0], eager[0])
     # the same forwards, only elsewhere: at most one step earlier at the run's end and one a
@@ -423,6 +428,8 @@ def test_prefetch_takes_the_euler_steps_out_of_the_ticks_at_1_khz(loaded, monkey
     assert len(eager[2]) == eager[1]
     assert {i % per_chunk for i in deferred[2]} == {0}, sorted(set(deferred[2]))
     assert len(deferred[2]) <= 2 * 3  # two a boundary: the new spline's first two steps
+    # and the segments' ticks are built after the publish too, but for a new spline's first
+    assert len(eager[3]) > 200 and {i % per_chunk for i in deferred[3]} == {0}, deferred[3]
 
 
 def _late_plan_run(loaded, release_at, ticks=260):
