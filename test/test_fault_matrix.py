@@ -386,6 +386,7 @@ def test_a_stalled_policy_process_restarts_from_rest_and_says_it_stalled(tmp_pat
         assert moving > 2e-3, row  # it was moving when it stopped
         assert diag["braking_setpoints"] == "0" and first < 1e-3, row
         assert float(diag["longest_tick_gap_ms"]) > 550 and stalls, (row, stalls)
+        assert "other threads" not in stalls[0], stalls  # stopped in its wait or its tick
         _check_setpoints(robot.setpoints, rate=100.0)
     finally:
         code = launcher.stop(policy)

@@ -236,10 +236,10 @@ class PolicyNode(LifecycleNode):
         self.controller.reset(self.config.seed)
         self.controller.set_fault(self._robot_fault)  # a robot in reflex stays held
         self._first_setpoint_ms = np.nan
-        self._last_tick = time.monotonic()
         self._gripper_countdown = 0
         gc.collect()
         gc.freeze()  # the loaded policy and node stay out of every later collection
+        self._last_tick = time.monotonic()  # after the collection: not a stall
         realtime = self._set_priority(self.config.realtime_priority)
         period = 1.0 / self.config.control_rate
         sim_time = self.get_parameter("use_sim_time").value
@@ -408,9 +408,9 @@ class PolicyNode(LifecycleNode):
             self._publish(tick.setpoint)
             self._tick_ms.append((time.perf_counter() - start) * 1e3)
             self._compute_ms.append(tick.compute_s * 1e3)
-            begun = time.perf_counter()
+            after = time.perf_counter()
             if self.controller.prefetch():  # the next ticks' Euler step, the setpoint out
-                self._prefetch_ms.append((time.perf_counter() - begun) * 1e3)
+                self._prefetch_ms.append((time.perf_counter() - after) * 1e3)
         if tick.hold is not None:
             self._report(tick.hold)
         if tick.streaming and np.isnan(self._first_setpoint_ms):
@@ -427,15 +427,16 @@ class PolicyNode(LifecycleNode):
         self._stalls += 1
         self._longest_gap = max(self._longest_gap, gap)
         took, what = self.message_wait.slowest if self.message_wait else (0.0, "")
-        if self._last_tick_s > took:
-            took, what = self._last_tick_s, "the tick before"
         now = time.monotonic()
         if now - self._last_stall_log >= ERROR_PERIOD:  # one line a second at most
             self._last_stall_log = now
+            elsewhere = self._last_tick_s + took < gap / 2
             self.get_logger().warn(
                 f"control loop stalled: no tick for {gap * 1e3:.0f} ms (stall "
-                f"{self._stalls}); slowest meanwhile: {what or 'nothing in this thread'} "
-                f"({took * 1e3:.0f} ms)")
+                f"{self._stalls}); the tick before took {self._last_tick_s * 1e3:.0f} ms, "
+                f"the slowest wait or callback since {took * 1e3:.0f} ms ({what or 'none'})"
+                + ("; the rest went to other threads or processes (CPU, GIL)"
+                   if elsewhere else ""))
 
     def _report(self, hold: Hold) -> None:
         """For people: one line per distinct hold and at most one a second (waiting and
