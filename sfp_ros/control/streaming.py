@@ -386,7 +386,7 @@ class StreamingController:
         if self.holding:
             self._valid_ticks += 1
             needed = 1 if self._first_start else self.config.rearm_ticks
-            moving = self.filter is not None and self.filter.started and not self.filter.at_rest
+            moving = self._moving
             if self._valid_ticks < needed or moving:
                 tick = self._brake()
                 tick.hold = Hold(HoldReason.REARMING,
@@ -482,16 +482,21 @@ class StreamingController:
                 self.filter.forget()
         return self._brake()
 
+    @property
+    def _moving(self) -> bool:
+        """Whether the filter knows where the arm is and has it moving."""
+        return self.filter is not None and self.filter.started and not self.filter.at_rest
+
     def _stopped_at_last_setpoint(self) -> None:
         """After a gap in the ticks (a stalled process, missed deadlines) the robot's
         controller has held the last setpoint since its point ended: the arm is at rest
         there. The filter restarts from that rest, so neither braking nor streaming goes on
         at the velocity from before the gap (a step from rest the arm cannot make)."""
-        if self.filter is not None and self.filter.started and not self.filter.at_rest:
+        if self._moving:
             self.filter.reset(self.filter.setpoint)
 
     def _brake(self) -> Tick:
-        if self.filter is not None and self.filter.started and not self.filter.at_rest:
+        if self._moving:
             self.command = self.filter.brake().setpoint
             return Tick(self.command.copy(), False, self.hold)
         return Tick(None, False, self.hold)
