@@ -384,6 +384,7 @@ def test_dds_evaluation_of_the_shipped_checkpoint(tmp_path):
     assert summary["successes"] >= 4, summary["failures"]
     assert summary["holds"] == 0, summary["hold_reasons"]
     assert summary["would_be_reflexes"] == "0"
+    assert summary["node_stalls"] >= 0 and summary["node_longest_tick_gap_ms"] >= 0.0
     # the motion as a listener saw it: a 10 Hz stream, the arm measured from /joint_states
     DDS_MOTION.update(summary)  # its wall-clock side: the realtime test below
     assert summary["completion_s_mean"] > 0.5 and summary["interval_ms_max"] >= 100.0
@@ -401,6 +402,7 @@ def test_the_dds_evaluation_above_kept_its_timing():
         pytest.skip("the DDS evaluation test did not run")
     assert DDS_MOTION["completion_s_mean"] < 5.0 and DDS_MOTION["missed_ticks"] <= 2
     assert DDS_MOTION["interval_ms_max"] < 300.0
+    assert DDS_MOTION["node_stalls"] == 0, DDS_MOTION["node_longest_tick_gap_ms"]
 
 
 def test_chunk_methods_run_in_policy_node_at_100_hz_over_dds(tmp_path):

@@ -140,6 +140,9 @@ def summarize_dds(results: list[Rollout], diagnostics: dict, codes: dict) -> dic
             f"{bridge.get('frames_published')} / {bridge.get('frames_late')} / "
             f"{bridge.get('frames_dropped')}",
         **motion(results),
+        # the node's own tick loop: a listener-side gap without a stall here was not the node's
+        "node_stalls": int(policy.get("stalls", 0)),
+        "node_longest_tick_gap_ms": float(policy.get("longest_tick_gap_ms", "nan")),
         "would_be_reflexes": bridge.get("reflexes"),
         "rejected_commands": bridge.get("commands_rejected"),
         "exit_codes": codes,

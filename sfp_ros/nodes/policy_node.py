@@ -500,11 +500,12 @@ class PolicyNode(LifecycleNode):
                   "tick_ms_max": f"{ticks[2]:.3f}",
                   "compute_ms_p50": f"{compute[0]:.3f}", "compute_ms_p99": f"{compute[1]:.3f}",
                   "prefetch_ms_p50": f"{prefetch[0]:.3f}",
-                  "prefetch_ms_p99": f"{prefetch[1]:.3f}"}
+                  "prefetch_ms_p99": f"{prefetch[1]:.3f}",
+                  # the deadline loop's, kept while inactive (what ran is read after it)
+                  "stalls": str(self._stalls),
+                  "longest_tick_gap_ms": f"{self._longest_gap * 1e3:.1f}"}
         if self.loop is not None:  # lateness (s) of tick starts against their deadlines
             late = [1e3 * v for v in self.loop.stats.lateness.summary()]
-            values.update({"stalls": str(self._stalls),
-                           "longest_tick_gap_ms": f"{self._longest_gap * 1e3:.1f}"})
             values.update({"timing": "deadline loop",
                            "missed_ticks": str(self.loop.stats.missed),
                            "tick_late_ms_p50": f"{late[0]:.3f}",
