@@ -64,7 +64,8 @@ done
 
 # every camera method in the loop that runs: the installed policy_node (dp_ddim: the DDPM
 # weights with its `sampler: ddim` parameter) against sim_bridge, at each control rate
-for task in reach pick_lift; do
+for task in $IMAGE_TASKS; do
+  [ "$task" = bimodal ] && continue  # its DDS judge is reach's and pick_lift's only
   for rate in $DDS_RATES; do
     [ -f "$OUT/${task}_camera/dds_${rate}hz.json" ] || exe evaluate --task "$task" \
       --runs "$OUT/${task}_camera" --variants $IMAGE_EVAL --episodes "$EPISODES" \
@@ -72,7 +73,11 @@ for task in reach pick_lift; do
   done
 done
 
-exe report "$OUT"/shipped/{reach,pick_lift}_{rosfree,dds}.json \
+rows=()  # IMAGE_TASKS may leave some tasks' camera rows out
+for f in "$OUT"/shipped/{reach,pick_lift}_{rosfree,dds}.json \
   "$OUT"/{reach,pick_lift,bimodal}_{state,camera}/eval.json \
-  "$OUT"/{reach,pick_lift}_camera/dds_*hz.json \
+  "$OUT"/{reach,pick_lift}_camera/dds_*hz.json; do
+  if [ -f "$f" ]; then rows+=("$f"); fi
+done
+exe report "${rows[@]}" \
   --out docs/results --header "## Results (bash scripts/benchmark.sh, $EPISODES episodes per cell)"
