@@ -41,6 +41,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from sfp_ros.control.deadline import PLANNER_SWITCH_INTERVAL, DeadlineLoop
 from sfp_ros.control.hold import Hold
+from sfp_ros.control.realtime import schedule_middleware
 from sfp_ros.control.recent import RecentValues
 from sfp_ros.control.streaming import StreamingController
 from sfp_ros.core.checkpoint import CheckpointError
@@ -260,8 +261,9 @@ class PolicyNode(LifecycleNode):
         return super().on_activate(state)
 
     def _set_priority(self, priority: int) -> bool:
-        """SCHED_FIFO at ``priority`` for this thread (0: back to normal scheduling);
-        whether it runs SCHED_FIFO now."""
+        """SCHED_FIFO at ``priority`` for this thread and one below for the middleware's
+        threads, whose locks it shares (0: back to normal scheduling); whether it runs
+        SCHED_FIFO now."""
         if priority == 0 and os.sched_getscheduler(0) == os.SCHED_OTHER:
             return False
         policy = os.SCHED_FIFO if priority else os.SCHED_OTHER
@@ -271,6 +273,10 @@ class PolicyNode(LifecycleNode):
             self.get_logger().warn(f"realtime_priority {priority} refused ({error}); "
                                    "normal scheduling (grant rtprio, e.g. the realtime group)")
             return False
+        middleware = schedule_middleware(max(1, priority - 1) if priority else 0)
+        if priority:
+            self.get_logger().info(f"SCHED_FIFO {priority}; {middleware} middleware threads "
+                                   f"at {max(1, priority - 1)}")
         return bool(priority)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
