@@ -54,7 +54,8 @@ class PolicyNodeConfig:
             5%): the kernel throttles a SCHED_FIFO thread that spins more (50 ms of every
             second at 1 kHz), and such a thread wakes on time when it sleeps.
         realtime_priority: SCHED_FIFO priority (1-98) for the node's thread once active, so
-            waking a subscriber or another process cannot preempt a tick (needs rtprio
+            waking a subscriber or another process cannot preempt a tick, and one below for
+            the middleware's threads, whose locks a tick shares (needs rtprio
             rights, e.g. the realtime group franka's set-up creates; refused -> a warning,
             normal scheduling); 0 keeps normal scheduling.
         position_margin, velocity_scale, acceleration_scale, jerk_scale: safety filter
