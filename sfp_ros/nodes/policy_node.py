@@ -273,10 +273,11 @@ class PolicyNode(LifecycleNode):
             self.get_logger().warn(f"realtime_priority {priority} refused ({error}); "
                                    "normal scheduling (grant rtprio, e.g. the realtime group)")
             return False
-        middleware = schedule_middleware(max(1, priority - 1) if priority else 0)
+        below = max(1, priority - 1) if priority else 0
+        middleware = schedule_middleware(below)
         if priority:
             self.get_logger().info(f"SCHED_FIFO {priority}; {middleware} middleware threads "
-                                   f"at {max(1, priority - 1)}")
+                                   f"at {below}")
         return bool(priority)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
