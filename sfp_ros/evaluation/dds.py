@@ -145,5 +145,8 @@ def summarize_dds(results: list[Rollout], diagnostics: dict, codes: dict) -> dic
         "node_longest_tick_gap_ms": float(policy.get("longest_tick_gap_ms", "nan")),
         "would_be_reflexes": bridge.get("reflexes"),
         "rejected_commands": bridge.get("commands_rejected"),
+        # commands the bridge dropped in its settle time after a reset: an episode started
+        # before the bridge took commands again (its first setpoints never moved the arm)
+        "ignored_commands": int(bridge.get("ignored_after_reset", 0)),
         "exit_codes": codes,
     }
