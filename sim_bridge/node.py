@@ -10,7 +10,9 @@ latency, stamped at the exposure as realsense-ros stamps its frames. The rules (
 command acceptance, gripper goals, libfranka-style reflex checks: counted, or with
 abort_on_reflex obeyed as the FR3 does) are sim_bridge.core's, ROS-free; this node maps
 parameters, converts messages and publishes, including each ended episode as the typed
-diagnostics status topics.EPISODE_STATUS.
+diagnostics status topics.EPISODE_STATUS, and when the new episode takes arm commands (its
+settle time past) as topics.EPISODE_READY: a trial starts after that, or its first setpoints
+are dropped and the arm starts the stream late, with a jump.
 """
 from __future__ import annotations
 
@@ -177,6 +179,7 @@ class SimBridge(Node):
         self.core = BridgeCore(self.env, CoreConfig(
             **{f.name: getattr(c, f.name) for f in fields(CoreConfig)}))
         self._reset_requested = False
+        self._unready: dict[str, str] | None = None  # a reset episode before its settle time
         self._pending: list[tuple[str, object]] = []  # (kind, command) from the executor
         self._ros_offset = 0.0  # ROS clock - bridge time (0 on /clock)
 
@@ -334,10 +337,10 @@ class SimBridge(Node):
         response.message = f"episode {next_episode} (seed {self.config.seed + next_episode})"
         return response
 
-    def _publish_episode_end(self, ended: dict[str, str]) -> None:
-        status = DiagnosticStatus(name=topics.EPISODE_STATUS, hardware_id="fr3_sim",
-                                  message=f"episode {ended['episode']} ended")
-        status.values = [KeyValue(key=k, value=v) for k, v in ended.items()]
+    def _publish_episode_status(self, name: str, message: str,
+                                values: dict[str, str]) -> None:
+        status = DiagnosticStatus(name=name, hardware_id="fr3_sim", message=message)
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self._stamp(self._time()).to_msg()
         self.pub_diag.publish(msg)
@@ -356,7 +359,10 @@ class SimBridge(Node):
                      "progress": self.env.task.progress(self.env.model, self.env.data)}
             self.core.reset()
             ended["next_episode"] = str(self.core.episode)
-            self._publish_episode_end(ended)  # before any state of the new episode
+            self._publish_episode_status(  # before any state of the new episode
+                topics.EPISODE_STATUS, f"episode {ended['episode']} ended", ended)
+            self._unready = {"episode": ended["next_episode"],
+                             "seed": str(self.config.seed + self.core.episode)}
             self.get_logger().info(f"reset: episode {self.core.episode}")
             return
         for kind, command in pending:
@@ -408,6 +414,10 @@ class SimBridge(Node):
         while rclpy.ok() and not stop:
             self._apply_pending(self._time())
             t = self._time()
+            if self._unready is not None and self.core.takes_commands(t):
+                self._publish_episode_status(topics.EPISODE_READY, "taking commands",
+                                             self._unready)
+                self._unready = None
             if self.core.timed_out(t):  # the controllers hold their last reference anyway
                 self.get_logger().warn("command timeout: holding the last setpoint")
             if self.pub_clock is None:

@@ -35,6 +35,8 @@ def test_an_accepted_command_moves_the_arm_and_the_clock_never_goes_back(core):
 
 def test_commands_in_flight_across_a_reset_are_ignored_until_it_settles(core):
     core.reset()
+    start = core.time()
+    assert not core.takes_commands(start + 0.299) and core.takes_commands(start + 0.3)
     here = core.observation.joint_positions[:7].copy()
     assert core.command("forward", here + 0.1, core.time()) == ""  # ignored, not refused
     assert core.ignored_after_reset == 1 and core.accepted == 0 and not core.rejected

@@ -63,7 +63,7 @@ def test_trials_with_an_operator_and_with_the_simulator_judge_one_loop(tmp_path)
         robot = json.loads((tmp_path / "robot" / "trials.json").read_text())
         assert robot["n"] == 1 and robot["trials"][0]["success"] is True
         assert robot["trials"][0]["setpoints"] > 0 and "1/1 = 100%" in out  # it streamed
-        probe.reset_sim()  # the simulator's judge starts from a fresh episode
+        probe.next_episode(30.0)  # the simulator's judge starts from a fresh episode
         for total in (2, 3):  # the second run resumes
             result = subprocess.run([sys.executable, trials_exe, "--judge", "sim", "--trials",
                                      str(total), "--out", str(tmp_path / "sim"),

@@ -170,6 +170,24 @@ class TopicProbe:
         """/sim/reset: the bridge's answer (the next episode, how this one ended)."""
         return self.call(self.reset_client, Trigger.Request()).message
 
+    def next_episode(self, timeout: float) -> Sample:
+        """/sim/reset, then wait until the bridge takes arm commands in the new episode (its
+        settle time past) and has published the new pose; returns the ended episode's
+        status. Raises RuntimeError if the bridge reports neither within timeout s."""
+        ended_mark, ready_mark = self.mark(topics.EPISODE_STATUS), self.mark(topics.EPISODE_READY)
+        self.reset_sim()
+        ended = self.wait_diagnostics(topics.EPISODE_STATUS, ended_mark, lambda v: True, timeout)
+        if ended is None:
+            raise RuntimeError("the bridge never reported the reset")
+        ready = self.wait_diagnostics(
+            topics.EPISODE_READY, ready_mark,
+            lambda v: v["episode"] == ended.value["next_episode"], timeout)
+        if ready is None:
+            raise RuntimeError("the bridge never took commands after the reset")
+        joints = len(self.joints)  # published after the status: the new pose
+        self.wait(lambda: len(self.joints) > joints + 2, timeout)
+        return ended
+
     def close(self) -> None:
         self._stop = True
         self._thread.join()

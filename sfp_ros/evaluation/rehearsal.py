@@ -173,11 +173,10 @@ class Operator:
         return done, kept
 
     def next_scene(self) -> None:
-        """/sim/reset, and wait until the new scene's goal and pose are on the topics."""
-        mark = self.probe.mark(topics.EPISODE_STATUS)
-        self.probe.reset_sim()
-        self.probe.wait_diagnostics(topics.EPISODE_STATUS, mark, lambda v: True, 30.0)
+        """/sim/reset, and wait until the bridge takes commands in the new scene and its goal
+        and pose are on the topics."""
         self.goal = None
+        self.probe.next_episode(30.0)
         joints = len(self.probe.joints)
         self.probe.wait(lambda: self.goal is not None and len(self.probe.joints) > joints + 5,
                         30.0)

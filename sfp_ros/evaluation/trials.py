@@ -117,14 +117,7 @@ class SimJudge:
 
     def close(self, index: int) -> Verdict:
         success = self.probe.success
-        mark = self.probe.mark(topics.EPISODE_STATUS)
-        self.probe.reset_sim()
-        ended = self.probe.wait_diagnostics(topics.EPISODE_STATUS, mark, lambda v: True,
-                                            EVENT_TIMEOUT)
-        if ended is None:
-            raise RuntimeError("the bridge never reported the reset")
-        joints = len(self.probe.joints)  # published after the status: the new pose
-        self.probe.wait(lambda: len(self.probe.joints) > joints + 2, EVENT_TIMEOUT)
+        ended = self.probe.next_episode(EVENT_TIMEOUT)
         return Verdict(success, ended.value["progress"], int(ended.value["seed"]))
 
 

@@ -57,6 +57,7 @@ DIAGNOSTICS = "/diagnostics"
 POLICY_STATUS = "policy_node"  # state, hold_reason, hold_input, hold.<key>, holds.<key>, ...
 BRIDGE_STATUS = "sim_bridge"  # episode, success, reflexes, frames, ...
 EPISODE_STATUS = "sim_bridge/episode"  # once per reset: episode, seed, success, progress
+EPISODE_READY = "sim_bridge/episode_ready"  # once per reset, when arm commands count again
 SIM_RESET = "/sim/reset"  # std_srvs/Trigger: the bridge's next episode
 SIM_GUIDING = "/sim/guiding"  # std_srvs/SetBool: kinesthetic teaching on / off (the bridge)
 SIM_HAND_WRENCH = "/sim/hand_wrench"  # geometry_msgs/Wrench: the hand on the TCP, base axes

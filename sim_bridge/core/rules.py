@@ -150,7 +150,7 @@ class BridgeCore:
         if self.guiding:
             return self.reject(Rejection.GUIDING, "the arm is hand-guided (guiding mode, as "
                                "under gravity compensation): commands do not move it")
-        if t < self._settled_at:
+        if not self.takes_commands(t):
             self.ignored_after_reset += 1
             return ""
         if t - self._last_command_time >= self.config.command_timeout:
@@ -171,6 +171,11 @@ class BridgeCore:
         self.holding = False
         self.robot.commanded()
         return ""
+
+    def takes_commands(self, t: float) -> bool:
+        """Whether an arm command at bridge time t is this episode's (its settle time after
+        the reset has passed): an episode's first command must come after it."""
+        return t >= self._settled_at
 
     def timed_out(self, t: float) -> bool:
         """True once when command_timeout passes without a command (the references are
