@@ -58,6 +58,7 @@ policy_node:
     chunk_start: crossfade
     crossfade_actions: 4
     plan_ahead: 0.005
+    euler_steps: 10
     late_plan: continue
     timing: deadline
     spin_wait: 0.0005

@@ -77,6 +77,7 @@ policy_node:
                               # step | measured: the paper's (a step of the tracking lag)
     crossfade_actions: 4      # demo actions the old chunk's flow fades into the new one
     plan_ahead: 0.005         # s; sub-stepping encodes the next chunk's observation early
+    euler_steps: 10           # SFP: Euler steps per demo action at most; ticks between: a spline
     late_plan: continue       # a plan still running at the boundary: the finished chunk's
                               # flow streams on (up to one demo step) | wait: the tick waits
     timing: deadline          # deadline: absolute steady-clock deadlines | timer (rclpy)

@@ -62,7 +62,8 @@ def test_every_method_runs_faster_than_its_demo_rate_as_sub_steps():
     ({"position_margin": -0.1}, "position_margin"),
     ({"chunk_start": "splice"}, "chunk_start"), ({"crossfade_actions": 0}, "crossfade"),
     ({"sampler": "euler"}, "sampler"), ({"inference_steps": -1}, "inference_steps"),
-    ({"lead": -1}, "lead"),
+    ({"lead": -1}, "lead"), ({"euler_steps": 0}, "Euler steps"),
+    ({"euler_steps": 11}, "Euler steps"),
 ])
 def test_bad_parameters_are_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):

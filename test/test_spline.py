@@ -21,6 +21,11 @@ def _euler(velocity, x0, dt):
 def test_euler_substeps_divide_the_ticks_and_stay_at_most_ten():
     assert [euler_substeps(n) for n in (1, 5, 10, 20, 30, 50, 100, 15, 7)] == \
         [1, 5, 10, 10, 10, 10, 10, 5, 7]
+    assert [euler_substeps(n, 1) for n in (1, 10, 100)] == [1, 1, 1]
+    assert [euler_substeps(n, 4) for n in (10, 12, 7)] == [2, 4, 1]
+    for most in (0, 11):
+        with pytest.raises(ValueError, match="1..10"):
+            euler_substeps(10, most)
 
 
 def field(x, t):

@@ -127,6 +127,28 @@ def test_evaluation_runs_the_node_controller_with_euler_substeps():
     assert loaded.policy.forwards_per_chunk() == 80  # 8 actions x 10 sub-steps
 
 
+def test_one_euler_step_per_demo_action_rounds_the_flows_corners_at_100_hz():
+    """The demonstrations are linear between their 10 Hz samples, so the learned flow turns
+    at each: an Euler step every 100 Hz tick streams each turn as a setpoint acceleration
+    spike; euler_steps 1 integrates once per demo action and streams a cubic B-spline over
+    the steps, a tenth of the forwards. Same seeds, same episodes, both succeed."""
+    from sfp_ros.evaluation.stream_metrics import derivatives
+    loaded = load_policy(PRIVILEGED_CHECKPOINT)
+    env = make_task_env("reach", control_hz=100.0,
+                        features_dim=loaded.meta.observed_features)
+    p99, forwards = {}, {}
+    for euler in (10, 1):
+        control = ControlConfig(control_rate=100.0, substeps=10, euler_steps=euler)
+        results = [run_policy_episode(env, loaded.policy, loaded.meta, 50_200 + i, control)
+                   for i in range(4)]
+        assert sum(r.success for r in results) >= 3, euler
+        p99[euler] = np.median([np.percentile(derivatives(r.setpoints[:, :7], 0.01)
+                                              ["acceleration"], 99) for r in results])
+        forwards[euler] = loaded.policy.forwards_per_chunk()
+    assert forwards == {10: 80, 1: 8}
+    assert p99[1] < 0.6 * p99[10], p99
+
+
 def test_camera_frames_are_fitted_as_the_node_fits_them_and_the_matrix_is_kept(tmp_path):
     """4:3 recordings (32x24) trained at a 16x16 input: frames are fitted exactly as
     policy_node fits the live stream, and the checkpoint records the input's camera matrix

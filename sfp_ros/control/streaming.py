@@ -33,6 +33,7 @@ import torch
 
 from sfp_ros.control.hold import Hold, HoldReason
 from sfp_ros.core.safety import SafetyFilter, SafetyLimits
+from sfp_ros.core.spline import MAX_EULER_SUBSTEPS, euler_substeps
 from sfp_ros.policy.base import Policy
 from sfp_ros.robot.checkpoint_meta import CheckpointMeta
 from sfp_ros.robot.observation_rule import ObservationRule, is_image_input, joined_image
@@ -88,6 +89,12 @@ class ControlConfig:
             SFP only (Policy.late_start): a chunk method's plan is a trajectory timed from
             its boundary, which a late start runs late (over DDS at 100 Hz DP-DDPM then
             missed 363 ticks instead of 865, but moved the arm 1.5x rougher).
+        euler_steps: SFP's Euler steps per demo action at most (1 .. 10); the ticks between
+            follow a cubic B-spline over the steps (sfp_ros.core.spline). The demonstrations
+            are piecewise linear between their 10 Hz samples, so the learned flow's velocity
+            turns at each sample: an Euler step every tick streams that turn as a corner
+            (at 100 Hz setpoint acceleration at the safety filter's cap once a demo step),
+            a spline over one step per demo action rounds it.
     """
 
     control_rate: float = 10.0
@@ -102,6 +109,7 @@ class ControlConfig:
     plan_ahead: float = 0.005
     prefetch: bool = False
     late_plan: str = "wait"
+    euler_steps: int = MAX_EULER_SUBSTEPS
 
     def __post_init__(self) -> None:
         for name in ("control_rate", "stale_timeout", "image_stale_timeout",
@@ -120,6 +128,7 @@ class ControlConfig:
             raise ValueError(f"crossfade_actions must be >= 1, got {self.crossfade_actions}")
         if not (np.isfinite(self.plan_ahead) and self.plan_ahead >= 0):
             raise ValueError(f"plan_ahead must be >= 0, got {self.plan_ahead}")
+        euler_substeps(self.substeps, self.euler_steps)  # raises outside 1 .. 10
 
     @property
     def lead_ticks(self) -> int:
@@ -238,7 +247,8 @@ class StreamingController:
         self.rule = rule
         self.config = config
         self.filter = None if limits is None else SafetyFilter(limits, 1.0 / config.control_rate)
-        policy.set_substeps(config.substeps)  # also back to 1 after a faster controller
+        policy.set_substeps(config.substeps, config.euler_steps)  # also back to 1 after a
+        # faster controller
         policy.defer_steps = config.prefetch
         self._lead = config.lead_ticks
         self._steps_per_chunk = policy.config.t_chunk * config.substeps

@@ -27,10 +27,14 @@ from torch import Tensor
 MAX_EULER_SUBSTEPS = 10  # Euler steps per demo action at most (100 Hz at a 10 Hz demo rate)
 
 
-def euler_substeps(substeps: int) -> int:
+def euler_substeps(substeps: int, most: int = MAX_EULER_SUBSTEPS) -> int:
     """The largest divisor of ``substeps`` (control ticks per demo action) that is at most
-    MAX_EULER_SUBSTEPS: Euler steps per demo action; the ticks between are interpolated."""
-    return max(d for d in range(1, min(substeps, MAX_EULER_SUBSTEPS) + 1) if substeps % d == 0)
+    ``most`` (<= MAX_EULER_SUBSTEPS): Euler steps per demo action; the ticks between are
+    interpolated."""
+    if not 1 <= most <= MAX_EULER_SUBSTEPS:
+        raise ValueError(f"Euler steps per demo action must be in 1..{MAX_EULER_SUBSTEPS}, "
+                         f"got {most}")
+    return max(d for d in range(1, min(substeps, most) + 1) if substeps % d == 0)
 
 
 class SplineStream:

@@ -106,6 +106,7 @@ class EvalRun:
     camera_frame / lens / timing: render another camera unit (h, w; fx, fy, cx, cy) or time
         the camera otherwise (None: as recorded, the D435 model).
     chunk_start: how a chunk joins the stream (ros-free only).
+    euler_steps: SFP's Euler steps per demo action at most (both transports).
     interpolate_from_desired_state: the simulated JTC's parameter (both transports; FR3
         tasks only).
     video, video_size, video_dir: film the first ``video`` episodes into video_dir.
@@ -120,6 +121,7 @@ class EvalRun:
     lens: tuple[float, float, float, float] | None = None
     timing: CameraTiming | None = None
     chunk_start: str = ControlConfig.chunk_start
+    euler_steps: int = ControlConfig.euler_steps
     interpolate_from_desired_state: bool = JTC_FROM_DESIRED
     video: int = 0
     video_size: int = 240
@@ -158,7 +160,7 @@ def evaluate_checkpoint(path: Path, name: str, run: EvalRun,
     film_env = env if meta.uses_image or not video else make_task_env(
         task, hz, features, run.camera(meta, filming=True), jtc)
     control = ControlConfig(control_rate=hz, substeps=meta.substeps(hz),
-                            chunk_start=run.chunk_start)
+                            chunk_start=run.chunk_start, euler_steps=run.euler_steps)
     results = []
     with torch.inference_mode():
         for i in tqdm(range(episodes), desc=f"{task}/{name}", leave=False):
@@ -174,7 +176,7 @@ def evaluate_checkpoint(path: Path, name: str, run: EvalRun,
     summary = summarize(results, loaded.policy.forwards_per_chunk())
     summary.update(task=task, variant=name, checkpoint=str(path), control_hz=hz,
                    observation=observation_kind(meta), train_seconds=meta.train_seconds,
-                   chunk_start=run.chunk_start,
+                   chunk_start=run.chunk_start, euler_steps=run.euler_steps,
                    interpolate_from_desired_state=run.jtc_start)
     return summary
 
@@ -198,7 +200,8 @@ def evaluate_over_dds(path: Path, name: str, run: EvalRun, logs: Path,
                        # the checkpoint's cameras rendered (the wrist camera when it has one)
                        "cameras": ",".join(meta.camera_names or ("camera",)),
                        "interpolate_from_desired_state": run.interpolate_from_desired_state},
-        policy_params=exec_params, on_episode=lambda i, r: tqdm.write(r.line(i)))
+        policy_params={**(exec_params or {}), "euler_steps": run.euler_steps},
+        on_episode=lambda i, r: tqdm.write(r.line(i)))
     summary = summarize_dds(results, diagnostics, codes)
     node = diagnostics.get(topics.POLICY_STATUS, {})  # what the node ran, as it says
     summary.update({
@@ -207,7 +210,7 @@ def evaluate_over_dds(path: Path, name: str, run: EvalRun, logs: Path,
         "camera": {"rate": timing.rate, "latency": timing.latency},
         "task": task, "variant": f"{name} over DDS", "transport": "dds",
         "checkpoint": str(path), "control_hz": hz, "observation": observation_kind(meta),
-        "train_seconds": meta.train_seconds,
+        "train_seconds": meta.train_seconds, "euler_steps": run.euler_steps,
         "interpolate_from_desired_state": run.jtc_start})
     return summary
 
@@ -260,6 +263,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--chunk-start", choices=CHUNK_STARTS,
                         default=ControlConfig.chunk_start, help="how a chunk joins the "
                         "stream (policy_node's chunk_start; ros-free only)")
+    parser.add_argument("--euler-steps", type=int, default=ControlConfig.euler_steps,
+                        help="SFP: Euler steps per demo action at most, the ticks between "
+                        "a spline over them (policy_node's euler_steps)")
     parser.add_argument("--interpolate-from-desired-state", action=argparse.BooleanOptionalAction,
                         default=JTC_FROM_DESIRED,
                         help="the simulated JTC starts each trajectory from its reference, "
@@ -280,7 +286,8 @@ def main(argv: list[str] | None = None) -> int:
         lens=tuple(float(v) for v in args.camera_lens.split(",")) if args.camera_lens
         else None,
         timing=CameraTiming(args.camera_rate, args.camera_latency),
-        chunk_start=args.chunk_start, video=args.video, video_size=args.video_size,
+        chunk_start=args.chunk_start, euler_steps=args.euler_steps, video=args.video,
+        video_size=args.video_size,
         interpolate_from_desired_state=args.interpolate_from_desired_state,
         video_dir=(args.runs or args.checkpoint.parent) / "videos",
         allow_seed_overlap=args.allow_seed_overlap)

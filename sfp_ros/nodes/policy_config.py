@@ -40,9 +40,9 @@ class PolicyNodeConfig:
             between this PC and the controller's cannot reject it) or "now" (this node's
             clock is the start time; the JTC rejects a trajectory that ends in its past).
         stale_timeout, image_stale_timeout, max_stamp_offset, max_tracking_error,
-            rearm_ticks, chunk_start, crossfade_actions, plan_ahead: the streaming
-            controller's (ControlConfig's fields, defaults and documentation; control()
-            passes them on by name).
+            rearm_ticks, chunk_start, crossfade_actions, plan_ahead, euler_steps: the
+            streaming controller's (ControlConfig's fields, defaults and documentation;
+            control() passes them on by name).
         late_plan: ControlConfig's, but "continue" here: a chunk boundary whose plan is
             late streams the finished chunk's flow on rather than hold up the tick.
         timing: "deadline" (ticks at absolute steady-clock deadlines, messages handled in
@@ -108,6 +108,7 @@ class PolicyNodeConfig:
     chunk_start: str = ControlConfig.chunk_start
     crossfade_actions: int = ControlConfig.crossfade_actions
     plan_ahead: float = ControlConfig.plan_ahead
+    euler_steps: int = ControlConfig.euler_steps
     late_plan: str = "continue"
     timing: str = "deadline"
     spin_wait: float = SPIN_WAIT

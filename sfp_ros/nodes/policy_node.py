@@ -45,6 +45,7 @@ from sfp_ros.control.realtime import schedule_middleware
 from sfp_ros.control.recent import RecentValues
 from sfp_ros.control.streaming import StreamingController
 from sfp_ros.core.checkpoint import CheckpointError
+from sfp_ros.core.spline import euler_substeps
 from sfp_ros.ros.conversions import (depth_to_array, image_to_array, positions_by_name,
                                      stamp_seconds, trajectory_message)
 from sfp_ros.nodes.policy_config import EXEC_METHODS, PolicyNodeConfig, check_checkpoint_matches
@@ -155,7 +156,9 @@ class PolicyNode(LifecycleNode):
         self.get_logger().info(
             f"loaded {c.checkpoint_path.name}: {meta.variant} trained on "
             f"{meta.task}, {meta.target} imitation, inputs {list(rule.names)}; "
-            f"{c.control_rate:g} Hz, {substeps} Euler step(s) per demo action; "
+            f"{c.control_rate:g} Hz, {substeps} tick(s) per demo action"
+            + (f", {euler_substeps(substeps, c.euler_steps)} Euler step(s) each"
+               if meta.method == "sfp" else "") + "; "
             f"warm-up {warmup_ms:.0f} ms")
         self._publish_diagnostics()  # every transition is a diagnostics event to wait on
         return TransitionCallbackReturn.SUCCESS

@@ -18,6 +18,7 @@ from torch import Tensor, nn
 
 from sfp_ros.core.horizons import T_CHUNK, T_PRED
 from sfp_ros.core.normalizer import MinMaxNormalizer
+from sfp_ros.core.spline import MAX_EULER_SUBSTEPS
 from sfp_ros.policy.encoders import EncoderConfig, ObservationEncoder
 
 if TYPE_CHECKING:  # training only: a node loads no dataset code (nor the recorder's mcap)
@@ -171,8 +172,9 @@ class Policy(nn.Module):
         """Head forwards spent per chunk (for latency reports)."""
         raise NotImplementedError
 
-    def set_substeps(self, substeps: int) -> None:
-        """Control ticks per demo action, for a control loop faster than the demo rate."""
+    def set_substeps(self, substeps: int, euler_steps: int = MAX_EULER_SUBSTEPS) -> None:
+        """Control ticks per demo action, for a control loop faster than the demo rate;
+        euler_steps: a flow's Euler steps per demo action at most (ControlConfig's)."""
         raise NotImplementedError
 
 
@@ -189,7 +191,7 @@ class ChunkPolicy(Policy):
         self._index = 0
         self.substeps = 1
 
-    def set_substeps(self, substeps: int) -> None:
+    def set_substeps(self, substeps: int, euler_steps: int = MAX_EULER_SUBSTEPS) -> None:
         if substeps < 1:
             raise ValueError(f"substeps must be >= 1, got {substeps}")
         self.substeps = substeps

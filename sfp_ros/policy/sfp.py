@@ -15,7 +15,7 @@ import torch
 from torch import Tensor
 
 from sfp_ros.core.conditional_flow import StabilizingConditionalFlow, StabilizingFlowConfig
-from sfp_ros.core.spline import SplineStream, euler_substeps
+from sfp_ros.core.spline import MAX_EULER_SUBSTEPS, SplineStream, euler_substeps
 from sfp_ros.core.integrator import IntegratorConfig, StreamingIntegrator
 from sfp_ros.core.latent_flow import LatentConditionalFlow, LatentFlowConfig
 from sfp_ros.core.loss import cfm_loss
@@ -55,12 +55,12 @@ class StreamingFlowPolicy(Policy):
         self.lead = int(p["lead"])
         self.set_substeps(p["substeps"])
 
-    def set_substeps(self, substeps: int) -> None:
+    def set_substeps(self, substeps: int, euler_steps: int = MAX_EULER_SUBSTEPS) -> None:
         """Control ticks per demo action, for a loop faster than the demo rate: Euler
-        sub-steps, up to MAX_EULER_SUBSTEPS, the ticks between them interpolated (the flow
-        is prepared for the whole horizon, so a chunk can be continued)."""
+        sub-steps, up to euler_steps, the ticks between them interpolated (the flow is
+        prepared for the whole horizon, so a chunk can be continued)."""
         c = self.config
-        euler = euler_substeps(substeps)
+        euler = euler_substeps(substeps, euler_steps)
         self.ticks_per_step = substeps // euler
         self.integrator = StreamingIntegrator(
             self.flow, self.net,
