@@ -180,6 +180,7 @@ class SimBridge(Node):
             **{f.name: getattr(c, f.name) for f in fields(CoreConfig)}))
         self._reset_requested = False
         self._unready: dict[str, str] | None = None  # a reset episode before its settle time
+        self._ignored_before = 0  # core.ignored_after_reset at the last reset
         self._pending: list[tuple[str, object]] = []  # (kind, command) from the executor
         self._ros_offset = 0.0  # ROS clock - bridge time (0 on /clock)
 
@@ -363,6 +364,7 @@ class SimBridge(Node):
                 topics.EPISODE_STATUS, f"episode {ended['episode']} ended", ended)
             self._unready = {"episode": ended["next_episode"],
                              "seed": str(self.config.seed + self.core.episode)}
+            self._ignored_before = self.core.ignored_after_reset
             self.get_logger().info(f"reset: episode {self.core.episode}")
             return
         for kind, command in pending:
@@ -417,6 +419,11 @@ class SimBridge(Node):
             if self._unready is not None and self.core.takes_commands(t):
                 self._publish_episode_status(topics.EPISODE_READY, "taking commands",
                                              self._unready)
+                ignored = self.core.ignored_after_reset - self._ignored_before
+                if ignored:
+                    self.get_logger().info(
+                        f"episode {self._unready['episode']}: {ignored} arm command(s) "
+                        f"ignored in the {self.config.reset_settle_time:g} s after the reset")
                 self._unready = None
             if self.core.timed_out(t):  # the controllers hold their last reference anyway
                 self.get_logger().warn("command timeout: holding the last setpoint")
