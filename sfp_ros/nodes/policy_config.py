@@ -31,10 +31,11 @@ class PolicyNodeConfig:
         autostart: configure and activate on start-up (otherwise wait for lifecycle calls).
         control_rate: timer rate (Hz); an integer multiple of the checkpoint's demo rate, the
             extra ticks being sub-steps (SFP: Euler steps of the flow; chunk methods: linear
-            between their actions). 100 Hz into the JTC on its effort interface is the
-            smooth default (the arm's acceleration p99 ~10x lower than at 10 Hz, no
-            would-be reflexes); the position interface trips libfranka's acceleration and
-            jerk checks at any rate the JTC interpolates (docs/performance.md).
+            between their actions). 100 Hz (the default) reacts to an observation within
+            a tick; into the JTC on its effort interface, starting from its reference, 10 Hz
+            moved the simulated arm 1.3-1.9x more smoothly (docs/performance.md); the
+            position interface trips libfranka's acceleration and jerk checks at any rate
+            the JTC interpolates.
         output: "joint_trajectory" (JointTrajectoryController) or "forward_command".
         trajectory_stamp: "zero" (the JTC starts each trajectory on receipt: a clock offset
             between this PC and the controller's cannot reject it) or "now" (this node's
