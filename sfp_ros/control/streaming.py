@@ -247,8 +247,8 @@ class StreamingController:
         self.rule = rule
         self.config = config
         self.filter = None if limits is None else SafetyFilter(limits, 1.0 / config.control_rate)
-        policy.set_substeps(config.substeps, config.euler_steps)  # also back to 1 after a
-        # faster controller
+        # also back to 1 after a faster controller
+        policy.set_substeps(config.substeps, config.euler_steps)
         policy.defer_steps = config.prefetch
         self._lead = config.lead_ticks
         self._steps_per_chunk = policy.config.t_chunk * config.substeps
