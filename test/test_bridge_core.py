@@ -141,3 +141,60 @@ def test_interpolate_from_desired_state_starts_a_trajectory_at_the_reference(fro
     assert abs(reference[0] - measured[0]) > 1e-3
     assert core.command("trajectory", Trajectory(0.0, np.array([1.0]), far[None]), t) == ""
     assert np.allclose(core.arm.at(t), reference if from_desired else measured)
+
+
+def servo_setpoints(core: BridgeCore, monkeypatch) -> list[np.ndarray]:
+    """The arm setpoints the physics receives, one per servo tick (1 ms)."""
+    sent: list[np.ndarray] = []
+    physics_step = core.env.physics_step
+
+    def record(setpoint: np.ndarray) -> None:
+        sent.append(setpoint[:7].copy())
+        physics_step(setpoint)
+    monkeypatch.setattr(core.env, "physics_step", record)
+    return sent
+
+
+def test_a_command_is_taken_at_the_first_servo_tick_after_it_arrives(core, monkeypatch):
+    """As the JTC's 1 kHz update takes the newest message: a command that arrives 3.4 ms
+    into a 10 ms step of the loop moves the reference from the 4 ms tick on, not from the
+    loop's next step; one that arrives after the step waits for the next."""
+    run(core, 0.35)  # settled
+    here = core.observation.joint_positions[:7].copy()
+    sent = servo_setpoints(core, monkeypatch)
+    t = core.time()
+    core.queue("forward", here + 0.01, t + 0.0034)
+    core.queue("forward", here + 0.02, t + 0.0123)
+    core.step(t, 10)
+    assert all(np.allclose(q, here) for q in sent[:4])
+    assert all(np.allclose(q, here + 0.01) for q in sent[4:10])
+    assert core.accepted == 1
+    core.step(core.time(), 10)
+    assert np.allclose(sent[12], here + 0.01) and np.allclose(sent[13], here + 0.02)
+    assert core.accepted == 2
+
+
+def test_taking_a_100_hz_stream_at_arrival_keeps_its_timing_at_the_arm():
+    """A 100 Hz stream of one-point trajectories whose arrivals sit near the loop's step
+    boundary (jitter 0.7 ms). Taken at the loop's next step, some pairs share a step (one
+    skipped, the next waits): the reference stops, then doubles its speed. Taken at the
+    first servo tick after each arrival, as on the robot, only the jitter remains: the
+    arm's acceleration p99 falls below 0.7x (measured 0.55x)."""
+    from sim_bridge.sim.controllers import Trajectory
+    jitter = np.clip(np.random.default_rng(5).normal(0.0, 7e-4, 300), -2e-3, 2e-3)
+    p99 = {}
+    for rule in ("loop step", "servo tick"):
+        env = FR3Env(EnvConfig(task="reach", control_hz=100.0, camera=None, render=False))
+        core = BridgeCore(env, CoreConfig(seed=3, reset_settle_time=0.0))
+        here = core.observation.joint_positions[:7].copy()
+        t0, velocity = core.time(), []
+        for k, late in enumerate(jitter):
+            target = here + np.r_[0.2 * np.sin(np.pi * 0.01 * (k + 1)), np.zeros(6)]
+            arrival = t0 + 0.01 * k + 0.009 + late
+            if rule == "loop step":
+                arrival = t0 + 0.01 * np.ceil((arrival - t0) / 0.01 - 1e-9)
+            core.queue("trajectory", Trajectory(0.0, np.array([0.01]), target[None]), arrival)
+            core.step(core.time(), 10)
+            velocity.append(core.observation.joint_velocities[0])
+        p99[rule] = np.percentile(np.abs(np.diff(velocity)[5:]) / 0.01, 99)
+    assert p99["servo tick"] < 0.7 * p99["loop step"], p99
