@@ -1,11 +1,15 @@
 """`sim_bridge`: the MuJoCo FR3 + RealSense behind the real drivers' topics (INTERFACES.md).
 
 The simulation runs in one thread, paced to the wall clock (real_time_factor 1) or faster on
-/clock; subscriptions and the reset service are served between physics ticks, while the
-loop waits for the wall clock. The camera exposes on its own clock (sfp_ros.robot.camera_timing:
-30 Hz and 40 ms to publication by default, the model collect and the evaluation use too);
-each exposure renders on its own thread from a snapshot of the physics state
-(sim_bridge.sim.render_worker) and is published from the simulation thread at exposure +
+/clock; subscriptions and the reset service are served between physics ticks, while the loop
+waits for the wall clock to reach the end of the next joint-state period. That period is then
+simulated, each topic command taken at the first 1 ms servo tick after it arrived, as the
+robot's controllers take the newest message at their 1 kHz update (taken at the period's start
+instead, a 100 Hz stream was resampled by the bridge's 100 Hz loop: the arm's acceleration p99
+over DDS 0.8x, docs/benchmark.md). The camera exposes on its own clock
+(sfp_ros.robot.camera_timing: 30 Hz and 40 ms to publication by default, the model collect and
+the evaluation use too); each exposure renders on its own thread from a snapshot of the physics
+state (sim_bridge.sim.render_worker) and is published from the simulation thread at exposure +
 latency, stamped at the exposure as realsense-ros stamps its frames. The rules (episodes,
 command acceptance, gripper goals, libfranka-style reflex checks: counted, or with
 abort_on_reflex obeyed as the FR3 does) are sim_bridge.core's, ROS-free; this node maps
@@ -226,8 +230,9 @@ class SimBridge(Node):
             self._reject(Rejection.MALFORMED, f"malformed trajectory: {error}")
             return
         # judged when DDS received it (the middleware's stamp, system clock), as the JTC's
-        # callback does; this loop takes it up to a joint-state period later
-        self._pending.append(("trajectory", (trajectory, info["received_timestamp"] * 1e-9)))
+        # callback does; on /clock the bridge's time is the ROS clock
+        received = None if self.pub_clock is not None else info["received_timestamp"] * 1e-9
+        self._queue("trajectory", trajectory, received)
 
     def _on_forward(self, msg: Float64MultiArray) -> None:
         values = np.asarray(msg.data, dtype=np.float64)
@@ -242,7 +247,7 @@ class SimBridge(Node):
         except ValueError as error:
             self._reject(Rejection.OUTSIDE_LIMITS, str(error))
             return
-        self._pending.append(("forward", values))
+        self._queue("forward", values)
 
     def _create_gripper_servers(self) -> bool:
         """franka_gripper's Homing / Move / Grasp action servers, where franka_msgs is built."""
@@ -327,7 +332,20 @@ class SimBridge(Node):
             self._reject(Rejection.GRIPPER_RANGE,
                          f"gripper command must be in [0, 1], got {msg.data}")
             return
-        self._pending.append(("gripper", float(msg.data)))
+        self._queue("gripper", float(msg.data))
+
+    def _queue(self, kind: str, command, received: float | None = None) -> None:
+        """A topic command, taken at the first servo tick after it arrived (the executor
+        runs in the simulation thread, while the loop waits for the wall clock)."""
+        self.core.queue(kind, command, self._arrival(), self._ros_offset, received)
+
+    def _arrival(self) -> float:
+        """The bridge time of a command arriving now: where the wall clock is (paced), or
+        the next physics step (unpaced, real_time_factor 0)."""
+        if self.config.real_time_factor <= 0:
+            return -np.inf
+        wall0, sim0 = self._pace_epoch
+        return sim0 + (time.monotonic() - wall0) * self.config.real_time_factor
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
         """The reset is applied by the simulation thread, which then publishes the ended
@@ -385,14 +403,6 @@ class SimBridge(Node):
                 self.core.recover()
                 self.get_logger().info("error recovery: the robot is idle again")
                 command.set_result(True)
-            else:
-                received = None
-                if kind == "trajectory":
-                    command, arrival = command  # on /clock the bridge's time is the ROS clock
-                    received = None if self.pub_clock is not None else arrival
-                reason = self.core.command(kind, command, t, self._ros_offset, received)
-                if reason:
-                    self._log_rejection(reason)
 
     def _stamp(self, t: float) -> Time:
         if self.pub_clock is not None:
@@ -402,10 +412,13 @@ class SimBridge(Node):
     def run(self, executor: SingleThreadedExecutor, stop: list | None = None) -> None:
         """The simulation loop, until rclpy shuts down or ``stop`` (set by SIGINT) is
         non-empty: it is only read between physics ticks, so nothing is published on a
-        context that went away."""
+        context that went away. Each step waits for the wall clock to reach its end first, then
+        simulates it: the topic commands that arrived meanwhile are taken at their servo tick,
+        as the robot's 1 kHz controllers take them, and the state goes out at its time."""
         c = self.config
         stop = [] if stop is None else stop
         physics_steps = int(round(c.physics_hz / c.joint_state_rate))
+        period = physics_steps / c.physics_hz
         wall0, sim0 = time.monotonic(), self._time()
         self._pace_epoch = (wall0, sim0)
         # the camera's own clock, as a D435 stamps in hardware: the ROS time at which the
@@ -414,6 +427,8 @@ class SimBridge(Node):
                               c.real_time_factor)
         next_diag = 0.0
         while rclpy.ok() and not stop:
+            if c.real_time_factor > 0:
+                self._pace(executor, stop, wall0, sim0, self._time() + period)
             self._apply_pending(self._time())
             t = self._time()
             if self._unready is not None and self.core.takes_commands(t):
@@ -427,21 +442,23 @@ class SimBridge(Node):
                 self._unready = None
             if self.core.timed_out(t):  # the controllers hold their last reference anyway
                 self.get_logger().warn("command timeout: holding the last setpoint")
-            if self.pub_clock is None:
-                self._ros_offset = self.get_clock().now().nanoseconds * 1e-9 - t
+            if self.pub_clock is None:  # where the wall clock is (paced: at the step's end)
+                self._ros_offset = self.get_clock().now().nanoseconds * 1e-9 - (
+                    self._arrival() if c.real_time_factor > 0 else t)
             between = self._frames_on_time if self.render is not None and \
                 c.real_time_factor > 0 else None
             for kind, stopped in self.core.step(t, physics_steps, between):
                 self.get_logger().warn(f"would-be reflex: {kind}", throttle_duration_sec=1.0)
                 if stopped:
                     self._log_stop(kind)
+            for reason in self.core.refusals:
+                self._log_rejection(reason)
+            self.core.refusals.clear()
             finished = self.core.finish_gripper_goal(self._time())
             if finished is not None:
                 done, ok, error = finished
                 done.set_result((ok, error))
             now = self._time()
-            if c.real_time_factor > 0:  # the state is published when its time has come
-                self._pace(executor, stop, wall0, sim0)
             self._publish(self._stamp(now).to_msg())
             if self.render is not None:
                 self._publish_due_frames(self.env.data.time)
@@ -462,11 +479,11 @@ class SimBridge(Node):
         self._publish_due_frames(self._episode_wall_time())
 
     def _pace(self, executor: SingleThreadedExecutor, stop: list, wall0: float,
-              sim0: float) -> None:
-        """Wait for the wall clock to reach the simulated time, serving callbacks and
+              sim0: float, until: float) -> None:
+        """Wait for the wall clock to reach bridge time ``until``, serving callbacks and
         publishing each camera frame when its publication time comes."""
         rtf = self.config.real_time_factor
-        due = wall0 + (self._time() - sim0) / rtf
+        due = wall0 + (until - sim0) / rtf
         while rclpy.ok() and not stop and (lag := due - time.monotonic()) > 0:
             if self.render is not None:
                 wall_time = self._episode_wall_time()

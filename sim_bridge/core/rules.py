@@ -105,6 +105,8 @@ class BridgeCore:
         self.guiding = False  # kinesthetic teaching: the arm follows the hand's wrench
         self.hand_wrench = np.zeros(6)
         self._kinematics = None  # loaded on the first guided step
+        self._queued: list[tuple[float, str, Any, float, float | None]] = []
+        self.refusals: list[str] = []  # why queued commands were refused, for the node's log
         self.observation = env.reset(config.seed)
         self._start_episode()
 
@@ -123,6 +125,7 @@ class BridgeCore:
         t = self.time()
         self.episode += 1
         self.clock_offset = t
+        self._queued.clear()  # computed for the old pose, as those still in flight
         self.observation = self.env.reset(self.config.seed + self.episode)
         self._start_episode()
         self.robot.recover()
@@ -171,6 +174,20 @@ class BridgeCore:
         self.holding = False
         self.robot.commanded()
         return ""
+
+    def queue(self, kind: str, command: Any, arrival: float, ros_offset: float = 0.0,
+              received: float | None = None) -> None:
+        """A command (as ``command`` takes it) that arrived at bridge time ``arrival``:
+        step applies it before the first servo tick that starts at or after it, as the
+        robot's controllers take the newest message at their 1 kHz update."""
+        self._queued.append((arrival, kind, command, ros_offset, received))
+
+    def _take_queued(self, t: float) -> None:
+        while self._queued and self._queued[0][0] <= t + 1e-9:
+            _, kind, command, ros_offset, received = self._queued.pop(0)
+            reason = self.command(kind, command, t, ros_offset, received)
+            if reason:
+                self.refusals.append(reason)
 
     def takes_commands(self, t: float) -> bool:
         """Whether an arm command at bridge time t is this episode's (its settle time after
@@ -265,12 +282,14 @@ class BridgeCore:
              between: Callable[[], None] | None = None) -> list[tuple[str, bool]]:
         """``steps`` physics steps from bridge time t along the references, with the servo
         checks; returns the would-be reflexes found, each with whether it stopped the arm
-        (abort_on_reflex: the robot's reaction, the arm held where it is). ``between`` runs
-        before each step (the node publishes the camera frames whose time has come)."""
+        (abort_on_reflex: the robot's reaction, the arm held where it is). Before each step
+        the queued commands that have arrived are applied, and ``between`` runs (the node
+        publishes the camera frames whose time has come)."""
         dt = 1.0 / self.config.physics_hz
         found = []
         guided = self._guided_velocity() if self.guiding else None  # once a call (~10 ms)
         for i in range(steps):
+            self._take_queued(t + i * dt)
             if between is not None:
                 between()
             if guided is not None and guided.any():  # the hand moves the reference
