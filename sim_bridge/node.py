@@ -3,20 +3,20 @@
 The simulation runs in one thread, paced to the wall clock (real_time_factor 1) or faster on
 /clock; subscriptions and the reset service are served between physics ticks, while the loop
 waits for the wall clock to reach the end of the next joint-state period. That period is then
-simulated, each topic command taken at the first 1 ms servo tick after it arrived, as the
-robot's controllers take the newest message at their 1 kHz update (taken at the period's start
-instead, a 100 Hz stream was resampled by the bridge's 100 Hz loop: the arm's acceleration p99
-over DDS 0.8x, docs/benchmark.md). The camera exposes on its own clock
-(sfp_ros.robot.camera_timing: 30 Hz and 40 ms to publication by default, the model collect and
-the evaluation use too); each exposure renders on its own thread from a snapshot of the physics
-state (sim_bridge.sim.render_worker) and is published from the simulation thread at exposure +
-latency, stamped at the exposure as realsense-ros stamps its frames. The rules (episodes,
-command acceptance, gripper goals, libfranka-style reflex checks: counted, or with
-abort_on_reflex obeyed as the FR3 does) are sim_bridge.core's, ROS-free; this node maps
-parameters, converts messages and publishes, including each ended episode as the typed
-diagnostics status topics.EPISODE_STATUS, and when the new episode takes arm commands (its
-settle time past) as topics.EPISODE_READY: a trial starts after that, or its first setpoints
-are dropped and the arm starts the stream late, with a jump.
+simulated, each topic command taken at the first 1 ms servo tick after DDS received it, as the
+robot's controllers take the newest message at their 1 kHz update (taken at the period's start,
+or timed by when this loop got to its callback, a 100 Hz stream reached the arm with this
+loop's timing: 1.4x its acceleration p99 over DDS, docs/benchmark.md). The camera exposes on
+its own clock (sfp_ros.robot.camera_timing: 30 Hz and 40 ms to publication by default, the
+model collect and the evaluation use too); each exposure renders on its own thread from a
+snapshot of the physics state (sim_bridge.sim.render_worker) and is published from the
+simulation thread at exposure + latency, stamped at the exposure as realsense-ros stamps its
+frames. The rules (episodes, command acceptance, gripper goals, libfranka-style reflex checks:
+counted, or with abort_on_reflex obeyed as the FR3 does) are sim_bridge.core's, ROS-free; this
+node maps parameters, converts messages and publishes, including each ended episode as the
+typed diagnostics status topics.EPISODE_STATUS, and when the new episode takes arm commands
+(its settle time past) as topics.EPISODE_READY: a trial starts after that, or its first
+setpoints are dropped and the arm starts the stream late, with a jump.
 """
 from __future__ import annotations
 
@@ -49,6 +49,7 @@ from sfp_ros.robot.camera_timing import CameraTiming
 from sim_bridge.sim.render_worker import RenderWorker
 from sim_bridge.sim.env import EnvConfig, FR3Env
 from sim_bridge.sim.controllers import validate_trajectory
+from sim_bridge.core.pacing import Pacing
 from sim_bridge.core.rules import BridgeCore, CoreConfig, GripperGoal, Rejection
 from sim_bridge.core.reflex import INTERFACE_KINDS
 
@@ -231,10 +232,11 @@ class SimBridge(Node):
             return
         # judged when DDS received it (the middleware's stamp, system clock), as the JTC's
         # callback does; on /clock the bridge's time is the ROS clock
-        received = None if self.pub_clock is not None else info["received_timestamp"] * 1e-9
-        self._queue("trajectory", trajectory, received)
+        received = info["received_timestamp"] * 1e-9
+        self._queue("trajectory", trajectory, received,
+                    None if self.pub_clock is not None else received)
 
-    def _on_forward(self, msg: Float64MultiArray) -> None:
+    def _on_forward(self, msg: Float64MultiArray, info: dict) -> None:
         values = np.asarray(msg.data, dtype=np.float64)
         if values.size == ARM_DOF and np.isnan(values).all():
             return  # the forward controller's "no command"
@@ -247,7 +249,7 @@ class SimBridge(Node):
         except ValueError as error:
             self._reject(Rejection.OUTSIDE_LIMITS, str(error))
             return
-        self._queue("forward", values)
+        self._queue("forward", values, info["received_timestamp"] * 1e-9)
 
     def _create_gripper_servers(self) -> bool:
         """franka_gripper's Homing / Move / Grasp action servers, where franka_msgs is built."""
@@ -327,25 +329,18 @@ class SimBridge(Node):
         self.get_logger().error(f"reflex ({kind}): the arm stopped; commands are ignored "
                                 f"until error recovery ({topics.ERROR_RECOVERY_ACTION})")
 
-    def _on_gripper(self, msg: Float64) -> None:
+    def _on_gripper(self, msg: Float64, info: dict) -> None:
         if not (np.isfinite(msg.data) and 0.0 <= msg.data <= 1.0):
             self._reject(Rejection.GRIPPER_RANGE,
                          f"gripper command must be in [0, 1], got {msg.data}")
             return
-        self._queue("gripper", float(msg.data))
+        self._queue("gripper", float(msg.data), info["received_timestamp"] * 1e-9)
 
-    def _queue(self, kind: str, command, received: float | None = None) -> None:
-        """A topic command, taken at the first servo tick after it arrived (the executor
-        runs in the simulation thread, while the loop waits for the wall clock)."""
-        self.core.queue(kind, command, self._arrival(), self._ros_offset, received)
-
-    def _arrival(self) -> float:
-        """The bridge time of a command arriving now: where the wall clock is (paced), or
-        the next physics step (unpaced, real_time_factor 0)."""
-        if self.config.real_time_factor <= 0:
-            return -np.inf
-        wall0, sim0 = self._pace_epoch
-        return sim0 + (time.monotonic() - wall0) * self.config.real_time_factor
+    def _queue(self, kind: str, command, arrived: float, received: float | None = None) -> None:
+        """A topic command DDS received at system time ``arrived`` (s), taken at the first
+        servo tick after then; ``received``: the same on the ROS clock, None on /clock."""
+        arrival = self._pacing.arrival(arrived, time.monotonic(), time.time())
+        self.core.queue(kind, command, arrival, self._ros_offset, received)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
         """The reset is applied by the simulation thread, which then publishes the ended
@@ -420,7 +415,7 @@ class SimBridge(Node):
         physics_steps = int(round(c.physics_hz / c.joint_state_rate))
         period = physics_steps / c.physics_hz
         wall0, sim0 = time.monotonic(), self._time()
-        self._pace_epoch = (wall0, sim0)
+        self._pacing = Pacing(wall0, sim0, c.real_time_factor)
         # the camera's own clock, as a D435 stamps in hardware: the ROS time at which the
         # pacing puts each bridge time, never the (load-dependent) moment the loop got there
         self._camera_epoch = (self.get_clock().now().nanoseconds * 1e-9, sim0,
@@ -444,7 +439,8 @@ class SimBridge(Node):
                 self.get_logger().warn("command timeout: holding the last setpoint")
             if self.pub_clock is None:  # where the wall clock is (paced: at the step's end)
                 self._ros_offset = self.get_clock().now().nanoseconds * 1e-9 - (
-                    self._arrival() if c.real_time_factor > 0 else t)
+                    self._pacing.bridge_time(time.monotonic()) if c.real_time_factor > 0
+                    else t)
             between = self._frames_on_time if self.render is not None and \
                 c.real_time_factor > 0 else None
             for kind, stopped in self.core.step(t, physics_steps, between):
@@ -469,9 +465,7 @@ class SimBridge(Node):
 
     def _episode_wall_time(self) -> float:
         """The episode time the wall clock has reached (pacing at real_time_factor)."""
-        wall0, sim0 = self._pace_epoch
-        return sim0 + (time.monotonic() - wall0) * self.config.real_time_factor \
-            - self.core.clock_offset
+        return self._pacing.bridge_time(time.monotonic()) - self.core.clock_offset
 
     def _frames_on_time(self) -> None:
         """Between physics steps: the frames whose publication time the wall clock has

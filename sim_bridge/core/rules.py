@@ -8,6 +8,7 @@ publishing; everything here is unit-tested without DDS (test/test_bridge_core.py
 """
 from __future__ import annotations
 
+import bisect
 from collections import Counter
 from dataclasses import dataclass, replace
 from enum import Enum
@@ -180,7 +181,8 @@ class BridgeCore:
         """A command (as ``command`` takes it) that arrived at bridge time ``arrival``:
         step applies it before the first servo tick that starts at or after it, as the
         robot's controllers take the newest message at their 1 kHz update."""
-        self._queued.append((arrival, kind, command, ros_offset, received))
+        bisect.insort(self._queued, (arrival, kind, command, ros_offset, received),
+                      key=lambda queued: queued[0])
 
     def _take_queued(self, t: float) -> None:
         while self._queued and self._queued[0][0] <= t + 1e-9:
