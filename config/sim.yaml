@@ -50,9 +50,9 @@ policy_node:
     checkpoint: ""            # "" = the shipped camera reach checkpoint
     autostart: true
     control_rate: 100.0       # Hz; a multiple of the demo rate runs sub-steps (SFP: Euler
-                              # steps). 100 Hz on the JTC's effort interface is the smooth
-                              # one: the arm's acceleration p99 5-22 rad/s^2 against 53 at
-                              # 10 Hz (docs/performance.md "Which command interface")
+                              # steps). On the JTC's effort interface 100 Hz moves the arm
+                              # as smoothly as 10 Hz and reacts within a tick (README,
+                              # "Which rate")
     output: joint_trajectory  # joint_trajectory | forward_command
     trajectory_stamp: zero    # zero: the JTC starts on receipt (immune to clock offsets) | now
     joint_states_topic: /joint_states

@@ -6,7 +6,7 @@ waits for the wall clock to reach the end of the next joint-state period. That p
 simulated, each topic command taken at the first 1 ms servo tick after DDS received it, as the
 robot's controllers take the newest message at their 1 kHz update (taken at the period's start,
 or timed by when this loop got to its callback, a 100 Hz stream reached the arm with this
-loop's timing: 1.4x its acceleration p99 over DDS, docs/benchmark.md). The camera exposes on
+loop's timing: 1.7x its acceleration p99 over DDS, docs/benchmark.md). The camera exposes on
 its own clock (sfp_ros.robot.camera_timing: 30 Hz and 40 ms to publication by default, the
 model collect and the evaluation use too); each exposure renders on its own thread from a
 snapshot of the physics state (sim_bridge.sim.render_worker) and is published from the

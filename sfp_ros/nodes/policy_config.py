@@ -32,10 +32,10 @@ class PolicyNodeConfig:
         control_rate: timer rate (Hz); an integer multiple of the checkpoint's demo rate, the
             extra ticks being sub-steps (SFP: Euler steps of the flow; chunk methods: linear
             between their actions). 100 Hz (the default) reacts to an observation within
-            a tick; into the JTC on its effort interface, starting from its reference, 10 Hz
-            moved the simulated arm 1.3-1.9x more smoothly (docs/performance.md); the
-            position interface trips libfranka's acceleration and jerk checks at any rate
-            the JTC interpolates.
+            a tick and, into the JTC on its effort interface starting from its reference,
+            moves the simulated arm as smoothly as 10 Hz (docs/benchmark.md); the position
+            interface trips libfranka's acceleration and jerk checks at any rate the JTC
+            interpolates.
         output: "joint_trajectory" (JointTrajectoryController) or "forward_command".
         trajectory_stamp: "zero" (the JTC starts each trajectory on receipt: a clock offset
             between this PC and the controller's cannot reject it) or "now" (this node's
