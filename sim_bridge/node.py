@@ -423,7 +423,7 @@ class SimBridge(Node):
         next_diag = 0.0
         while rclpy.ok() and not stop:
             if c.real_time_factor > 0:
-                self._pace(executor, stop, wall0, sim0, self._time() + period)
+                self._pace(executor, stop, self._time() + period)
             self._apply_pending(self._time())
             t = self._time()
             if self._unready is not None and self.core.takes_commands(t):
@@ -459,7 +459,7 @@ class SimBridge(Node):
             if self.render is not None:
                 self._publish_due_frames(self.env.data.time)
             if now >= next_diag:
-                self._publish_diagnostics(now, wall0, sim0)
+                self._publish_diagnostics(now)
                 next_diag = now + 1.0
             executor.spin_once(timeout_sec=0.0)
 
@@ -472,12 +472,11 @@ class SimBridge(Node):
         reached go out now, not after the stepping (a camera publishes on its own time)."""
         self._publish_due_frames(self._episode_wall_time())
 
-    def _pace(self, executor: SingleThreadedExecutor, stop: list, wall0: float,
-              sim0: float, until: float) -> None:
+    def _pace(self, executor: SingleThreadedExecutor, stop: list, until: float) -> None:
         """Wait for the wall clock to reach bridge time ``until``, serving callbacks and
         publishing each camera frame when its publication time comes."""
         rtf = self.config.real_time_factor
-        due = wall0 + (until - sim0) / rtf
+        due = self._pacing.wall_time(until)
         while rclpy.ok() and not stop and (lag := due - time.monotonic()) > 0:
             if self.render is not None:
                 wall_time = self._episode_wall_time()
@@ -542,13 +541,14 @@ class SimBridge(Node):
         for name, frame in frames.items():
             self.pub_camera[name].send(frame, self.cameras[name].intrinsics(), stamp)
 
-    def _publish_diagnostics(self, t: float, wall0: float, sim0: float) -> None:
+    def _publish_diagnostics(self, t: float) -> None:
         status = DiagnosticStatus(name=topics.BRIDGE_STATUS, hardware_id="fr3_sim")
         total_rejected = sum(self.core.rejected.values())
         status.level = DiagnosticStatus.WARN if self.core.reflexes.total or total_rejected \
             else DiagnosticStatus.OK
         status.message = "holding (command timeout)" if self.core.holding else "running"
-        rtf = (t - sim0) / max(1e-9, time.monotonic() - wall0)
+        pacing = self._pacing
+        rtf = (t - pacing.sim0) / max(1e-9, time.monotonic() - pacing.wall0)
         values = {"sim_time": f"{t:.3f}", "real_time_factor": f"{rtf:.3f}",
                   "episode": str(self.core.episode), "success": str(self.core.observation.success),
                   "commands_accepted": str(self.core.accepted),

@@ -19,3 +19,4 @@ def test_a_command_arrives_at_its_receipt_not_when_its_callback_ran():
 def test_faster_than_real_time_scales_the_receipt_and_unpaced_takes_it_next_step():
     assert Pacing(100.0, 5.0, 2.0).arrival(1999.997, 100.5, 2000.0) == pytest.approx(5.994)
     assert Pacing(100.0, 5.0, 0.0).arrival(1999.997, 100.5, 2000.0) == -math.inf
+    assert Pacing(100.0, 5.0, 2.0).wall_time(5.994) == pytest.approx(100.497)

@@ -18,6 +18,10 @@ class Pacing:
         """The bridge time the pacing puts at monotonic wall time ``wall``."""
         return self.sim0 + (wall - self.wall0) * self.rate
 
+    def wall_time(self, bridge: float) -> float:
+        """The monotonic wall time the pacing puts at bridge time ``bridge`` (paced only)."""
+        return self.wall0 + (bridge - self.sim0) / self.rate
+
     def arrival(self, received: float, wall: float, system: float) -> float:
         """The bridge time of a message DDS received at system time ``received``, read at
         monotonic ``wall`` = system ``system``: the receipt, not the moment a callback ran
