@@ -322,3 +322,32 @@ def test_sfp_faster_than_ten_euler_steps_an_action_interpolates_between_them(mon
     # velocity across the end changes as little as between any two ticks inside)
     bend = np.abs(np.diff(stream.astype(np.float64), 2, axis=0)).max(axis=1)
     assert bend[395:405].max() <= 1.5 * bend[100:395].max() + 1e-6
+
+
+@pytest.mark.parametrize("method", ["sfp_state", "regression"])
+def test_the_setpoints_a_control_loop_reads_are_the_actions_first_row(method):
+    """next_setpoint() and continuation_setpoints() (what StreamingController publishes;
+    SFP at 1 kHz reads its spline's ticks as float64 setpoints made a segment at a time) are
+    next_action() and continuation() of the first row."""
+    from sfp_ros.policy.base import setpoint_row
+    policy, data = _policy(method)
+    policy.eval()
+    obs, start = data.obs_state[:1], data.trajectory[:1, 0]
+
+    def run(read):
+        policy.set_substeps(100)
+        policy.reset(0)
+        policy.begin_chunk(obs, None, start)
+        if read == "actions":
+            chunk = [setpoint_row(policy.next_action()) for _ in range(4 * 100)]
+            tail = policy.continuation()
+            rest = [setpoint_row(tail()) for _ in range(4 * 100)]
+        else:
+            chunk = [policy.next_setpoint() for _ in range(4 * 100)]
+            tail = policy.continuation_setpoints()
+            rest = [tail() for _ in range(4 * 100)]
+        return np.array(chunk + rest)
+    actions, setpoints = run("actions"), run("setpoints")
+    assert setpoints.dtype == np.float64 and setpoints.shape == (800, 8)
+    np.testing.assert_allclose(setpoints, actions, rtol=0, atol=1e-6)
+    assert np.abs(np.diff(actions, axis=0)).max() > 1e-5  # it moved

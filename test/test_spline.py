@@ -64,3 +64,28 @@ def test_the_stream_refuses_to_run_past_its_steps():
         stream()
     with pytest.raises(RuntimeError, match="used up"):
         stream()
+
+
+@pytest.mark.parametrize("deferred", [False, True])
+def test_rows_are_the_calls_mapped_a_segment_at_a_time(deferred):
+    """row() gives what ``rows`` maps each call's action to (a control loop's setpoints),
+    the last Euler step exactly included, with the prefetched segments too."""
+    steps, ticks = 12, 10
+
+    def rows(values):
+        return (3.0 * values[:, 0] - 1.0).numpy()
+    runs = []
+    for read in ("call", "row"):
+        step, state = _euler(field, 0.2, 0.05)
+        stream = SplineStream(step, torch.tensor([[0.2]], dtype=torch.float64), ticks, steps,
+                              deferred=deferred, rows=rows)
+        out = []
+        for _ in range(steps * ticks):
+            out.append(rows(stream()[None])[0] if read == "call" else stream.row())
+            stream.prefetch()
+        runs.append((np.array(out), state["calls"]))
+    (called, forwards), (read, row_forwards) = runs
+    assert forwards == row_forwards == steps
+    np.testing.assert_array_equal(read, called)
+    assert read[-1, 0] == 3.0 * float(state["x"]) - 1.0  # the last Euler step, exactly
+    assert np.ptp(read) > 0.1  # the stream moved

@@ -182,12 +182,6 @@ class ControlStats:
     rejected: dict[str, int] = field(default_factory=dict)  # unusable readings by input
 
 
-def _row(action: torch.Tensor) -> np.ndarray:
-    """A policy's (1, D) output as the float64 setpoint the filter takes (widened in numpy:
-    half the cost of three tensor ops, every tick)."""
-    return action.cpu().numpy()[0].astype(np.float64)
-
-
 def _fade_out(tick: int, span: int) -> float:
     """Half cosine from 1 (tick 0) to 0 (tick span): no slope at either end."""
     return 0.5 * (1.0 + math.cos(math.pi * tick / span))
@@ -408,7 +402,7 @@ class StreamingController:
         if self._plan_late():  # the boundary's tick count stays where it is meanwhile
             self._late_left -= 1
             self.stats.late_plan_ticks += 1
-            action = _row(self._bridge())
+            action = self._bridge()
         else:
             i, lead = self._tick_index, self._lead
             if i == 0 or (i + lead) % self.config.substeps == 0:  # a demo step's observation
@@ -439,7 +433,8 @@ class StreamingController:
         if self._plan is None or self._plan.done() or not self.policy.chunk_done:
             return False
         if self._bridge is None and self._late_limit:
-            self._bridge, self._late_left = self.policy.continuation(), self._late_limit
+            self._bridge = self.policy.continuation_setpoints()
+            self._late_left = self._late_limit
         return self._bridge is not None and self._late_left > 0
 
     def _next_action(self, state: np.ndarray) -> np.ndarray:
@@ -450,7 +445,8 @@ class StreamingController:
                                     dtype=torch.float32, device=policy.device).unsqueeze(0)
             mode = self.config.chunk_start
             bridge, self._bridge = self._bridge, None  # streamed on while the plan ran
-            self._tail = (bridge or policy.continuation()) if mode == "crossfade" else None
+            self._tail = (bridge or policy.continuation_setpoints()) \
+                if mode == "crossfade" else None
             if mode == "crossfade" and self._tail is None:
                 mode = "blend"  # the first chunk: nothing to fade from
             self._offset = self.command - state if state_start and mode == "blend" else None
@@ -460,12 +456,12 @@ class StreamingController:
                 policy.begin_planned(plan, start)
             else:
                 policy.begin_chunk(*self.history.tensors(policy.device), start)
-        action = _row(policy.next_action())
+        action = policy.next_setpoint()
         self._chunk_tick += 1
         if self._offset is not None:
             action = action + _fade_out(self._chunk_tick, self._steps_per_chunk) * self._offset
         if self._tail is not None:
-            old = _row(self._tail())
+            old = self._tail()
             fade = _fade_out(self._chunk_tick, self._crossfade_ticks + 1)
             action = fade * old + (1.0 - fade) * action
             if self._chunk_tick == self._crossfade_ticks:

@@ -127,6 +127,8 @@ class SafetyFilter:
         self._J = lim.dddq_max * lim.jerk_scale
         self._lo = lim.q_min + lim.position_margin
         self._hi = lim.q_max - lim.position_margin
+        self._per_joint = tuple(zip(*(x.tolist() for x in (  # per joint for _exact
+            self._lo, self._hi, self._A, self._J, self._V))))
         self._q: np.ndarray | None = None
         self._gripper = 1.0
 
@@ -192,6 +194,7 @@ class SafetyFilter:
         self._stop = None
         previous, self._last_target = self._last_target, target
         if not self._exact(target):
+            self._shrink_walls()
             target_velocity = np.zeros(n) if previous is None else (target - previous) / self.dt
             if self._step(target, target_velocity):
                 clipped.append("dynamics")
@@ -211,11 +214,13 @@ class SafetyFilter:
             self._stop = np.clip(stop, self._wall_lo, self._wall_hi)
             self._last_target = None
         if not self._exact(self._stop):
+            self._shrink_walls()
             self._step(self._stop, np.zeros(self.limits.dof))
         return FilterResult(setpoint=self.setpoint, clipped="")
 
     def _shrink_walls(self) -> None:
-        """Walls shrink to where the joint can stop, never below the band."""
+        """Walls shrink to where the joint can stop, never below the band (the ticks
+        `_exact` cannot move exactly)."""
         reach = self._reach
         if reach is None:
             q, v, a, A, J = self._q, self._v, self._a, self._A, self._J
@@ -226,23 +231,47 @@ class SafetyFilter:
 
     def _exact(self, target: np.ndarray) -> bool:
         """Most ticks: move to the target itself if that meets every certificate (checked
-        directly, as `_step` would bound it); its stopping reach is kept for the next tick's
-        walls, so a feasible tick costs two reach evaluations, not four. The velocity
-        certificates' peaks are the reaches' own (bit-identical to reach_high / reach_low)."""
-        self._shrink_walls()
-        q, v, a, dt, A, J, V = self._q, self._v, self._a, self.dt, self._A, self._J, self._V
-        exact = ((target - q) / dt - v) / dt
-        v1 = v + exact * dt
-        up = v1 + np.maximum(exact, 0.0) ** 2 / (2 * J)  # peak velocity braking upwards
-        down = np.minimum(exact, 0.0) ** 2 / (2 * J) - v1  # and downwards
-        if not ((np.abs(exact - a) <= J * dt) & (np.abs(exact) <= A) & (up <= V)
-                & (down <= V)).all():
-            return False
-        high = target + _braking_distance(up, exact + A, A, J)
-        low = target - _braking_distance(down, A - exact, A, J)
-        if not ((high <= self._wall_hi) & (low >= self._wall_lo)).all():
-            return False
+        directly, as `_step` would bound it, on the walls `_shrink_walls` would give);
+        nothing changes unless it does. In Python floats, joint by joint: on 7 joints each
+        numpy operation costs more than its arithmetic (in numpy this was 40% of a 1 kHz
+        tick). The stopping reach of the state it moves to is kept for the next tick's
+        walls, so a feasible tick costs two reach evaluations, not four; the velocity
+        certificates' peaks are the reaches' own, and every operation is as in reach_high /
+        reach_low (bit-identical)."""
+        reach = self._reach
+        if reach is None:
+            q, v, a, A, J = self._q, self._v, self._a, self._A, self._J
+            reach = reach_high(q, v, a, A, J), reach_low(q, v, a, A, J)
+        dt = self.dt
+        moved = []
+        for x, q, v, a, wall_hi, wall_lo, reach_hi, reach_lo, (lo, hi, A, J, V) in zip(
+                target.tolist(), self._q.tolist(), self._v.tolist(), self._a.tolist(),
+                self._wall_hi.tolist(), self._wall_lo.tolist(), reach[0].tolist(),
+                reach[1].tolist(), self._per_joint):
+            exact = ((x - q) / dt - v) / dt
+            v1 = v + exact * dt
+            squared = exact * exact / (2 * J)
+            up = v1 + (squared if exact > 0.0 else 0.0)  # peak velocity braking upwards
+            down = (squared if exact < 0.0 else 0.0) - v1  # and downwards
+            if not (abs(exact - a) <= J * dt and abs(exact) <= A and up <= V and down <= V):
+                return False
+            high, low = x, x  # plus / minus _braking_distance, written out
+            if up > 0.0:
+                ramp = exact + A
+                high += up * ((ramp if ramp > 0.0 else 0.0) / J) + up * up / (2 * A)
+            if down > 0.0:
+                ramp = A - exact
+                low -= down * ((ramp if ramp > 0.0 else 0.0) / J) + down * down / (2 * A)
+            shrunk = reach_hi if reach_hi < wall_hi else wall_hi  # as _shrink_walls
+            wall_hi = shrunk if shrunk > hi else hi
+            shrunk = reach_lo if reach_lo > wall_lo else wall_lo
+            wall_lo = shrunk if shrunk < lo else lo
+            if not (high <= wall_hi and low >= wall_lo):
+                return False
+            moved.append((v1, exact, high, low, wall_hi, wall_lo))
+        v1, exact, high, low, wall_hi, wall_lo = (np.array(x) for x in zip(*moved))
         self._q, self._v, self._a, self._reach = target.copy(), v1, exact, (high, low)
+        self._wall_hi, self._wall_lo = wall_hi, wall_lo
         return True
 
     def _step(self, target: np.ndarray, target_velocity: np.ndarray) -> bool:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from typing import Callable
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -40,14 +41,19 @@ def euler_substeps(substeps: int, most: int = MAX_EULER_SUBSTEPS) -> int:
 class SplineStream:
     """Each call: the action (B, D) of the next tick, ``ticks`` calls per Euler step.
     ``step()`` gives the next Euler step's action (one forward), ``steps`` of them after
-    ``start``; the stream ends at the last one."""
+    ``start``; the stream ends at the last one. ``row()`` is a call that gives instead what
+    ``rows`` maps the tick's action to, computed a segment at a time (SFP: the setpoint a
+    control loop publishes, so a tick at 1 kHz runs no tensor operation)."""
 
     def __init__(self, step: Callable[[], Tensor], start: Tensor, ticks: int,
-                 steps: int, phase: int = 0, deferred: bool = False) -> None:
+                 steps: int, phase: int = 0, deferred: bool = False,
+                 rows: Callable[[Tensor], np.ndarray] | None = None) -> None:
         if ticks < 1 or steps < 1 or not 0 <= phase < ticks:
             raise ValueError(f"need ticks, steps >= 1 and phase in [0, ticks), got {ticks}, "
                              f"{steps}, {phase}")
         self._step, self._ticks, self._left, self._phase = step, ticks, steps, phase
+        self._rows_of = rows
+        self._rows: np.ndarray | None = None  # rows(the current segment's ticks)
         self._ahead: Tensor | None = None  # the next segment's new step, computed early
         self._deferred, self._due = deferred, False  # due: prefetch() would compute it
         self._points: list[Tensor] = [start]  # p_n-1 (once known), p_n, p_n+1, p_n+2
@@ -55,14 +61,14 @@ class SplineStream:
         self._tick = ticks  # ticks done in the current segment (none begun yet)
         self._s = torch.arange(1, ticks + 1, dtype=torch.float64) / ticks
         self._values: Tensor | None = None  # the current segment's ticks (ticks, B, D)
-        self._prepared: tuple[list[Tensor], Tensor] | None = None  # the next segment's
+        self._prepared: tuple[list[Tensor], Tensor, np.ndarray | None] | None = None  # next
 
     def _segment(self) -> None:
         """The next segment's cubic c0 + c1 s + c2 s^2 + c3 s^3, s in [0, 1]."""
         if self._segments == 0:
             raise RuntimeError("the stream's Euler steps are used up")
         if self._prepared is not None:  # by prefetch(), from _ahead
-            (self._points, self._values), self._prepared = self._prepared, None
+            (self._points, self._values, self._rows), self._prepared = self._prepared, None
             self._ahead = None
             self._segments -= 1
             self._tick = 0
@@ -81,6 +87,7 @@ class SplineStream:
             else:
                 points.append(self._next() if self._left else 2 * points[2] - points[1])
         self._values = self._ticks_of(points)
+        self._rows = self._rows_in(self._values)
         self._segments -= 1
         self._tick = 0
 
@@ -91,6 +98,9 @@ class SplineStream:
                           (p3 - p0) / 6 + (p1 - p2) / 2)
         s = self._s.to(device=p0.device, dtype=p0.dtype).reshape(-1, *([1] * p0.dim()))
         return c0 + s * (c1 + s * (c2 + s * c3))
+
+    def _rows_in(self, values: Tensor) -> np.ndarray | None:
+        return None if self._rows_of is None else self._rows_of(values)
 
     def _next(self) -> Tensor:
         self._left -= 1
@@ -107,10 +117,23 @@ class SplineStream:
                 or self._segments == 0:
             return False
         points = self._points[1:] + [self._ahead]
-        self._prepared = (points, self._ticks_of(points))
+        values = self._ticks_of(points)
+        self._prepared = (points, values, self._rows_in(values))
         return True
 
     def __call__(self) -> Tensor:
+        if self._advance():
+            return self._points[2]  # the last Euler step, exactly
+        return self._values[self._tick - 1]
+
+    def row(self) -> np.ndarray:
+        """A call, as ``rows`` maps its action (views of one array a segment: read only)."""
+        if self._advance():
+            return self._rows_of(self._points[2].unsqueeze(0))[0]
+        return self._rows[self._tick - 1]
+
+    def _advance(self) -> bool:
+        """On to the next tick; whether it is the stream's last."""
         if self._tick == self._ticks:
             self._segment()
         self._tick += 1
@@ -119,6 +142,4 @@ class SplineStream:
                 self._due = True
             elif self._tick == self._phase:
                 self._ahead = self._next()
-        if self._tick == self._ticks and self._segments == 0:
-            return self._points[2]  # the last Euler step, exactly
-        return self._values[self._tick - 1]
+        return self._tick == self._ticks and self._segments == 0

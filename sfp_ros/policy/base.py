@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any, Callable
 
+import numpy as np
 import torch
 from torch import Tensor, nn
 
@@ -25,6 +26,12 @@ if TYPE_CHECKING:  # training only: a node loads no dataset code (nor the record
     from sfp_ros.policy.dataset import Batch
 
 METHODS = ("sfp", "diffusion", "flow_chunk", "regression")
+
+
+def setpoint_row(action: Tensor) -> np.ndarray:
+    """A policy's (B, D) output as the float64 setpoint (D,) of its first row, which the
+    safety filter takes (widened in numpy: half the cost of three tensor ops)."""
+    return action.cpu().numpy()[0].astype(np.float64)
 
 
 @dataclass(frozen=True)
@@ -134,6 +141,11 @@ class Policy(nn.Module):
         """The next setpoint (B, D) in raw units."""
         return self.action_normalizer.unnormalize(self.step())
 
+    def next_setpoint(self) -> np.ndarray:
+        """next_action()'s first row as setpoint_row gives it: what a control loop
+        publishes each tick."""
+        return setpoint_row(self.next_action())
+
     def step(self) -> Tensor:
         raise NotImplementedError
 
@@ -163,6 +175,11 @@ class Policy(nn.Module):
         if tail is None:
             return None
         return lambda: self.action_normalizer.unnormalize(tail())
+
+    def continuation_setpoints(self) -> Callable[[], np.ndarray] | None:
+        """continuation() as next_setpoint() gives its calls."""
+        tail = self.continuation()
+        return None if tail is None else (lambda: setpoint_row(tail()))
 
     def tail(self) -> Callable[[], Tensor] | None:
         """continuation in normalised units."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -110,16 +111,29 @@ class StreamingFlowPolicy(Policy):
                 lambda: next(steps), self.flow.action(self.integrator.state()), ticks,
                 (c.t_chunk + self.integrator.config.overlap) * euler,
                 phase=0 if self._chunks % 2 else ticks // 2,  # apart from the faded one
-                deferred=self.defer_steps)
+                deferred=self.defer_steps, rows=self._setpoints)
             self._ticks.left = c.t_chunk * euler * ticks
+
+    def _setpoints(self, values: Tensor) -> np.ndarray:
+        """A spline segment's ticks (ticks, B, D) as their setpoints (ticks, D): in raw
+        units, float64, once a segment (four tensor ops a tick otherwise)."""
+        return self.action_normalizer.unnormalize(values[:, 0]).cpu().numpy().astype(np.float64)
+
+    def _spline_tick(self) -> SplineStream:
+        if self._ticks.left <= 0:
+            raise RuntimeError("chunk finished; call begin_chunk() with a new observation")
+        self._ticks.left -= 1
+        return self._stream
 
     def step(self) -> Tensor:
         if self._stream is None:
             return self.integrator.step()
-        if self._ticks.left <= 0:
-            raise RuntimeError("chunk finished; call begin_chunk() with a new observation")
-        self._ticks.left -= 1
-        return self._stream()
+        return self._spline_tick()()
+
+    def next_setpoint(self) -> np.ndarray:
+        if self._stream is None:
+            return super().next_setpoint()
+        return self._spline_tick().row()
 
     def prefetch(self) -> bool:
         return any(s is not None and s.prefetch() for s in (self._stream, self._faded))
@@ -129,6 +143,11 @@ class StreamingFlowPolicy(Policy):
         if self._stream is None:
             return self.integrator.chunk_done
         return self._ticks.left <= 0
+
+    def continuation_setpoints(self) -> Callable[[], np.ndarray] | None:
+        if self.ticks_per_step == 1:
+            return super().continuation_setpoints()
+        return self._stream.row if self._stream is not None and self.chunk_done else None
 
     def tail(self) -> Callable[[], Tensor] | None:
         """The finished chunk's flow integrated on (an Euler step, one forward, every

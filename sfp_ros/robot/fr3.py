@@ -78,13 +78,6 @@ def observation_vector(arm: np.ndarray, opening: float, features: np.ndarray | N
     return np.concatenate(parts)
 
 
-def action_state(arm: np.ndarray, gripper_command: float) -> np.ndarray:
-    """The measured action-space state a state-imitation chunk starts from: the arm joints and
-    the gripper's last *command* (closed on a cube, the fingers stop at its width, and
-    imitating that reading would let go of the cube)."""
-    return np.concatenate([np.asarray(arm, np.float64), [float(gripper_command)]])
-
-
 def measured_setpoint(arm: np.ndarray, opening: float) -> np.ndarray:
     """Joints + gripper opening as measured: where a stream starts at rest."""
     return np.concatenate([np.asarray(arm, np.float64), [opening]])
@@ -173,10 +166,15 @@ class FR3ObservationRule:
 
     def compose(self, values: dict[str, np.ndarray], command: np.ndarray | None):
         """(obs_state, action-space state, measured setpoint) from the newest inputs and the
-        last command (None before the first: the gripper's state is then its reading)."""
+        last command (None before the first: the gripper's state is then its reading). The
+        state a state-imitation chunk starts from is the arm's joints and the gripper's last
+        *command*: closed on a cube, the fingers stop at its width, and imitating that
+        reading would let go of the cube."""
         joints, n = values["joint_states"], self.spec.arm_dof
-        opening = self.spec.gripper_opening(joints[n])
-        obs = observation_vector(joints[:n], opening, values.get("features"))
-        measured = measured_setpoint(joints[:n], opening)
-        gripper = measured[n] if command is None else command[n]
-        return obs, action_state(joints[:n], gripper), measured
+        measured = measured_setpoint(joints[:n], self.spec.gripper_opening(joints[n]))
+        features = values.get("features")  # observation_vector's, from measured
+        obs = measured.copy() if features is None else np.concatenate([measured, features])
+        state = measured.copy()
+        if command is not None:
+            state[n] = command[n]
+        return obs, state, measured

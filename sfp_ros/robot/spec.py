@@ -52,8 +52,9 @@ class RobotSpec:
         return 2 * self.finger_max
 
     def gripper_opening(self, finger: float) -> float:
-        """Finger position (m) -> opening in [0, 1] (1 = open)."""
-        return float(np.clip(finger / self.finger_max, 0.0, 1.0))
+        """Finger position (m) -> opening in [0, 1] (1 = open); in floats, not np.clip (a
+        tenth of the controller's tick at 1 kHz)."""
+        return min(max(float(finger) / self.finger_max, 0.0), 1.0)
 
     def named(self, arm_joints: list[str], gripper_joint: str) -> "RobotSpec":
         """The same robot with its joints named as a given installation names them."""
