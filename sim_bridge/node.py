@@ -181,6 +181,7 @@ class SimBridge(Node):
         self.frames_published = 0
         self.frames_late = 0  # rendered after their publication time
         self._frame_delay_ms = RecentValues(300)  # exposure -> published
+        self._behind_max = 0.0  # s the simulation trailed the wall clock, since diagnostics
         self.core = BridgeCore(self.env, CoreConfig(
             **{f.name: getattr(c, f.name) for f in fields(CoreConfig)}))
         self._reset_requested = False
@@ -455,6 +456,8 @@ class SimBridge(Node):
                 done, ok, error = finished
                 done.set_result((ok, error))
             now = self._time()
+            if c.real_time_factor > 0:
+                self._check_behind(now)
             self._publish(self._stamp(now).to_msg())
             if self.render is not None:
                 self._publish_due_frames(self.env.data.time)
@@ -462,6 +465,19 @@ class SimBridge(Node):
                 self._publish_diagnostics(now)
                 next_diag = now + 1.0
             executor.spin_once(timeout_sec=0.0)
+
+    def _check_behind(self, t: float) -> None:
+        """A machine too slow for the physics (and camera) in real time: say so, as the
+        policy's holds on stale frames that follow would not (frames are stamped at their
+        bridge time)."""
+        behind = self._pacing.behind(t, time.monotonic())
+        self._behind_max = max(self._behind_max, behind)
+        if behind > BEHIND_WARN:
+            self.get_logger().warn(
+                f"the simulation is {behind * 1e3:.0f} ms behind the wall clock: this machine "
+                f"does not keep physics_hz {self.config.physics_hz:g}"
+                f"{' with the camera' if self.render is not None else ''} in real time, so "
+                "camera frames go out that old", throttle_duration_sec=1.0)
 
     def _episode_wall_time(self) -> float:
         """The episode time the wall clock has reached (pacing at real_time_factor)."""
@@ -550,6 +566,7 @@ class SimBridge(Node):
         pacing = self._pacing
         rtf = (t - pacing.sim0) / max(1e-9, time.monotonic() - pacing.wall0)
         values = {"sim_time": f"{t:.3f}", "real_time_factor": f"{rtf:.3f}",
+                  "behind_ms_max": f"{self._behind_max * 1e3:.1f}",  # since the last one
                   "episode": str(self.core.episode), "success": str(self.core.observation.success),
                   "commands_accepted": str(self.core.accepted),
                   "commands_rejected": str(total_rejected),
@@ -576,9 +593,11 @@ class SimBridge(Node):
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self._stamp(t).to_msg()
         self.pub_diag.publish(msg)
+        self._behind_max = 0.0
 
 
 SWITCH_INTERVAL = 5e-4  # s; the render thread gets the GIL back this soon from the physics
+BEHIND_WARN = 0.1  # s the simulation may trail the wall clock before it warns (a step: ~2 ms)
 
 
 def main(argv: list[str] | None = None) -> int:

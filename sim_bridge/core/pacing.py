@@ -22,6 +22,14 @@ class Pacing:
         """The monotonic wall time the pacing puts at bridge time ``bridge`` (paced only)."""
         return self.wall0 + (bridge - self.sim0) / self.rate
 
+    def behind(self, bridge: float, wall: float) -> float:
+        """How long (wall s) a simulation at bridge time ``bridge`` trails the wall clock at
+        monotonic ``wall``: a loop that cannot keep up stamps its camera frames that much
+        in the past, where the robot's camera would not (0 on time, and unpaced)."""
+        if self.rate <= 0:
+            return 0.0
+        return max(wall - self.wall_time(bridge), 0.0)
+
     def arrival(self, received: float, wall: float, system: float) -> float:
         """The bridge time of a message DDS received at system time ``received``, read at
         monotonic ``wall`` = system ``system``: the receipt, not the moment a callback ran
