@@ -456,8 +456,7 @@ class SimBridge(Node):
                 done, ok, error = finished
                 done.set_result((ok, error))
             now = self._time()
-            if c.real_time_factor > 0:
-                self._check_behind(now)
+            self._check_behind(now)  # unpaced: never behind
             self._publish(self._stamp(now).to_msg())
             if self.render is not None:
                 self._publish_due_frames(self.env.data.time)

@@ -171,9 +171,9 @@ class FR3ObservationRule:
         *command*: closed on a cube, the fingers stop at its width, and imitating that
         reading would let go of the cube."""
         joints, n = values["joint_states"], self.spec.arm_dof
-        measured = measured_setpoint(joints[:n], self.spec.gripper_opening(joints[n]))
-        features = values.get("features")  # observation_vector's, from measured
-        obs = measured.copy() if features is None else np.concatenate([measured, features])
+        opening = self.spec.gripper_opening(joints[n])
+        obs = observation_vector(joints[:n], opening, values.get("features"))  # as trained
+        measured = measured_setpoint(joints[:n], opening)
         state = measured.copy()
         if command is not None:
             state[n] = command[n]
